@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Installs the Debian packages ginnet.cpp needs (idempotent), then configures and builds into build/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  build-essential cmake pkg-config
+  libeigen3-dev libopencv-dev libsuitesparse-dev libyaml-cpp-dev nlohmann-json3-dev
+  libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
+  liborocos-kdl-dev libfftw3-dev
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all ${#PACKAGES[@]} Debian packages already installed"
+fi
+
+BUILD_TYPE="${GRASP_BUILD_TYPE:-Release}"
+JOBS="${GRASP_JOBS:-$(nproc)}"
+cmake -S . -B build -DCMAKE_BUILD_TYPE="$BUILD_TYPE" ${GRASP_CMAKE_ARGS:-}
+cmake --build build -j "$JOBS"
+echo "setup: built into build/ ($BUILD_TYPE)"

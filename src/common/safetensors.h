@@ -1,0 +1,51 @@
+// Reader and writer for the safetensors format (8-byte header length, JSON header, raw data).
+#pragma once
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace grasp {
+
+// One stored tensor: dtype name as in safetensors ("F32", "F64", "I64", "I32", "U8", ...),
+// shape, and the raw little-endian bytes.
+struct StoredTensor {
+  std::string dtype = "F32";
+  std::vector<int64_t> shape;
+  std::vector<uint8_t> bytes;
+
+  int64_t numel() const;
+  // The values converted to float (F32, F64, I64, I32, U8, BOOL); throws for other dtypes.
+  std::vector<float> to_f32() const;
+  std::vector<double> to_f64() const;
+  static StoredTensor from_f32(const std::vector<int64_t>& shape, const float* data);
+  static StoredTensor from_f64(const std::vector<int64_t>& shape, const double* data);
+  static StoredTensor from_i64(const std::vector<int64_t>& shape, const int64_t* data);
+};
+
+struct SafeTensorsFile {
+  std::map<std::string, StoredTensor> tensors;
+  std::map<std::string, std::string> metadata;  // "__metadata__": string -> string
+
+  const StoredTensor& at(const std::string& name) const;  // throws naming the file's keys
+  bool contains(const std::string& name) const { return tensors.count(name) != 0; }
+  std::string source;  // path it was read from (for messages)
+};
+
+// Bytes per element of a safetensors dtype; throws for an unknown dtype.
+int64_t dtype_size(const std::string& dtype);
+
+// Reads and validates a whole file; a truncated or corrupt file throws grasp::Error naming the
+// file and what is wrong (never reads out of bounds).
+SafeTensorsFile read_safetensors(const std::filesystem::path& path);
+SafeTensorsFile parse_safetensors(const std::vector<uint8_t>& bytes, const std::string& source);
+
+// Writes atomically: a temporary file beside `path`, fsync, then rename over `path`.
+void write_safetensors(const std::filesystem::path& path, const SafeTensorsFile& file);
+std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file);
+
+// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
+void write_file_atomic(const std::filesystem::path& path, const void* data, size_t size);
+
+}  // namespace grasp
