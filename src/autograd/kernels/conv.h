@@ -1,0 +1,41 @@
+// Raw float32 convolution kernels shared by conv2d and conv_transpose2d (NCHW, PyTorch layouts).
+#pragma once
+#include <cstdint>
+
+namespace grasp::kernels {
+
+// Geometry of a plain 2-D convolution: input [N, C_in, H, W], weight [C_out, C_in, kH, kW],
+// output [N, C_out, H_out, W_out] with H_out = (H + 2*pad_h - kH) / stride_h + 1 (floor).
+// A transposed convolution with weight [Ci, Co, k, k], stride s, padding p and output padding op
+// is expressed with the *conv* geometry whose input is the transposed conv's output
+// (C_in = Co, H = (h-1)*s - 2p + k + op) and whose output is the transposed conv's input
+// (C_out = Ci, H_out = h); the same weight memory then has the conv layout [C_out, C_in, k, k].
+struct ConvGeom {
+  int N = 1, C_in = 1, H = 1, W = 1;
+  int C_out = 1, kH = 1, kW = 1;
+  int stride_h = 1, stride_w = 1, pad_h = 0, pad_w = 0;
+  int H_out() const { return (H + 2 * pad_h - kH) / stride_h + 1; }
+  int W_out() const { return (W + 2 * pad_w - kW) / stride_w + 1; }
+  // Multiply-accumulate count of one forward pass (direct convolution), times 2 for FLOPs.
+  double flops() const { return 2.0 * N * C_out * H_out() * W_out() * C_in * kH * kW; }
+};
+
+// y[N, C_out, H_out, W_out] = conv(x, w) + bias (bias [C_out] may be null). Overwrites y.
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
+
+// gx[N, C_in, H, W] = d(sum gy * conv(x, w)) / dx. Overwrites gx. (This is also the forward pass
+// of the transposed convolution.)
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
+
+// gw[C_out, C_in, kH, kW] = d/dw and, if gbias is not null, gbias[C_out] = sum of gy over N, H, W.
+// Overwrites both.
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+
+// Slow, obviously-correct loops used as the test oracle for the three kernels above.
+namespace reference {
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+}  // namespace reference
+
+}  // namespace grasp::kernels
