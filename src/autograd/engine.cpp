@@ -1,0 +1,167 @@
+// The reverse-mode engine: graph recording, iterative backward with dependency counts, grad mode.
+#include <unordered_map>
+
+#include "autograd/grad_mode.h"
+#include "autograd/node.h"
+#include "common/check.h"
+
+namespace grasp::ag {
+
+namespace {
+thread_local bool grad_mode_enabled = true;
+
+// The sink node of a leaf that requires grad: adds the incoming gradient into leaf.grad.
+std::shared_ptr<Node> accumulator_of(const Tensor& leaf) {
+  TensorImpl* impl = leaf.impl();
+  if (auto existing = impl->grad_accumulator.lock()) return existing;
+  auto node = std::make_shared<Node>();
+  node->name = "AccumulateGrad";
+  node->leaf = leaf.impl_ptr();
+  node->output_shape = leaf.shape();
+  impl->grad_accumulator = node;
+  return node;
+}
+
+void accumulate_into_leaf(Node& node, const Tensor& g) {
+  auto impl = node.leaf.lock();
+  if (!impl) return;  // the leaf is gone: nothing to accumulate into
+  if (!impl->grad.defined()) {
+    impl->grad = g.clone();
+    return;
+  }
+  float* dst = impl->grad.data();
+  const float* src = g.data();
+  const int64_t n = g.numel();
+  for (int64_t i = 0; i < n; ++i) dst[i] += src[i];
+}
+}  // namespace
+
+bool GradMode::is_enabled() { return grad_mode_enabled; }
+void GradMode::set_enabled(bool enabled) { grad_mode_enabled = enabled; }
+
+bool needs_grad(const std::vector<Tensor>& inputs) {
+  if (!GradMode::is_enabled()) return false;
+  for (const auto& t : inputs)
+    if (t.defined() && t.requires_grad()) return true;
+  return false;
+}
+
+Tensor record(const char* name, Tensor out, const std::vector<Tensor>& inputs, std::vector<Tensor> saved,
+              BackwardFn backward) {
+  if (!needs_grad(inputs)) return out;
+  auto node = std::make_shared<Node>();
+  node->name = name;
+  node->saved = std::move(saved);
+  node->backward = std::move(backward);
+  node->output_shape = out.shape();
+  node->next.reserve(inputs.size());
+  for (const auto& t : inputs) {
+    if (!t.defined() || !t.requires_grad()) node->next.push_back(nullptr);
+    else if (t.grad_fn()) node->next.push_back(t.grad_fn());
+    else node->next.push_back(accumulator_of(t));
+  }
+  out.impl()->requires_grad = true;
+  out.impl()->grad_fn = std::move(node);
+  return out;
+}
+
+void Node::release() {
+  saved.clear();
+  backward = nullptr;
+  released = true;
+}
+
+Node::~Node() {
+  // Unlink the chain iteratively: any node (or saved tensor's producer) that only we hold is
+  // emptied here, so its destructor has nothing left to recurse into.
+  std::vector<std::shared_ptr<Node>> stack;
+  auto steal = [&stack](Node& n) {
+    for (auto& e : n.next)
+      if (e) stack.push_back(std::move(e));
+    n.next.clear();
+    for (auto& t : n.saved)
+      if (t.defined() && t.impl_ptr().use_count() == 1 && t.impl()->grad_fn) stack.push_back(std::move(t.impl()->grad_fn));
+    n.saved.clear();
+    n.backward = nullptr;
+  };
+  steal(*this);
+  while (!stack.empty()) {
+    std::shared_ptr<Node> n = std::move(stack.back());
+    stack.pop_back();
+    if (n && n.use_count() == 1) steal(*n);
+  }
+}
+
+void Tensor::backward(Tensor grad_output, bool retain_graph) const {
+  GRASP_CHECK(defined(), "backward: called on an undefined tensor");
+  GRASP_CHECK(requires_grad(), "backward: tensor of shape ", shape(),
+              " does not require grad (no parameter or input with requires_grad reaches it)");
+  if (!grad_output.defined()) {
+    GRASP_CHECK(numel() == 1, "backward: grad_output can be omitted only for one-element outputs, got shape ", shape());
+    grad_output = Tensor::ones(shape());
+  }
+  GRASP_CHECK(grad_output.shape() == shape(), "backward: grad_output shape ", grad_output.shape(),
+              " does not match output shape ", shape());
+  NoGradGuard no_grad;
+
+  std::shared_ptr<Node> root = grad_fn() ? grad_fn() : accumulator_of(*this);
+  // 1. Dependency counts: how many edges point at each node (explicit stack, no recursion).
+  std::unordered_map<Node*, int> deps;
+  std::vector<Node*> stack{root.get()};
+  deps[root.get()] = 0;
+  while (!stack.empty()) {
+    Node* n = stack.back();
+    stack.pop_back();
+    GRASP_CHECK(!n->released, "backward: trying to backward through the graph a second time (node '", n->name,
+                "' was freed); call backward(grad, /*retain_graph=*/true) the first time");
+    for (const auto& e : n->next) {
+      if (!e) continue;
+      auto [it, inserted] = deps.try_emplace(e.get(), 0);
+      ++it->second;
+      if (inserted) stack.push_back(e.get());
+    }
+  }
+  // 2. Run nodes whose consumers have all delivered their gradient; sum at fan-in.
+  std::unordered_map<Node*, Tensor> buffers;
+  buffers[root.get()] = grad_output;
+  std::vector<Node*> ready{root.get()};
+  while (!ready.empty()) {
+    Node* n = ready.back();
+    ready.pop_back();
+    Tensor g = std::move(buffers[n]);
+    buffers.erase(n);
+    if (n->is_accumulator()) {
+      if (g.defined()) accumulate_into_leaf(*n, g);
+      continue;
+    }
+    std::vector<Tensor> input_grads;
+    if (g.defined()) {
+      input_grads = n->backward(*n, g);
+      GRASP_CHECK(input_grads.size() == n->next.size(), "backward of '", n->name, "' returned ", input_grads.size(),
+                  " gradients for ", n->next.size(), " inputs");
+    }
+    for (size_t i = 0; i < n->next.size(); ++i) {
+      Node* child = n->next[i].get();
+      if (!child) continue;
+      if (i < input_grads.size() && input_grads[i].defined()) {
+        const Tensor& gi = input_grads[i];
+        GRASP_CHECK(gi.shape() == child->output_shape, "backward of '", n->name, "': gradient for input ", i,
+                    " has shape ", gi.shape(), ", expected ", child->output_shape);
+        Tensor& buf = buffers[child];
+        if (!buf.defined()) {
+          buf = gi;
+        } else {
+          if (buf.impl_ptr().use_count() > 1 || buf.impl()->storage.use_count() > 1) buf = buf.clone();
+          float* d = buf.data();
+          const float* s = gi.data();
+          const int64_t m = gi.numel();
+          for (int64_t k = 0; k < m; ++k) d[k] += s[k];
+        }
+      }
+      if (--deps[child] == 0) ready.push_back(child);
+    }
+    if (!retain_graph) n->release();
+  }
+}
+
+}  // namespace grasp::ag

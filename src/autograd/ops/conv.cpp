@@ -1,0 +1,135 @@
+// conv2d and conv_transpose2d ops; both run on the shared kernels in kernels/conv.h.
+#include "autograd/kernels/conv.h"
+
+#include "autograd/node.h"
+#include "autograd/ops.h"
+#include "common/check.h"
+
+namespace grasp::ag {
+
+namespace {
+void check_bias(const char* op, const Tensor& bias, int64_t channels) {
+  if (!bias.defined()) return;
+  GRASP_CHECK(bias.dim() == 1 && bias.size(0) == channels, op, ": bias ", bias.shape(), " should be [", channels, "]");
+}
+
+// Adds bias[c] to every pixel of channel c of y [N, C, H, W].
+void add_channel_bias(float* y, const float* bias, int64_t n, int64_t c, int64_t hw) {
+#pragma omp parallel for collapse(2) schedule(static)
+  for (int64_t i = 0; i < n; ++i)
+    for (int64_t ch = 0; ch < c; ++ch) {
+      float* p = y + (i * c + ch) * hw;
+      const float b = bias[ch];
+      for (int64_t k = 0; k < hw; ++k) p[k] += b;
+    }
+}
+
+// gb[c] = sum over n, h, w of g [N, C, H, W].
+Tensor channel_sum(const Tensor& g) {
+  const int64_t n = g.size(0), c = g.size(1), hw = g.size(2) * g.size(3);
+  Tensor gb = Tensor::zeros({c});
+  const float* pg = g.data();
+#pragma omp parallel for schedule(static)
+  for (int64_t ch = 0; ch < c; ++ch) {
+    double s = 0;
+    for (int64_t i = 0; i < n; ++i) {
+      const float* p = pg + (i * c + ch) * hw;
+      for (int64_t k = 0; k < hw; ++k) s += p[k];
+    }
+    gb.data()[ch] = static_cast<float>(s);
+  }
+  return gb;
+}
+}  // namespace
+
+Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
+  GRASP_CHECK(x.dim() == 4, "conv2d: input should be [N, C, H, W], got ", x.shape());
+  GRASP_CHECK(weight.dim() == 4, "conv2d: weight should be [C_out, C_in, kH, kW], got ", weight.shape());
+  GRASP_CHECK(x.size(1) == weight.size(1), "conv2d: input ", x.shape(), " has ", x.size(1), " channels, weight ",
+              weight.shape(), " expects ", weight.size(1));
+  GRASP_CHECK(o.stride >= 1 && o.padding >= 0, "conv2d: stride must be >= 1 and padding >= 0, got stride ", o.stride,
+              ", padding ", o.padding);
+  check_bias("conv2d", bias, weight.size(0));
+  kernels::ConvGeom g;
+  g.N = static_cast<int>(x.size(0));
+  g.C_in = static_cast<int>(x.size(1));
+  g.H = static_cast<int>(x.size(2));
+  g.W = static_cast<int>(x.size(3));
+  g.C_out = static_cast<int>(weight.size(0));
+  g.kH = static_cast<int>(weight.size(2));
+  g.kW = static_cast<int>(weight.size(3));
+  g.stride_h = g.stride_w = o.stride;
+  g.pad_h = g.pad_w = o.padding;
+  GRASP_CHECK(g.H + 2 * g.pad_h >= g.kH && g.W + 2 * g.pad_w >= g.kW, "conv2d: kernel ", weight.shape(),
+              " larger than the padded input ", x.shape(), " (padding ", o.padding, ")");
+  Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
+  kernels::conv2d_forward(g, x.data(), weight.data(), bias.defined() ? bias.data() : nullptr, y.data());
+  if (!needs_grad({x, weight, bias})) return y;
+  const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
+  return record("conv2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
+                [g, gx, gw, gb](Node& node, const Tensor& gy) -> std::vector<Tensor> {
+                  const Tensor& xs = node.saved[0];
+                  const Tensor& ws = node.saved[1];
+                  Tensor dx, dw, db;
+                  if (gx) {
+                    dx = Tensor::empty(xs.shape());
+                    kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data());
+                  }
+                  if (gw || gb) {
+                    Tensor w_grad = Tensor::empty(ws.shape());
+                    Tensor b_grad = Tensor::empty({g.C_out});
+                    kernels::conv2d_backward_weight(g, xs.data(), gy.data(), w_grad.data(), b_grad.data());
+                    if (gw) dw = w_grad;
+                    if (gb) db = b_grad;
+                  }
+                  return {dx, dw, db};
+                });
+}
+
+Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bias, ConvTranspose2dOptions o) {
+  GRASP_CHECK(x.dim() == 4, "conv_transpose2d: input should be [N, C, H, W], got ", x.shape());
+  GRASP_CHECK(weight.dim() == 4, "conv_transpose2d: weight should be [C_in, C_out, kH, kW], got ", weight.shape());
+  GRASP_CHECK(x.size(1) == weight.size(0), "conv_transpose2d: input ", x.shape(), " has ", x.size(1),
+              " channels, weight ", weight.shape(), " expects ", weight.size(0));
+  GRASP_CHECK(o.stride >= 1 && o.padding >= 0 && o.output_padding >= 0 && o.output_padding < o.stride,
+              "conv_transpose2d: need stride >= 1, padding >= 0 and 0 <= output_padding < stride, got stride ",
+              o.stride, ", padding ", o.padding, ", output_padding ", o.output_padding);
+  check_bias("conv_transpose2d", bias, weight.size(1));
+  kernels::ConvGeom g;  // the conv whose input-gradient is this transposed conv
+  g.N = static_cast<int>(x.size(0));
+  g.C_out = static_cast<int>(x.size(1));
+  g.C_in = static_cast<int>(weight.size(1));
+  g.kH = static_cast<int>(weight.size(2));
+  g.kW = static_cast<int>(weight.size(3));
+  g.stride_h = g.stride_w = o.stride;
+  g.pad_h = g.pad_w = o.padding;
+  g.H = static_cast<int>((x.size(2) - 1) * o.stride - 2 * o.padding + g.kH + o.output_padding);
+  g.W = static_cast<int>((x.size(3) - 1) * o.stride - 2 * o.padding + g.kW + o.output_padding);
+  GRASP_CHECK(g.H > 0 && g.W > 0, "conv_transpose2d: output size ", g.H, "x", g.W, " is not positive for input ",
+              x.shape(), " and weight ", weight.shape());
+  GRASP_CHECK(g.H_out() == x.size(2) && g.W_out() == x.size(3), "conv_transpose2d: inconsistent geometry for input ",
+              x.shape());
+  Tensor y = Tensor::empty({g.N, g.C_in, g.H, g.W});
+  kernels::conv2d_backward_input(g, x.data(), weight.data(), y.data());
+  if (bias.defined()) add_channel_bias(y.data(), bias.data(), g.N, g.C_in, static_cast<int64_t>(g.H) * g.W);
+  if (!needs_grad({x, weight, bias})) return y;
+  const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
+  return record("conv_transpose2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
+                [g, gx, gw, gb](Node& node, const Tensor& gy) -> std::vector<Tensor> {
+                  const Tensor& xs = node.saved[0];
+                  const Tensor& ws = node.saved[1];
+                  Tensor dx, dw, db;
+                  if (gx) {
+                    dx = Tensor::empty(xs.shape());
+                    kernels::conv2d_forward(g, gy.data(), ws.data(), nullptr, dx.data());
+                  }
+                  if (gw) {
+                    dw = Tensor::empty(ws.shape());
+                    kernels::conv2d_backward_weight(g, gy.data(), xs.data(), dw.data(), nullptr);
+                  }
+                  if (gb) db = channel_sum(gy);
+                  return {dx, dw, db};
+                });
+}
+
+}  // namespace grasp::ag

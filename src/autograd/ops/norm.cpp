@@ -1,0 +1,99 @@
+// Fused 2-d batch normalisation: forward, running-statistics update and backward in single loops.
+#include <cmath>
+#include <memory>
+
+#include "autograd/node.h"
+#include "autograd/ops.h"
+#include "common/check.h"
+
+namespace grasp::ag {
+
+Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Tensor running_mean, Tensor running_var,
+                    BatchNormOptions o) {
+  GRASP_CHECK(x.dim() == 4, "batch_norm2d: input should be [N, C, H, W], got ", x.shape());
+  const int64_t n = x.size(0), c = x.size(1), hw = x.size(2) * x.size(3), m = n * hw;
+  for (const Tensor* t : std::initializer_list<const Tensor*>{&weight, &bias, &running_mean, &running_var})
+    GRASP_CHECK(t->defined() && t->dim() == 1 && t->size(0) == c, "batch_norm2d: input ", x.shape(), " has ", c,
+                " channels, but a parameter/statistic has shape ", t->defined() ? t->shape() : Shape{});
+  GRASP_CHECK(!o.training || m > 1, "batch_norm2d: training needs more than one value per channel, got input ",
+              x.shape());
+  auto mean = std::make_shared<std::vector<float>>(c);
+  auto invstd = std::make_shared<std::vector<float>>(c);
+  const float* px = x.data();
+  const float *pw = weight.data(), *pb = bias.data();
+  float *prm = running_mean.data(), *prv = running_var.data();
+  Tensor y = Tensor::empty(x.shape());
+  float* py = y.data();
+#pragma omp parallel for schedule(static)
+  for (int64_t ch = 0; ch < c; ++ch) {
+    double mu, var;
+    if (o.training) {
+      double s = 0, s2 = 0;
+      for (int64_t i = 0; i < n; ++i) {
+        const float* p = px + (i * c + ch) * hw;
+        for (int64_t k = 0; k < hw; ++k) s += p[k];
+      }
+      mu = s / static_cast<double>(m);
+      for (int64_t i = 0; i < n; ++i) {
+        const float* p = px + (i * c + ch) * hw;
+        for (int64_t k = 0; k < hw; ++k) {
+          const double d = p[k] - mu;
+          s2 += d * d;
+        }
+      }
+      var = s2 / static_cast<double>(m);
+      prm[ch] = static_cast<float>((1.0 - o.momentum) * prm[ch] + o.momentum * mu);
+      prv[ch] = static_cast<float>((1.0 - o.momentum) * prv[ch] + o.momentum * var * m / (m - 1));
+    } else {
+      mu = prm[ch];
+      var = prv[ch];
+    }
+    const float is = static_cast<float>(1.0 / std::sqrt(var + o.eps));
+    (*mean)[ch] = static_cast<float>(mu);
+    (*invstd)[ch] = is;
+    const float scale = pw[ch] * is, shift = pb[ch] - static_cast<float>(mu) * scale;
+    for (int64_t i = 0; i < n; ++i) {
+      const float* p = px + (i * c + ch) * hw;
+      float* q = py + (i * c + ch) * hw;
+      for (int64_t k = 0; k < hw; ++k) q[k] = p[k] * scale + shift;
+    }
+  }
+  const bool training = o.training;
+  return record("batch_norm2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
+                [mean, invstd, n, c, hw, m, training](Node& node, const Tensor& g) -> std::vector<Tensor> {
+                  const float* px = node.saved[0].data();
+                  const float* pw = node.saved[1].data();
+                  const float* pg = g.data();
+                  Tensor gx = Tensor::empty(node.saved[0].shape());
+                  Tensor gw = Tensor::empty({c});
+                  Tensor gb = Tensor::empty({c});
+                  float* pgx = gx.data();
+#pragma omp parallel for schedule(static)
+                  for (int64_t ch = 0; ch < c; ++ch) {
+                    const float mu = (*mean)[ch], is = (*invstd)[ch];
+                    double sg = 0, sgx = 0;  // sum g, sum g * xhat
+                    for (int64_t i = 0; i < n; ++i) {
+                      const float* p = px + (i * c + ch) * hw;
+                      const float* q = pg + (i * c + ch) * hw;
+                      for (int64_t k = 0; k < hw; ++k) {
+                        sg += q[k];
+                        sgx += q[k] * ((p[k] - mu) * is);
+                      }
+                    }
+                    gw.data()[ch] = static_cast<float>(sgx);
+                    gb.data()[ch] = static_cast<float>(sg);
+                    const float wi = pw[ch] * is;
+                    const float a = training ? static_cast<float>(sg / m) : 0.f;
+                    const float b = training ? static_cast<float>(sgx / m) : 0.f;
+                    for (int64_t i = 0; i < n; ++i) {
+                      const float* p = px + (i * c + ch) * hw;
+                      const float* q = pg + (i * c + ch) * hw;
+                      float* r = pgx + (i * c + ch) * hw;
+                      for (int64_t k = 0; k < hw; ++k) r[k] = wi * (q[k] - a - (p[k] - mu) * is * b);
+                    }
+                  }
+                  return {gx, gw, gb};
+                });
+}
+
+}  // namespace grasp::ag

@@ -1,0 +1,132 @@
+// Shape ops: permute, concat and slice along an axis (reshape lives on Tensor).
+#include <algorithm>
+#include <cstring>
+
+#include "autograd/node.h"
+#include "autograd/ops.h"
+#include "common/check.h"
+
+namespace grasp::ag {
+
+namespace {
+int64_t norm_axis(int64_t axis, int64_t dim, const char* op) {
+  const int64_t a = axis < 0 ? axis + dim : axis;
+  GRASP_CHECK(a >= 0 && a < dim, op, ": axis ", axis, " out of range for a ", dim, "-d tensor");
+  return a;
+}
+
+// Copies x into out, permuting axes: out dim i = x dim order[i].
+Tensor permute_copy(const Tensor& x, const std::vector<int64_t>& order) {
+  const Shape& s = x.shape();
+  const int64_t d = x.dim();
+  Shape os(d);
+  std::vector<int64_t> xs(d), ost(d);
+  int64_t st = 1;
+  for (int64_t i = d - 1; i >= 0; --i) {
+    xs[i] = st;
+    st *= s[i];
+  }
+  for (int64_t i = 0; i < d; ++i) os[i] = s[order[i]];
+  Tensor out = Tensor::empty(os);
+  const float* px = x.data();
+  float* po = out.data();
+  const int64_t n = x.numel();
+  std::vector<int64_t> idx(d, 0);
+  for (int64_t k = 0; k < n; ++k) {
+    int64_t off = 0;
+    for (int64_t i = 0; i < d; ++i) off += idx[i] * xs[order[i]];
+    po[k] = px[off];
+    for (int64_t i = d - 1; i >= 0; --i) {
+      if (++idx[i] < os[i]) break;
+      idx[i] = 0;
+    }
+  }
+  return out;
+}
+}  // namespace
+
+Tensor permute(const Tensor& x, const std::vector<int64_t>& order) {
+  const int64_t d = x.dim();
+  GRASP_CHECK(static_cast<int64_t>(order.size()) == d, "permute: order ", order, " does not match shape ", x.shape());
+  std::vector<int64_t> inverse(d, -1);
+  for (int64_t i = 0; i < d; ++i) {
+    const int64_t a = norm_axis(order[i], d, "permute");
+    GRASP_CHECK(inverse[a] < 0, "permute: axis ", a, " repeated in ", order);
+    inverse[a] = i;
+  }
+  std::vector<int64_t> ord(d);
+  for (int64_t i = 0; i < d; ++i) ord[i] = norm_axis(order[i], d, "permute");
+  Tensor out = permute_copy(x, ord);
+  return record("permute", out, {x}, {}, [inverse](Node&, const Tensor& g) -> std::vector<Tensor> {
+    return {permute_copy(g, inverse)};
+  });
+}
+
+Tensor concat(const std::vector<Tensor>& xs, int64_t axis) {
+  GRASP_CHECK(!xs.empty(), "concat: no tensors given");
+  const int64_t d = xs[0].dim();
+  const int64_t a = norm_axis(axis, d, "concat");
+  Shape os = xs[0].shape();
+  os[a] = 0;
+  std::vector<int64_t> sizes;
+  for (const auto& t : xs) {
+    GRASP_CHECK(t.dim() == d, "concat: tensor of shape ", t.shape(), " does not match ", xs[0].shape());
+    for (int64_t i = 0; i < d; ++i)
+      GRASP_CHECK(i == a || t.shape()[i] == xs[0].shape()[i], "concat: along axis ", a, ", shape ", t.shape(),
+                  " does not match ", xs[0].shape());
+    os[a] += t.shape()[a];
+    sizes.push_back(t.shape()[a]);
+  }
+  int64_t outer = 1, inner = 1;
+  for (int64_t i = 0; i < a; ++i) outer *= os[i];
+  for (int64_t i = a + 1; i < d; ++i) inner *= os[i];
+  Tensor out = Tensor::empty(os);
+  float* po = out.data();
+  const int64_t row = os[a] * inner;
+  int64_t offset = 0;
+  for (const auto& t : xs) {
+    const int64_t chunk = t.shape()[a] * inner;
+    const float* pt = t.data();
+#pragma omp parallel for if (outer * chunk > (1 << 16)) schedule(static)
+    for (int64_t o = 0; o < outer; ++o) std::memcpy(po + o * row + offset, pt + o * chunk, sizeof(float) * chunk);
+    offset += chunk;
+  }
+  return record("concat", out, xs, {}, [a, sizes](Node&, const Tensor& g) -> std::vector<Tensor> {
+    std::vector<Tensor> grads;
+    int64_t start = 0;
+    for (int64_t s : sizes) {
+      grads.push_back(slice(g, a, start, start + s));
+      start += s;
+    }
+    return grads;
+  });
+}
+
+Tensor slice(const Tensor& x, int64_t axis, int64_t start, int64_t end) {
+  const int64_t d = x.dim();
+  const int64_t a = norm_axis(axis, d, "slice");
+  const int64_t n = x.shape()[a];
+  GRASP_CHECK(0 <= start && start <= end && end <= n, "slice: range [", start, ", ", end, ") out of bounds for axis ",
+              a, " of shape ", x.shape());
+  Shape os = x.shape();
+  os[a] = end - start;
+  int64_t outer = 1, inner = 1;
+  for (int64_t i = 0; i < a; ++i) outer *= os[i];
+  for (int64_t i = a + 1; i < d; ++i) inner *= os[i];
+  Tensor out = Tensor::empty(os);
+  const float* px = x.data();
+  float* po = out.data();
+  const int64_t chunk = (end - start) * inner;
+  for (int64_t o = 0; o < outer; ++o) std::memcpy(po + o * chunk, px + (o * n + start) * inner, sizeof(float) * chunk);
+  const Shape in_shape = x.shape();
+  return record("slice", out, {x}, {}, [in_shape, a, start, end, outer, inner, n](Node&, const Tensor& g) -> std::vector<Tensor> {
+    Tensor gx = Tensor::zeros(in_shape);
+    const int64_t ch = (end - start) * inner;
+    const float* pg = g.data();
+    float* pgx = gx.data();
+    for (int64_t o = 0; o < outer; ++o) std::memcpy(pgx + (o * n + start) * inner, pg + o * ch, sizeof(float) * ch);
+    return {gx};
+  });
+}
+
+}  // namespace grasp::ag

@@ -1,0 +1,150 @@
+// Tests of the engine itself: accumulation, long chains, grad mode, graph lifetime, error messages.
+#include <gtest/gtest.h>
+
+#include "autograd/autograd.h"
+#include "common/check.h"
+
+using namespace grasp;
+using namespace grasp::ag;
+
+static Tensor leaf(const Shape& s, float v) {
+  Tensor t = Tensor::full(s, v);
+  t.set_requires_grad(true);
+  return t;
+}
+
+TEST(Engine, FanOutGradientsAreSummed) {
+  Tensor x = leaf({3}, 2.f);
+  Tensor y = add(mul(x, x), mul(x, 3.f));  // dy/dx = 2x + 3 = 7
+  sum(y).backward();
+  for (float g : x.grad().to_vector()) EXPECT_FLOAT_EQ(g, 7.f);
+}
+
+TEST(Engine, GradientsAccumulateAcrossBackwardCallsUntilZeroed) {
+  Tensor x = leaf({2}, 1.f);
+  sum(mul(x, 4.f)).backward();
+  sum(mul(x, 4.f)).backward();
+  EXPECT_FLOAT_EQ(x.grad().to_vector()[0], 8.f);
+  x.zero_grad();
+  EXPECT_FALSE(x.grad().defined());
+}
+
+TEST(Engine, LongChainHasNoStackOverflow) {
+  Tensor x = leaf({1}, 1.f);
+  Tensor y = x;
+  for (int i = 0; i < 10000; ++i) y = add(y, 1e-4f);
+  y.backward();
+  EXPECT_FLOAT_EQ(x.grad().item(), 1.f);
+  // and destroying an un-run chain of 100,000 nodes is iterative too
+  Tensor z = x;
+  for (int i = 0; i < 100000; ++i) z = mul(z, 1.f);
+  z = Tensor();
+  SUCCEED();
+}
+
+TEST(Engine, NoGradModeCreatesNoNodes) {
+  Tensor x = leaf({2, 2}, 1.f);
+  {
+    NoGradGuard guard;
+    EXPECT_FALSE(GradMode::is_enabled());
+    Tensor y = relu(mul(x, 2.f));
+    EXPECT_EQ(y.grad_fn(), nullptr);
+    EXPECT_FALSE(y.requires_grad());
+  }
+  EXPECT_TRUE(GradMode::is_enabled());
+  Tensor y = relu(mul(x, 2.f));
+  ASSERT_NE(y.grad_fn(), nullptr);
+  EXPECT_EQ(y.grad_fn()->name, "relu");
+  // inputs that do not require grad create no node either
+  Tensor c = Tensor::ones({2});
+  EXPECT_EQ(mul(c, c).grad_fn(), nullptr);
+}
+
+TEST(Engine, RetainGraphAllowsASecondBackward) {
+  Tensor x = leaf({1}, 3.f);
+  Tensor y = mul(x, x);
+  y.backward({}, /*retain_graph=*/true);
+  y.backward();
+  EXPECT_FLOAT_EQ(x.grad().item(), 12.f);
+}
+
+TEST(Engine, BackwardThroughAFreedGraphThrows) {
+  Tensor x = leaf({1}, 3.f);
+  Tensor y = mul(x, x);
+  y.backward();
+  try {
+    y.backward();
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("second time"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Engine, DetachStopsGradients) {
+  Tensor x = leaf({2}, 2.f);
+  Tensor y = add(mul(x, x.detach()), x);  // d/dx = x + 1 = 3
+  sum(y).backward();
+  EXPECT_FLOAT_EQ(x.grad().to_vector()[1], 3.f);
+}
+
+TEST(Engine, ShapeErrorsNameTheOpAndShapes) {
+  Tensor x = Tensor::zeros({8, 3, 16, 16}), w = Tensor::zeros({32, 4, 9, 9});
+  try {
+    conv2d(x, w, Tensor(), {1, 4});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "conv2d: input [8, 3, 16, 16] has 3 channels, weight [32, 4, 9, 9] expects 4");
+  }
+  try {
+    add(Tensor::zeros({2, 3}), Tensor::zeros({4}));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "add: shapes [2, 3] and [4] cannot be broadcast together");
+  }
+  EXPECT_THROW(matmul(Tensor::zeros({2, 3}), Tensor::zeros({2, 3})), Error);
+  EXPECT_THROW(Tensor::zeros({2, 3}).reshape({4, 2}), Error);
+  EXPECT_THROW(slice(Tensor::zeros({2, 3}), 1, 2, 5), Error);
+}
+
+TEST(Engine, BatchNormUpdatesRunningStatisticsLikePyTorch) {
+  // channel 0 values 1..4 (mean 2.5, biased var 1.25, unbiased 5/3)
+  Tensor x = Tensor::from_vector({2, 1, 1, 2}, {1, 2, 3, 4});
+  Tensor w = Tensor::ones({1}), b = Tensor::zeros({1}), rm = Tensor::zeros({1}), rv = Tensor::ones({1});
+  Tensor y = batch_norm2d(x, w, b, rm, rv, {true, 0.1f, 1e-5f});
+  EXPECT_NEAR(rm.item(), 0.25f, 1e-6);
+  EXPECT_NEAR(rv.item(), 0.9f + 0.1f * 5.f / 3.f, 1e-6);
+  EXPECT_NEAR(y.to_vector()[0], (1 - 2.5f) / std::sqrt(1.25f + 1e-5f), 1e-5);
+  Tensor ye = batch_norm2d(x, w, b, rm, rv, {false, 0.1f, 1e-5f});
+  EXPECT_NEAR(ye.to_vector()[3], (4 - rm.item()) / std::sqrt(rv.item() + 1e-5f), 1e-5);
+}
+
+TEST(Engine, DropoutIsSeededInvertedAndOffInEval) {
+  Tensor x = Tensor::ones({1000});
+  std::mt19937_64 g1(5), g2(5);
+  Tensor a = dropout(x, 0.3f, true, g1), b = dropout(x, 0.3f, true, g2);
+  EXPECT_EQ(a.to_vector(), b.to_vector());
+  double s = 0;
+  int zeros = 0;
+  for (float v : a.to_vector()) {
+    s += v;
+    zeros += v == 0.f;
+    if (v != 0.f) EXPECT_NEAR(v, 1.f / 0.7f, 1e-6);
+  }
+  EXPECT_GT(zeros, 200);
+  EXPECT_LT(zeros, 400);
+  std::mt19937_64 g3(5);
+  EXPECT_EQ(dropout(x, 0.3f, false, g3).to_vector(), x.to_vector());
+}
+
+TEST(Engine, NearestCodesPicksTheClosestRow) {
+  Tensor codebook = Tensor::from_vector({3, 2}, {0, 0, 10, 0, 0, 10});
+  Tensor z = Tensor::from_vector({4, 2}, {1, 1, 9, 1, 1, 8, 5, 0});
+  const auto idx = nearest_codes(z, codebook);
+  EXPECT_EQ(idx, (std::vector<int64_t>{0, 1, 2, 0}));  // (5,0) ties 0 and 1 -> lowest index
+}
+
+TEST(Engine, SmoothL1MatchesDefinition) {
+  Tensor p = Tensor::from_vector({4}, {0.f, 0.5f, 2.f, -3.f}), t = Tensor::zeros({4});
+  EXPECT_NEAR(smooth_l1_loss(p, t).item(), (0 + 0.125f + 1.5f + 2.5f) / 4, 1e-6);
+  EXPECT_NEAR(mse_loss(p, t).item(), (0 + 0.25f + 4 + 9) / 4, 1e-6);
+}
