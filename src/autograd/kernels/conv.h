@@ -31,6 +31,32 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
 // Overwrites both.
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
 
+// Algorithm behind the three kernels above. Auto picks per geometry (choose_conv_algo); the
+// explicit namespaces below run one algorithm regardless (tests and benchmarks use them).
+enum class ConvAlgo { Auto, Gemm, Fft };
+
+// What Auto runs for g: Fft for stride-1 convolutions with large kernels (cost model), else Gemm.
+ConvAlgo choose_conv_algo(const ConvGeom& g);
+// Forces the algorithm used by the three kernels above (Auto restores the cost model). Global,
+// meant for benchmarks and experiments; not thread-safe against concurrent kernel calls.
+void set_conv_algo(ConvAlgo algo);
+// True when the FFT path can run g (stride 1 in both directions).
+bool fft_supports(const ConvGeom& g);
+
+// im2col / col2im + Eigen GEMM, parallel over (image, output-row tile) with OpenMP.
+namespace gemm {
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+}  // namespace gemm
+
+// Overlap-save FFT convolution (FFTW single precision, tiled, plans cached); stride 1 only.
+namespace fft {
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+}  // namespace fft
+
 // Slow, obviously-correct loops used as the test oracle for the three kernels above.
 namespace reference {
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);

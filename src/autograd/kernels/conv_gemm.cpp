@@ -1,0 +1,222 @@
+// im2col / col2im + Eigen GEMM convolution kernels, tiled over output rows, parallel with OpenMP.
+#include <omp.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "autograd/kernels/conv.h"
+
+namespace grasp::kernels::gemm {
+namespace {
+
+using MatR = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using CMapR = Eigen::Map<const MatR>;
+using MapR = Eigen::Map<MatR>;
+using StridedMapR = Eigen::Map<MatR, 0, Eigen::OuterStride<>>;
+using CStridedMapR = Eigen::Map<const MatR, 0, Eigen::OuterStride<>>;
+
+// Column buffer budget per thread (floats): 2 MB keeps a tile in L2/L3 next to the GEMM panels.
+constexpr size_t kColBudgetFloats = size_t(1) << 19;
+
+int ceil_div(int a, int b) { return (a + b - 1) / b; }
+
+// Output rows per tile and tile count per image for one geometry.
+struct RowTiling {
+  int rows = 1, tiles = 1;
+};
+
+// Tiles of whole output rows: the column buffer stays within budget, there are enough tiles to
+// keep every thread busy at small batch, and each tile has at least min_rows rows.
+RowTiling row_tiling(const ConvGeom& g, int min_rows) {
+  const int Ho = g.H_out(), Wo = g.W_out();
+  const size_t K = size_t(g.C_in) * g.kH * g.kW;
+  int rows = int(std::max<size_t>(1, kColBudgetFloats / std::max<size_t>(1, K * Wo)));
+  const int want_tiles = ceil_div(2 * omp_get_max_threads(), g.N);
+  rows = std::min(rows, ceil_div(Ho, want_tiles));
+  rows = std::clamp(std::max(rows, min_rows), 1, Ho);
+  return {rows, ceil_div(Ho, rows)};
+}
+
+// A 1x1, stride-1, unpadded conv reads x directly as its column matrix (no im2col).
+bool is_pointwise(const ConvGeom& g) {
+  return g.kH == 1 && g.kW == 1 && g.stride_h == 1 && g.stride_w == 1 && g.pad_h == 0 && g.pad_w == 0;
+}
+
+// Output columns [lo, hi) whose input column ow*s - p + k lies inside [0, W).
+void valid_cols(int W, int Wo, int s, int p, int k, int& lo, int& hi) {
+  lo = std::min(Wo, std::max(0, ceil_div(p - k, s)));
+  hi = std::min(Wo, (W - 1 + p - k) / s + 1);
+  if (W - 1 + p - k < 0) hi = 0;
+  if (hi < lo) hi = lo;
+}
+
+// col[K = C_in*kH*kW, nr*Wo] from image xn [C_in, H, W] for output rows [r0, r0 + nr).
+void im2col(const ConvGeom& g, const float* xn, int r0, int nr, float* col) {
+  const int Wo = g.W_out(), cols = nr * Wo, sh = g.stride_h, sw = g.stride_w;
+  for (int ci = 0; ci < g.C_in; ++ci)
+    for (int kh = 0; kh < g.kH; ++kh)
+      for (int kw = 0; kw < g.kW; ++kw) {
+        float* dst = col + size_t((ci * g.kH + kh) * g.kW + kw) * cols;
+        int lo, hi;
+        valid_cols(g.W, Wo, sw, g.pad_w, kw, lo, hi);
+        for (int r = 0; r < nr; ++r) {
+          float* d = dst + size_t(r) * Wo;
+          const int ih = (r0 + r) * sh - g.pad_h + kh;
+          if (ih < 0 || ih >= g.H) {
+            std::memset(d, 0, sizeof(float) * Wo);
+            continue;
+          }
+          const float* src = xn + (size_t(ci) * g.H + ih) * g.W - g.pad_w + kw;
+          std::fill(d, d + lo, 0.0f);
+          if (sw == 1) {
+            std::memcpy(d + lo, src + lo, sizeof(float) * (hi - lo));
+          } else {
+            for (int ow = lo; ow < hi; ++ow) d[ow] = src[ow * sw];
+          }
+          std::fill(d + hi, d + Wo, 0.0f);
+        }
+      }
+}
+
+// gxn[C_in, H, W] += col2im(col) for output rows [r0, r0 + nr) (the adjoint of im2col).
+void col2im_add(const ConvGeom& g, const float* col, int r0, int nr, float* gxn) {
+  const int Wo = g.W_out(), cols = nr * Wo, sh = g.stride_h, sw = g.stride_w;
+  for (int ci = 0; ci < g.C_in; ++ci)
+    for (int kh = 0; kh < g.kH; ++kh)
+      for (int kw = 0; kw < g.kW; ++kw) {
+        const float* src = col + size_t((ci * g.kH + kh) * g.kW + kw) * cols;
+        int lo, hi;
+        valid_cols(g.W, Wo, sw, g.pad_w, kw, lo, hi);
+        for (int r = 0; r < nr; ++r) {
+          const int ih = (r0 + r) * sh - g.pad_h + kh;
+          if (ih < 0 || ih >= g.H) continue;
+          const float* s = src + size_t(r) * Wo;
+          float* d = gxn + (size_t(ci) * g.H + ih) * g.W - g.pad_w + kw;
+          if (sw == 1) {
+            for (int ow = lo; ow < hi; ++ow) d[ow] += s[ow];
+          } else {
+            for (int ow = lo; ow < hi; ++ow) d[ow * sw] += s[ow];
+          }
+        }
+      }
+}
+
+// Uninitialized per-thread scratch.
+std::unique_ptr<float[]> scratch(size_t n) { return std::unique_ptr<float[]>(new float[std::max<size_t>(n, 1)]); }
+
+}  // namespace
+
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y) {
+  const int Ho = g.H_out(), Wo = g.W_out();
+  const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
+  const int K = g.C_in * g.kH * g.kW;
+  const RowTiling t = row_tiling(g, 1);
+  const bool direct = is_pointwise(g);
+  const CMapR Wm(w, g.C_out, K);
+  const int items = g.N * t.tiles;
+#pragma omp parallel
+  {
+    auto col = scratch(direct ? 0 : size_t(K) * t.rows * Wo);
+#pragma omp for schedule(dynamic, 1)
+    for (int it = 0; it < items; ++it) {
+      const int n = it / t.tiles, r0 = (it % t.tiles) * t.rows, nr = std::min(t.rows, Ho - r0);
+      const int cols = nr * Wo;
+      const float* xn = x + size_t(n) * g.C_in * HW;
+      StridedMapR Y(y + size_t(n) * g.C_out * HWo + size_t(r0) * Wo, g.C_out, cols, Eigen::OuterStride<>(HWo));
+      if (direct) {
+        Y.noalias() = Wm * CStridedMapR(xn + size_t(r0) * Wo, K, cols, Eigen::OuterStride<>(HW));
+      } else {
+        im2col(g, xn, r0, nr, col.get());
+        Y.noalias() = Wm * CMapR(col.get(), K, cols);
+      }
+      if (bias)
+        for (int co = 0; co < g.C_out; ++co) Y.row(co).array() += bias[co];
+    }
+  }
+}
+
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx) {
+  const int Ho = g.H_out(), Wo = g.W_out();
+  const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
+  const int K = g.C_in * g.kH * g.kW;
+  // Tiles two apart never touch the same input rows, so even and odd tiles run in two phases.
+  const RowTiling t = row_tiling(g, ceil_div(g.kH, g.stride_h));
+  const bool direct = is_pointwise(g);
+  const CMapR Wm(w, g.C_out, K);
+  const size_t planes = size_t(g.N) * g.C_in;
+#pragma omp parallel
+  {
+    if (!direct) {
+#pragma omp for schedule(static)
+      for (size_t p = 0; p < planes; ++p) std::memset(gx + p * HW, 0, sizeof(float) * HW);
+    }
+    auto col = scratch(direct ? 0 : size_t(K) * t.rows * Wo);
+    for (int phase = 0; phase < 2; ++phase) {
+      const int per_image = (t.tiles - phase + 1) / 2;
+      const int items = g.N * per_image;
+#pragma omp for schedule(dynamic, 1)
+      for (int it = 0; it < items; ++it) {
+        const int n = it / per_image, tile = 2 * (it % per_image) + phase;
+        const int r0 = tile * t.rows, nr = std::min(t.rows, Ho - r0), cols = nr * Wo;
+        const CStridedMapR Gy(gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo, g.C_out, cols,
+                              Eigen::OuterStride<>(HWo));
+        float* gxn = gx + size_t(n) * g.C_in * HW;
+        if (direct) {
+          StridedMapR(gxn + size_t(r0) * Wo, K, cols, Eigen::OuterStride<>(HW)).noalias() = Wm.transpose() * Gy;
+        } else {
+          MapR(col.get(), K, cols).noalias() = Wm.transpose() * Gy;
+          col2im_add(g, col.get(), r0, nr, gxn);
+        }
+      }
+    }
+  }
+}
+
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias) {
+  const int Ho = g.H_out(), Wo = g.W_out();
+  const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
+  const int K = g.C_in * g.kH * g.kW;
+  const RowTiling t = row_tiling(g, 1);
+  const bool direct = is_pointwise(g);
+  const int items = g.N * t.tiles;
+  const int threads = omp_get_max_threads();
+  // Per-thread partial sums [C_out, K] and [C_out], reduced in a fixed order (deterministic).
+  std::vector<MatR> part_w(threads, MatR::Zero(g.C_out, K));
+  std::vector<Eigen::VectorXd> part_b(threads, Eigen::VectorXd::Zero(g.C_out));
+#pragma omp parallel num_threads(threads)
+  {
+    const int tid = omp_get_thread_num();
+    auto col = scratch(direct ? 0 : size_t(K) * t.rows * Wo);
+#pragma omp for schedule(static)
+    for (int it = 0; it < items; ++it) {
+      const int n = it / t.tiles, r0 = (it % t.tiles) * t.rows, nr = std::min(t.rows, Ho - r0);
+      const int cols = nr * Wo;
+      const float* xn = x + size_t(n) * g.C_in * HW;
+      const CStridedMapR Gy(gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo, g.C_out, cols,
+                            Eigen::OuterStride<>(HWo));
+      if (direct) {
+        part_w[tid].noalias() += Gy * CStridedMapR(xn + size_t(r0) * Wo, K, cols, Eigen::OuterStride<>(HW)).transpose();
+      } else {
+        im2col(g, xn, r0, nr, col.get());
+        part_w[tid].noalias() += Gy * CMapR(col.get(), K, cols).transpose();
+      }
+      if (gbias)
+        for (int co = 0; co < g.C_out; ++co) part_b[tid][co] += double(Gy.row(co).sum());
+    }
+  }
+  MapR Gw(gw, g.C_out, K);
+  Gw = part_w[0];
+  for (int i = 1; i < threads; ++i) Gw += part_w[i];
+  if (gbias) {
+    for (int co = 0; co < g.C_out; ++co) {
+      double s = 0.0;
+      for (int i = 0; i < threads; ++i) s += part_b[i][co];
+      gbias[co] = float(s);
+    }
+  }
+}
+
+}  // namespace grasp::kernels::gemm

@@ -1,0 +1,180 @@
+// Conv kernels (GEMM, FFT and the Auto dispatch) against the reference loops, on random and GI-NNet geometries.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "autograd/kernels/conv.h"
+
+namespace grasp::kernels {
+namespace {
+
+std::string describe(const ConvGeom& g) {
+  std::ostringstream os;
+  os << "N" << g.N << " Cin" << g.C_in << " " << g.H << "x" << g.W << " Cout" << g.C_out << " k" << g.kH << "x"
+     << g.kW << " s" << g.stride_h << "x" << g.stride_w << " p" << g.pad_h << "x" << g.pad_w << " -> " << g.H_out()
+     << "x" << g.W_out();
+  return os.str();
+}
+
+std::vector<float> random_values(size_t n, std::mt19937& rng) {
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<float> v(n);
+  for (auto& e : v) e = u(rng);
+  return v;
+}
+
+// max |a - b| / max |b|: the error relative to the output's scale.
+double relative_error(const std::vector<float>& a, const std::vector<float>& b) {
+  double diff = 0.0, scale = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (!std::isfinite(a[i])) return std::numeric_limits<double>::infinity();
+    diff = std::max(diff, std::abs(double(a[i]) - b[i]));
+    scale = std::max(scale, std::abs(double(b[i])));
+  }
+  return scale > 0.0 ? diff / scale : diff;
+}
+
+// The three kernels of one algorithm.
+struct Kernels {
+  decltype(&conv2d_forward) forward;
+  decltype(&conv2d_backward_input) backward_input;
+  decltype(&conv2d_backward_weight) backward_weight;
+};
+
+Kernels kernels_for(ConvAlgo algo) {
+  switch (algo) {
+    case ConvAlgo::Gemm:
+      return {&gemm::conv2d_forward, &gemm::conv2d_backward_input, &gemm::conv2d_backward_weight};
+    default:
+      return {&conv2d_forward, &conv2d_backward_input, &conv2d_backward_weight};
+  }
+}
+
+// Runs all three kernels of algo on random data and compares each with the reference.
+void expect_matches_reference(const ConvGeom& g, ConvAlgo algo, double tol, unsigned seed) {
+  SCOPED_TRACE(describe(g));
+  ASSERT_GE(g.H_out(), 1);
+  ASSERT_GE(g.W_out(), 1);
+  std::mt19937 rng(seed);
+  const size_t nx = size_t(g.N) * g.C_in * g.H * g.W;
+  const size_t ny = size_t(g.N) * g.C_out * g.H_out() * g.W_out();
+  const size_t nw = size_t(g.C_out) * g.C_in * g.kH * g.kW;
+  const auto x = random_values(nx, rng), w = random_values(nw, rng), gy = random_values(ny, rng);
+  const auto bias = random_values(g.C_out, rng);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const Kernels k = kernels_for(algo);
+
+  std::vector<float> y(ny, nan), y_ref(ny);
+  k.forward(g, x.data(), w.data(), bias.data(), y.data());
+  reference::conv2d_forward(g, x.data(), w.data(), bias.data(), y_ref.data());
+  EXPECT_LE(relative_error(y, y_ref), tol) << "forward";
+
+  std::vector<float> y_nb(ny, nan), y_nb_ref(ny);
+  k.forward(g, x.data(), w.data(), nullptr, y_nb.data());
+  reference::conv2d_forward(g, x.data(), w.data(), nullptr, y_nb_ref.data());
+  EXPECT_LE(relative_error(y_nb, y_nb_ref), tol) << "forward without bias";
+
+  std::vector<float> gx(nx, nan), gx_ref(nx);
+  k.backward_input(g, gy.data(), w.data(), gx.data());
+  reference::conv2d_backward_input(g, gy.data(), w.data(), gx_ref.data());
+  EXPECT_LE(relative_error(gx, gx_ref), tol) << "backward_input";
+
+  std::vector<float> gw(nw, nan), gw_ref(nw), gb(g.C_out, nan), gb_ref(g.C_out);
+  k.backward_weight(g, x.data(), gy.data(), gw.data(), gb.data());
+  reference::conv2d_backward_weight(g, x.data(), gy.data(), gw_ref.data(), gb_ref.data());
+  EXPECT_LE(relative_error(gw, gw_ref), tol) << "backward_weight";
+  EXPECT_LE(relative_error(gb, gb_ref), tol) << "backward_weight bias";
+
+  std::vector<float> gw_nb(nw, nan);
+  k.backward_weight(g, x.data(), gy.data(), gw_nb.data(), nullptr);
+  EXPECT_LE(relative_error(gw_nb, gw_ref), tol) << "backward_weight without bias";
+}
+
+// Random small geometries: stride 1/2, padding 0..4, kernels 1..9 (non-square), channels 1..7, batch 1..3.
+std::vector<ConvGeom> random_geometries(int count, bool stride_one, unsigned seed) {
+  std::mt19937 rng(seed);
+  auto pick = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  std::vector<ConvGeom> out;
+  while (int(out.size()) < count) {
+    ConvGeom g;
+    g.N = pick(1, 3);
+    g.C_in = pick(1, 7);
+    g.C_out = pick(1, 7);
+    g.kH = pick(1, 9);
+    g.kW = pick(1, 9);
+    g.stride_h = stride_one ? 1 : pick(1, 2);
+    g.stride_w = stride_one ? 1 : pick(1, 2);
+    g.pad_h = pick(0, 4);
+    g.pad_w = pick(0, 4);
+    g.H = pick(std::max(1, g.kH - 2 * g.pad_h), g.kH + 14);
+    g.W = pick(std::max(1, g.kW - 2 * g.pad_w), g.kW + 14);
+    out.push_back(g);
+  }
+  return out;
+}
+
+ConvGeom geom(int N, int C_in, int H, int W, int C_out, int k, int stride, int pad) {
+  ConvGeom g;
+  g.N = N, g.C_in = C_in, g.H = H, g.W = W, g.C_out = C_out, g.kH = g.kW = k;
+  g.stride_h = g.stride_w = stride, g.pad_h = g.pad_w = pad;
+  return g;
+}
+
+// The conv geometry of a transposed conv Ci -> Co (kernel k, stride s, pad p, output pad op) on an h x h input.
+ConvGeom transposed_geom(int N, int Ci, int Co, int h, int k, int s, int p, int op) {
+  return geom(N, Co, (h - 1) * s - 2 * p + k + op, (h - 1) * s - 2 * p + k + op, Ci, k, s, p);
+}
+
+constexpr double kTol = 1e-5;
+
+TEST(ConvKernels, GemmMatchesReferenceOnRandomGeometries) {
+  unsigned seed = 1;
+  for (const ConvGeom& g : random_geometries(150, false, 42)) expect_matches_reference(g, ConvAlgo::Gemm, kTol, seed++);
+}
+
+TEST(ConvKernels, AutoMatchesReferenceOnRandomGeometries) {
+  unsigned seed = 1000;
+  for (const ConvGeom& g : random_geometries(60, false, 7)) expect_matches_reference(g, ConvAlgo::Auto, kTol, seed++);
+}
+
+TEST(ConvKernels, GemmHandlesLargeColumnTilesAndPointwise) {
+  // K * W_out beyond the column budget (one output row per tile) and the 1x1 direct path.
+  expect_matches_reference(geom(1, 30, 20, 240, 3, 9, 1, 4), ConvAlgo::Gemm, kTol, 5);
+  expect_matches_reference(geom(2, 9, 17, 23, 5, 1, 1, 0), ConvAlgo::Gemm, kTol, 6);
+  expect_matches_reference(geom(3, 4, 12, 9, 6, 1, 2, 0), ConvAlgo::Gemm, kTol, 7);
+  expect_matches_reference(geom(1, 3, 10, 10, 2, 1, 1, 1), ConvAlgo::Gemm, kTol, 8);
+}
+
+// GI-NNet layer geometries at full spatial size, reduced channel counts.
+std::vector<ConvGeom> ginnet_reduced_geometries() {
+  return {
+      geom(1, 4, 224, 224, 3, 9, 1, 4),            // conv1 4->32 k9 p4
+      geom(2, 3, 224, 224, 2, 4, 2, 1),            // conv2 k4 s2 p1, 224 -> 112
+      geom(1, 3, 56, 56, 4, 5, 1, 2),              // inception 5x5
+      transposed_geom(1, 4, 3, 56, 4, 2, 1, 1),    // conv4 ConvT k4 s2 p1 op1, 56 -> 113
+      transposed_geom(2, 3, 2, 113, 4, 2, 2, 1),   // conv5 ConvT k4 s2 p2 op1, 113 -> 225
+      transposed_geom(1, 2, 2, 225, 9, 1, 4, 0),   // conv6 ConvT k9 s1 p4, 225 -> 225
+  };
+}
+
+TEST(ConvKernels, GemmMatchesReferenceOnGinnetGeometries) {
+  unsigned seed = 77;
+  for (const ConvGeom& g : ginnet_reduced_geometries()) expect_matches_reference(g, ConvAlgo::Gemm, kTol, seed++);
+}
+
+TEST(ConvKernels, TransposedGeometryHasGinnetSizes) {
+  EXPECT_EQ(transposed_geom(1, 128, 64, 56, 4, 2, 1, 1).H, 113);
+  EXPECT_EQ(transposed_geom(1, 128, 64, 56, 4, 2, 1, 1).H_out(), 56);
+  EXPECT_EQ(transposed_geom(1, 64, 32, 113, 4, 2, 2, 1).H, 225);
+  EXPECT_EQ(transposed_geom(1, 64, 32, 113, 4, 2, 2, 1).H_out(), 113);
+  EXPECT_EQ(transposed_geom(1, 32, 32, 225, 9, 1, 4, 0).H_out(), 225);
+}
+
+}  // namespace
+}  // namespace grasp::kernels
