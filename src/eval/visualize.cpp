@@ -1,0 +1,104 @@
+// OpenCV drawing of evaluation panels.
+#include "eval/visualize.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "common/check.h"
+
+namespace grasp::eval {
+
+namespace {
+
+// A map [H, W] as a BGR colour-mapped tile, values clamped to [lo, hi].
+cv::Mat colour_tile(const Map& m, double lo, double hi, int colormap, int scale) {
+  cv::Mat f(m.rows, m.cols, CV_32F, const_cast<float*>(m.data.data()));
+  cv::Mat u8;
+  f.convertTo(u8, CV_8U, 255.0 / (hi - lo), -lo * 255.0 / (hi - lo));  // saturating
+  cv::Mat bgr;
+  cv::applyColorMap(u8, bgr, colormap);
+  cv::resize(bgr, bgr, cv::Size(m.cols * scale, m.rows * scale), 0, 0, cv::INTER_NEAREST);
+  return bgr;
+}
+
+void draw_rect(cv::Mat& img, const GraspRect& rect, const cv::Scalar& colour, int scale, int thickness) {
+  std::vector<cv::Point> pts;
+  constexpr int shift = 4;  // sub-pixel precision for cv::polylines
+  for (const PointRC& p : rect.pts)  // pixel centre (r, c) of the map lies at (r + 0.5) * scale - 0.5
+    pts.emplace_back(int(std::lround(((p.c + 0.5) * scale - 0.5) * (1 << shift))),
+                     int(std::lround(((p.r + 0.5) * scale - 0.5) * (1 << shift))));
+  cv::polylines(img, std::vector<std::vector<cv::Point>>{pts}, true, colour, thickness, cv::LINE_AA, shift);
+}
+
+// Puts a title strip of height `h` above the tile.
+cv::Mat with_title(const cv::Mat& tile, const std::string& title, int h) {
+  cv::Mat out(tile.rows + h, tile.cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  tile.copyTo(out(cv::Rect(0, h, tile.cols, tile.rows)));
+  cv::putText(out, title, cv::Point(6, h - 8), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return out;
+}
+
+}  // namespace
+
+cv::Mat rgb_from_chw(const float* chw, int rows, int cols) {
+  const size_t plane = size_t(rows) * cols;
+  float lo = chw[0], hi = chw[0];
+  for (size_t i = 0; i < 3 * plane; ++i) lo = std::min(lo, chw[i]), hi = std::max(hi, chw[i]);
+  const float span = hi > lo ? hi - lo : 1.0f;
+  cv::Mat rgb(rows, cols, CV_8UC3);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      for (int ch = 0; ch < 3; ++ch)
+        rgb.at<cv::Vec3b>(r, c)[ch] =
+            cv::saturate_cast<uint8_t>(255.0f * (chw[size_t(ch) * plane + size_t(r) * cols + c] - lo) / span);
+  return rgb;
+}
+
+cv::Mat render_panel(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,
+                     const GraspMaps& maps, const PanelOptions& opts) {
+  GRASP_CHECK(rgb.type() == CV_8UC3, "render_panel: expected an 8-bit 3-channel RGB image, got OpenCV type ",
+              rgb.type());
+  GRASP_CHECK(maps.q.same_shape(maps.angle) && maps.q.same_shape(maps.width) && maps.q.rows == rgb.rows &&
+                  maps.q.cols == rgb.cols,
+              "render_panel: expected RGB and maps of one shape, got RGB [", rgb.rows, ", ", rgb.cols, "], q [",
+              maps.q.rows, ", ", maps.q.cols, "], angle [", maps.angle.rows, ", ", maps.angle.cols, "], width [",
+              maps.width.rows, ", ", maps.width.cols, "]");
+  GRASP_CHECK(opts.scale >= 1, "render_panel: expected scale >= 1, got ", opts.scale);
+  const int s = opts.scale;
+  cv::Mat photo;
+  cv::cvtColor(rgb, photo, cv::COLOR_RGB2BGR);
+  cv::resize(photo, photo, cv::Size(rgb.cols * s, rgb.rows * s), 0, 0, cv::INTER_LINEAR);
+  for (const GraspRect& gt : gts) draw_rect(photo, gt, cv::Scalar(0, 200, 0), s, 1);
+  for (const Grasp& g : preds) {
+    draw_rect(photo, g.to_rect(), cv::Scalar(0, 0, 255), s, 2);
+    cv::circle(photo, cv::Point(int(std::lround((g.center.c + 0.5) * s - 0.5)), int(std::lround((g.center.r + 0.5) * s - 0.5))), 3,
+               cv::Scalar(0, 0, 255), cv::FILLED, cv::LINE_AA);
+  }
+  constexpr int title_h = 28;
+  std::vector<cv::Mat> tiles = {
+      with_title(photo, "RGB: GT green, predicted red", title_h),
+      with_title(colour_tile(maps.q, 0.0, 1.0, cv::COLORMAP_VIRIDIS, s), "quality [0, 1]", title_h),
+      with_title(colour_tile(maps.angle, -M_PI / 2, M_PI / 2, cv::COLORMAP_TWILIGHT_SHIFTED, s),
+                 "angle [-pi/2, pi/2]", title_h),
+      with_title(colour_tile(maps.width, 0.0, opts.width_max_px, cv::COLORMAP_VIRIDIS, s),
+                 "width [0, " + std::to_string(int(opts.width_max_px)) + "] px", title_h)};
+  const int gap = 6;
+  cv::Mat row(tiles[0].rows, int(tiles.size()) * tiles[0].cols + int(tiles.size() - 1) * gap, CV_8UC3,
+              cv::Scalar(255, 255, 255));
+  for (size_t i = 0; i < tiles.size(); ++i)
+    tiles[i].copyTo(row(cv::Rect(int(i) * (tiles[0].cols + gap), 0, tiles[i].cols, tiles[i].rows)));
+  if (opts.title.empty()) return row;
+  return with_title(row, opts.title, title_h + 4);
+}
+
+void write_panel_png(const std::filesystem::path& path, const cv::Mat& rgb, const std::vector<GraspRect>& gts,
+                     const std::vector<Grasp>& preds, const GraspMaps& maps, const PanelOptions& opts) {
+  const cv::Mat panel = render_panel(rgb, gts, preds, maps, opts);
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  GRASP_CHECK(cv::imwrite(path.string(), panel), "write_panel_png: could not write ", path.string());
+}
+
+}  // namespace grasp::eval

@@ -1,0 +1,35 @@
+// Evaluation figures: RGB crop with GT (green) and predicted (red) rectangles beside the q/angle/width maps.
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "common/grasp.h"
+#include "eval/post_process.h"
+
+namespace grasp::eval {
+
+struct PanelOptions {
+  int scale = 2;               // each [H, W] tile is drawn at scale x its size
+  double width_max_px = 150;   // width colour map range [0, width_max_px]
+  std::string title;           // a line above the panel, e.g. "pcd0100  success  IoU 0.42"
+};
+
+// An 8-bit 3-channel RGB image [H, W, 3] from a normalised CHW float input (the network's RGB
+// channels, [3, H, W]), min-max stretched to 0..255.
+cv::Mat rgb_from_chw(const float* chw, int rows, int cols);
+
+// The panel as a BGR image ready for cv::imwrite: four tiles side by side with titles:
+// "RGB + grasps" (the RGB crop, `rgb` being CV_8UC3 in RGB order [H, W, 3], GT rectangles green,
+// predicted red with a dot at the centre), "quality" (viridis, [0, 1]), "angle" (cyclic
+// colour map, [-π/2, π/2]) and "width" (viridis, [0, width_max_px]). All maps must be [H, W].
+cv::Mat render_panel(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,
+                     const GraspMaps& maps, const PanelOptions& opts = {});
+
+// render_panel written as PNG; throws grasp::Error when writing fails.
+void write_panel_png(const std::filesystem::path& path, const cv::Mat& rgb, const std::vector<GraspRect>& gts,
+                     const std::vector<Grasp>& preds, const GraspMaps& maps, const PanelOptions& opts = {});
+
+}  // namespace grasp::eval
