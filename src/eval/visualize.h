@@ -23,7 +23,7 @@ cv::Mat rgb_from_chw(const float* chw, int rows, int cols);
 
 // The panel as a BGR image ready for cv::imwrite: four tiles side by side with titles:
 // "RGB + grasps" (the RGB crop, `rgb` being CV_8UC3 in RGB order [H, W, 3], GT rectangles green,
-// predicted red with a dot at the centre), "quality" (viridis, [0, 1]), "angle" (cyclic
+// predicted red with a dot at the centre), "quality" (viridis, [0, 1]), "angle" (cyclic HSV
 // colour map, [-π/2, π/2]) and "width" (viridis, [0, width_max_px]). All maps must be [H, W].
 cv::Mat render_panel(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,
                      const GraspMaps& maps, const PanelOptions& opts = {});

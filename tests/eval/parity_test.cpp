@@ -3,16 +3,17 @@
 
 #include <cmath>
 #include <fstream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "common/safetensors.h"
 #include "eval/evaluator.h"
+#include "eval/cornell_gt.h"
 #include "support/shared.h"
 
 using namespace grasp;
 using namespace grasp::eval;
+using grasp::eval::testing::cornell_gt_in_crop;
 
 namespace {
 
@@ -31,40 +32,6 @@ float max_abs_diff(const Map& a, const Map& b) {
   float m = 0;
   for (size_t i = 0; i < a.data.size(); ++i) m = std::max(m, std::abs(a.data[i] - b.data[i]));
   return m;
-}
-
-// Positive GT rectangles of a Cornell cpos file in the 224 crop frame (REFERENCE.md §4.1 with no
-// rotation or zoom): 4 lines "x y" per rectangle -> [round(y), round(x)] with Python's
-// round-half-even; rectangles with unparsable/NaN values are skipped; then offset by the crop's
-// (-top, -left). A small stand-in for the data pipeline's loader.
-std::vector<GraspRect> cornell_gt_in_crop(const std::filesystem::path& cpos) {
-  std::ifstream in(cpos);
-  EXPECT_TRUE(in.good()) << cpos;
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);)
-    if (line.find_first_not_of(" \t\r") != std::string::npos) lines.push_back(line);
-  std::vector<GraspRect> rects;
-  for (size_t i = 0; i + 3 < lines.size(); i += 4) {
-    GraspRect r;
-    bool ok = true;
-    for (size_t k = 0; k < 4; ++k) {
-      std::istringstream ls(lines[i + k]);
-      double x = NAN, y = NAN;
-      ls >> x >> y;
-      ok = ok && std::isfinite(x) && std::isfinite(y);
-      r.pts[k] = {std::nearbyint(y), std::nearbyint(x)};
-    }
-    if (ok) rects.push_back(r);
-  }
-  double sr = 0, sc = 0;
-  for (const GraspRect& r : rects)
-    for (const PointRC& p : r.pts) sr += p.r, sc += p.c;
-  const double n = 4.0 * double(rects.size());
-  const long cr = long(std::trunc(sr / n)), cc = long(std::trunc(sc / n));
-  const long left = std::max(0L, std::min(cc - 112, 640L - 224)), top = std::max(0L, std::min(cr - 112, 480L - 224));
-  for (GraspRect& r : rects)
-    for (PointRC& p : r.pts) p.r -= double(top), p.c -= double(left);
-  return rects;
 }
 
 const nlohmann::json& reference_entry(const nlohmann::json& ref, const std::string& id) {
@@ -95,6 +62,14 @@ TEST(Parity, CropGroundTruthHelperMatchesTheReferenceCentre) {
     for (const auto& p : r.pts) sr += p.r, sc += p.c;
   EXPECT_NEAR(sr / (4.0 * rects.size()), 112.0, 1.0);
   EXPECT_NEAR(sc / (4.0 * rects.size()), 112.0, 1.0);
+}
+
+TEST(Parity, CropGroundTruthHelperSkipsNaNRectangles) {
+  GRASP_SHARED_FILE(cpos, "data/cornell/01/pcd0132cpos.txt");  // 5 rectangles, 2 with NaN corners
+  const auto rects = cornell_gt_in_crop(cpos);
+  EXPECT_EQ(rects.size(), 3u);
+  for (const auto& r : rects)
+    for (const auto& p : r.pts) EXPECT_TRUE(std::isfinite(p.r) && std::isfinite(p.c));
 }
 
 TEST(Parity, PostProcessingMatchesFilteredReferenceMaps) {

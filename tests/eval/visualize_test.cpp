@@ -1,0 +1,88 @@
+// Tests of the evaluation panel: layout, colours of GT and predicted rectangles, PNG output.
+#include "eval/visualize.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/safetensors.h"
+#include "eval/evaluator.h"
+#include "eval/cornell_gt.h"
+#include "support/shared.h"
+
+using namespace grasp;
+using namespace grasp::eval;
+
+namespace {
+
+int count_colour(const cv::Mat& bgr, const cv::Rect& roi, bool (*pred)(const cv::Vec3b&)) {
+  int n = 0;
+  for (int r = roi.y; r < roi.y + roi.height; ++r)
+    for (int c = roi.x; c < roi.x + roi.width; ++c) n += pred(bgr.at<cv::Vec3b>(r, c));
+  return n;
+}
+bool is_red(const cv::Vec3b& p) { return p[2] > 200 && p[1] < 60 && p[0] < 60; }
+bool is_green(const cv::Vec3b& p) { return p[1] > 150 && p[2] < 60 && p[0] < 60; }
+
+// The panel PNG path: $GRASP_EVAL_VIS_DIR when set (to look at it), else the test temp dir.
+std::filesystem::path panel_path(const std::string& name) {
+  const char* dir = std::getenv("GRASP_EVAL_VIS_DIR");
+  return std::filesystem::path(dir && *dir ? dir : ::testing::TempDir()) / name;
+}
+
+}  // namespace
+
+TEST(Visualize, PanelHasFourTitledTilesWithGreenGtAndRedPrediction) {
+  cv::Mat rgb(64, 64, CV_8UC3, cv::Scalar(128, 128, 128));
+  GraspMaps maps{Map(64, 64, 0.2f), Map(64, 64, 0.0f), Map(64, 64, 30.0f)};
+  GraspRect gt;
+  gt.pts = {PointRC{20, 10}, PointRC{20, 50}, PointRC{40, 50}, PointRC{40, 10}};
+  const Grasp pred{{32, 32}, 0.4, 30, 15, 0.9};
+  PanelOptions opts;
+  opts.title = "synthetic";
+  const cv::Mat panel = render_panel(rgb, {gt}, {pred}, maps, opts);
+  ASSERT_EQ(panel.type(), CV_8UC3);
+  const int tile = 64 * opts.scale;
+  EXPECT_EQ(panel.cols, 4 * tile + 3 * 6);
+  EXPECT_GT(panel.rows, tile);
+  const cv::Rect photo(0, panel.rows - tile, tile, tile);
+  EXPECT_GT(count_colour(panel, photo, is_red), 50);
+  EXPECT_GT(count_colour(panel, photo, is_green), 50);
+  const cv::Rect q_tile(tile + 6, panel.rows - tile, tile, tile);
+  EXPECT_EQ(count_colour(panel, q_tile, is_red), 0);
+
+  const auto path = panel_path("synthetic_panel.png");
+  write_panel_png(path, rgb, {gt}, {pred}, maps, opts);
+  const cv::Mat back = cv::imread(path.string());
+  EXPECT_EQ(back.cols, panel.cols);
+  EXPECT_EQ(back.rows, panel.rows);
+  EXPECT_THROW(render_panel(rgb, {}, {}, GraspMaps{Map(10, 10), Map(10, 10), Map(10, 10)}), Error);
+}
+
+TEST(Visualize, RealImagePanelFromGoldenInputsAndForwardMaps) {
+  GRASP_SHARED_FILE(inputs_path, "golden/cornell_inputs_targets.safetensors");
+  GRASP_SHARED_FILE(forward_path, "golden/ginnet_authors_forward.safetensors");
+  GRASP_SHARED_FILE(cpos, "data/cornell/01/pcd0100cpos.txt");
+  const std::vector<GraspRect> gts = grasp::eval::testing::cornell_gt_in_crop(cpos);
+  const SafeTensorsFile inputs = read_safetensors(inputs_path);
+  const SafeTensorsFile fwd = read_safetensors(forward_path);
+  const std::vector<float> input = inputs.at("pcd0100.input").to_f32();  // [4, 224, 224]
+  ASSERT_EQ(input.size(), 4u * 224 * 224);
+  const cv::Mat rgb = rgb_from_chw(input.data() + 224 * 224, 224, 224);
+  auto plane = [&](const std::string& k) { return Map::from(fwd.at(k).to_f32(), 224, 224); };
+  GraspMaps maps;
+  const ImageResult r = evaluate_image(
+      "pcd0100", {plane("pcd0100.pos"), plane("pcd0100.cos"), plane("pcd0100.sin"), plane("pcd0100.width")}, gts, {},
+      &maps);
+  ASSERT_TRUE(r.grasp.has_value());
+  PanelOptions opts;
+  opts.title = "pcd0100 ginnet_authors: top-1 grasp, max IoU " + std::to_string(r.max_iou);
+  const auto path = panel_path("pcd0100_panel.png");
+  write_panel_png(path, rgb, gts, r.grasps, maps, opts);
+  const cv::Mat back = cv::imread(path.string());
+  ASSERT_FALSE(back.empty());
+  EXPECT_GT(count_colour(back, cv::Rect(0, back.rows - 448, 448, 448), is_red), 50);
+  EXPECT_GT(count_colour(back, cv::Rect(0, back.rows - 448, 448, 448), is_green), 50);
+}
