@@ -1,0 +1,63 @@
+// A labelled RGB-D grasp dataset: sorted entries, their GT rectangles, and cached decoded images.
+#pragma once
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/grasp.h"
+#include "data/image_cache.h"
+
+namespace grasp::data {
+
+// How a sample's network input is framed from the source image.
+enum class Framing {
+  kCropAroundGrasps,  // Cornell: an output_size crop centred on the integer mean of all GT corners
+  kResizeWhole,       // Jacquard: the whole image resized to output_size, no crop
+};
+
+// One image of a dataset: its id and the files it comes from.
+struct DatasetEntry {
+  std::string id;  // "pcd0100" (Cornell) or "<view>_<object>" (Jacquard)
+  std::filesystem::path rgb, depth, labels;
+};
+
+class Dataset {
+ public:
+  virtual ~Dataset() = default;
+  Dataset(const Dataset&) = delete;
+  Dataset& operator=(const Dataset&) = delete;
+
+  virtual std::string name() const = 0;  // "cornell" or "jacquard"
+  virtual Framing framing() const = 0;
+  const std::filesystem::path& root() const { return root_; }
+
+  size_t size() const { return entries_.size(); }
+  const DatasetEntry& entry(size_t i) const;
+  const std::string& id(size_t i) const { return entry(i).id; }
+  std::vector<std::string> ids() const;
+  // Index of `id`; throws grasp::Error naming the id and the dataset.
+  size_t index_of(const std::string& id) const;
+
+  // Positive GT rectangles of image i in source pixels (row, col), parsed when the dataset opened.
+  const std::vector<GraspRect>& rects(size_t i) const;
+  size_t total_rects() const;
+
+  // Decoded images of entry i (decoded once, then served from the memory cache; thread-safe).
+  std::shared_ptr<const DecodedImages> images(size_t i) const;
+  ImageCache& cache() const { return cache_; }
+
+ protected:
+  explicit Dataset(std::filesystem::path root) : root_(std::move(root)) {}
+  // Checks that ids are unique and every image file exists; call at the end of a constructor.
+  void validate_entries() const;
+
+  std::filesystem::path root_;
+  std::vector<DatasetEntry> entries_;
+  std::vector<std::vector<GraspRect>> rects_;
+
+ private:
+  mutable ImageCache cache_;
+};
+
+}  // namespace grasp::data

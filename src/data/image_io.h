@@ -1,0 +1,17 @@
+// Decoding dataset images: RGB PNGs as [H, W, 3] uint8 RGB, float32 depth TIFFs as [H, W] metres.
+#pragma once
+#include <filesystem>
+
+#include <opencv2/core.hpp>
+
+namespace grasp::data {
+
+// Reads an 8-bit colour image (PNG, JPEG...) and returns it as CV_8UC3 in RGB order (not BGR).
+// Throws grasp::Error naming the file when it is missing, unreadable, truncated or not 8-bit.
+cv::Mat read_rgb_image(const std::filesystem::path& file);
+
+// Reads a single-channel depth image (float32 TIFF in metres; 16-bit PNGs are taken as mm) and
+// returns CV_32FC1 in metres. Throws grasp::Error naming the file when missing or unreadable.
+cv::Mat read_depth_image(const std::filesystem::path& file);
+
+}  // namespace grasp::data

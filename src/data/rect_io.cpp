@@ -1,0 +1,114 @@
+// Label-file parsers with line-accurate error messages.
+#include "data/rect_io.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "common/check.h"
+
+namespace grasp::data {
+namespace {
+
+std::vector<std::string> read_lines(const std::filesystem::path& file, const char* what) {
+  std::error_code ec;
+  GRASP_CHECK(std::filesystem::is_regular_file(file, ec), what, ": expected a label file ", file.string(),
+              ", got a missing path");
+  std::ifstream in(file);
+  GRASP_CHECK(in.good(), what, ": cannot open ", file.string());
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    lines.push_back(line);
+  }
+  // Trailing blank lines are not content.
+  while (!lines.empty() && lines.back().find_first_not_of(" \t") == std::string::npos) lines.pop_back();
+  GRASP_CHECK(!lines.empty(), what, ": ", file.string(), ": expected at least one label line, got an empty file");
+  return lines;
+}
+
+// Parses a whole token as a double (accepts "NaN", "inf"); false when it is not a number.
+bool parse_number(const std::string& token, double& value) {
+  if (token.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  value = std::strtod(token.c_str(), &end);
+  return end == token.c_str() + token.size();
+}
+
+std::vector<std::string> split_on(const std::string& line, bool (*is_sep)(char)) {
+  std::vector<std::string> tokens;
+  std::string cur;
+  bool in_token = false;
+  for (char ch : line) {
+    if (is_sep(ch)) {
+      if (in_token) tokens.push_back(cur);
+      cur.clear();
+      in_token = false;
+    } else {
+      cur += ch;
+      in_token = true;
+    }
+  }
+  if (in_token) tokens.push_back(cur);
+  return tokens;
+}
+
+bool is_space(char ch) { return ch == ' ' || ch == '\t'; }
+
+}  // namespace
+
+std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file) {
+  const std::vector<std::string> lines = read_lines(file, "read cornell rectangles");
+  GRASP_CHECK(lines.size() % 4 == 0, "read cornell rectangles: ", file.string(), ":", lines.size() - lines.size() % 4 + 1,
+              ": expected 4 vertex lines per rectangle, got ", lines.size() % 4, " trailing line(s)");
+  std::vector<GraspRect> rects;
+  for (size_t first = 0; first < lines.size(); first += 4) {
+    GraspRect rect;
+    bool finite = true;
+    for (size_t k = 0; k < 4; ++k) {
+      const std::string& line = lines[first + k];
+      const auto tokens = split_on(line, is_space);
+      double x = 0, y = 0;
+      GRASP_CHECK(tokens.size() == 2 && parse_number(tokens[0], x) && parse_number(tokens[1], y),
+                  "read cornell rectangles: ", file.string(), ":", first + k + 1,
+                  ": expected a vertex \"x y\" (two numbers), got \"", line, "\"");
+      if (!std::isfinite(x) || !std::isfinite(y)) {
+        finite = false;
+        continue;
+      }
+      rect.pts[k] = {std::nearbyint(y), std::nearbyint(x)};  // half to even, like Python's round
+    }
+    if (finite) rects.push_back(rect);
+  }
+  return rects;
+}
+
+std::vector<GraspRect> read_jacquard_rects(const std::filesystem::path& file) {
+  const std::vector<std::string> lines = read_lines(file, "read jacquard grasps");
+  std::vector<GraspRect> rects;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto tokens = split_on(lines[i], [](char ch) { return ch == ';'; });
+    double v[5] = {};
+    bool ok = tokens.size() == 5;
+    for (size_t k = 0; ok && k < 5; ++k) {
+      std::string t = tokens[k];
+      const size_t a = t.find_first_not_of(" \t"), b = t.find_last_not_of(" \t");
+      t = a == std::string::npos ? std::string() : t.substr(a, b - a + 1);
+      ok = parse_number(t, v[k]) && std::isfinite(v[k]);
+    }
+    GRASP_CHECK(ok, "read jacquard grasps: ", file.string(), ":", i + 1,
+                ": expected \"x;y;theta;w;h\" (five finite numbers), got \"", lines[i], "\"");
+    Grasp g;
+    g.center = {v[1], v[0]};
+    g.angle = -v[2] / 180.0 * M_PI;
+    g.length = v[3];
+    g.width = v[4];
+    rects.push_back(g.to_rect());
+  }
+  return rects;
+}
+
+}  // namespace grasp::data

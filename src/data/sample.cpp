@@ -1,0 +1,206 @@
+// The per-sample preprocessing pipeline (reference semantics, REFERENCE.md §4.1 and §10).
+#include "data/sample.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/core.hpp>
+
+#include "common/check.h"
+#include "data/resample.h"
+
+namespace grasp::data {
+
+InputChannels parse_input_channels(const std::string& name) {
+  if (name == "depth") return InputChannels::kDepth;
+  if (name == "rgb") return InputChannels::kRgb;
+  if (name == "rgbd") return InputChannels::kRgbd;
+  GRASP_FAIL("input channels: expected depth, rgb or rgbd, got \"", name, "\"");
+}
+
+std::string to_string(InputChannels channels) {
+  switch (channels) {
+    case InputChannels::kDepth: return "depth";
+    case InputChannels::kRgb: return "rgb";
+    case InputChannels::kRgbd: return "rgbd";
+  }
+  return "?";
+}
+
+int channel_count(InputChannels channels) {
+  return channels == InputChannels::kDepth ? 1 : channels == InputChannels::kRgb ? 3 : 4;
+}
+
+PointRC grasp_center(const std::vector<GraspRect>& rects) {
+  GRASP_CHECK(!rects.empty(), "grasp_center: expected at least one rectangle, got none");
+  double sr = 0, sc = 0;
+  for (const auto& rect : rects)
+    for (const auto& p : rect.pts) sr += p.r, sc += p.c;
+  const double n = 4.0 * rects.size();
+  return {std::trunc(sr / n), std::trunc(sc / n)};
+}
+
+namespace {
+
+// Output pixels per source pixel, the source region and the rotation of one sample.
+struct Framing2D {
+  int top = 0, left = 0;  // region origin in the (rotated) source image
+  int height = 0, width = 0;
+  double center_r = 0, center_c = 0;  // rotation centre in source pixels
+};
+
+// The reference's point rotation: R = [[cos(-a), sin(-a)], [-sin(-a), cos(-a)]] on (row, col).
+PointRC rotate_point(const PointRC& p, double angle, double cr, double cc) {
+  const double dr = p.r - cr, dc = p.c - cc;
+  const double ca = std::cos(-angle), sa = std::sin(-angle);
+  return {ca * dr + sa * dc + cr, -sa * dr + ca * dc + cc};
+}
+
+// Cornell rectangles exactly as GraspRectangles.rotate/offset/zoom (each step cast to int).
+GraspRect transform_rect_reference(GraspRect rect, double angle, const Framing2D& f, double zoom, int size) {
+  const double half = size / 2;  // output_size // 2
+  const double inv = 1.0 / zoom;
+  for (auto& p : rect.pts) {
+    PointRC q = rotate_point(p, angle, f.center_r, f.center_c);
+    q = {std::trunc(q.r) - f.top, std::trunc(q.c) - f.left};
+    p = {std::trunc(inv * (q.r - half) + half), std::trunc(inv * (q.c - half) + half)};
+  }
+  return rect;
+}
+
+// Jacquard rectangles through the continuous map of the image warp, zoom and resize.
+GraspRect transform_rect_continuous(GraspRect rect, double angle, const Framing2D& f, double zoom, int size) {
+  const int sr = zoom_margin(f.height, zoom), sc = zoom_margin(f.width, zoom);
+  const double scale_r = static_cast<double>(size) / (f.height - 2 * sr);
+  const double scale_c = static_cast<double>(size) / (f.width - 2 * sc);
+  for (auto& p : rect.pts) {
+    const PointRC q = rotate_point(p, angle, f.center_r, f.center_c);
+    p = {(q.r - f.top - sr + 0.5) * scale_r - 0.5, (q.c - f.left - sc + 0.5) * scale_c - 0.5};
+  }
+  return rect;
+}
+
+// The [top, top + h) x [left, left + w) region of `src` rotated by `deg` about (cr, cc).
+cv::Mat rotated_region(const cv::Mat& src, double deg, const Framing2D& f) {
+  const cv::Rect region(f.left, f.top, f.width, f.height);
+  if (deg == 0 && (region & cv::Rect(0, 0, src.cols, src.rows)) == region) return src(region).clone();
+  const InverseAffine map = skimage_rotation(deg, f.center_c, f.center_r);
+  return warp_bilinear_symmetric(src, map, region.size(), {f.left, f.top});
+}
+
+// DepthImage.normalise: subtract the mean, clip to [-1, 1].
+void normalise_depth(cv::Mat& depth) {
+  double sum = 0;
+  for (int r = 0; r < depth.rows; ++r) {
+    const float* p = depth.ptr<float>(r);
+    for (int c = 0; c < depth.cols; ++c) sum += p[c];
+  }
+  const float mean = static_cast<float>(sum / static_cast<double>(depth.total()));
+  for (int r = 0; r < depth.rows; ++r) {
+    float* p = depth.ptr<float>(r);
+    for (int c = 0; c < depth.cols; ++c) p[c] = std::clamp(p[c] - mean, -1.0f, 1.0f);
+  }
+}
+
+void jitter_rgb(cv::Mat& rgb, double brightness, double contrast) {
+  if (brightness == 0 && contrast == 1) return;
+  const cv::Scalar m = cv::mean(rgb);
+  const double mean = (m[0] + m[1] + m[2]) / 3;
+  rgb.convertTo(rgb, CV_8U, contrast, (1 - contrast) * mean + brightness * 255.0);  // saturating
+}
+
+}  // namespace
+
+Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& t, const SampleOptions& options) {
+  const int size = options.output_size;
+  GRASP_CHECK(size > 0, "make_sample: expected a positive output size, got ", size);
+  GRASP_CHECK(t.zoom > 0 && t.zoom <= 1, "make_sample: expected a zoom in (0, 1], got ", t.zoom);
+  const auto images = dataset.images(index);
+  const auto& rects = dataset.rects(index);
+  const int rows = images->depth.rows, cols = images->depth.cols;
+
+  Framing2D f;
+  const bool crop = dataset.framing() == Framing::kCropAroundGrasps;
+  if (crop) {
+    GRASP_CHECK(rows >= size && cols >= size, "make_sample: ", dataset.id(index), ": expected an image of at least ",
+                size, " x ", size, ", got ", cols, " x ", rows);
+    const PointRC c = grasp_center(rects);
+    f.center_r = c.r, f.center_c = c.c;
+    f.left = std::max(0, std::min(static_cast<int>(c.c) - size / 2 + t.shift_c, cols - size));
+    f.top = std::max(0, std::min(static_cast<int>(c.r) - size / 2 + t.shift_r, rows - size));
+    f.height = f.width = size;
+  } else {
+    f.center_r = rows / 2.0 - 0.5, f.center_c = cols / 2.0 - 0.5;  // skimage's default centre
+    f.top = static_cast<int>(std::lround(t.shift_r * static_cast<double>(rows) / size));
+    f.left = static_cast<int>(std::lround(t.shift_c * static_cast<double>(cols) / size));
+    f.height = rows, f.width = cols;
+  }
+
+  const double deg = t.rotation / M_PI * 180.0;  // the reference's angle / np.pi * 180
+  cv::Mat depth = rotated_region(images->depth, deg, f);
+  cv::Mat rgb = rotated_region(images->rgb, deg, f);
+  normalise_depth(depth);
+  if (crop) {
+    depth = zoom_center(depth, t.zoom);
+    rgb = zoom_center(rgb, t.zoom);
+    depth = resize_to(depth, {size, size});
+    rgb = resize_to(rgb, {size, size});
+  } else {
+    const int sr = zoom_margin(f.height, t.zoom), sc = zoom_margin(f.width, t.zoom);
+    const cv::Rect centre(sc, sr, f.width - 2 * sc, f.height - 2 * sr);
+    depth = resize_to(depth(centre), {size, size});
+    rgb = resize_to(rgb(centre), {size, size});
+  }
+  if (t.flip) {
+    cv::flip(depth, depth, 1);
+    cv::flip(rgb, rgb, 1);
+  }
+  jitter_rgb(rgb, t.brightness, t.contrast);
+
+  Sample s;
+  s.id = dataset.id(index);
+  s.index = index;
+  s.size = size;
+  s.channels = channel_count(options.channels);
+  s.crop_top = crop ? f.top : 0;
+  s.crop_left = crop ? f.left : 0;
+  s.rotation_center = {f.center_r, f.center_c};
+  s.transform = t;
+  s.rgb = rgb;
+
+  for (const auto& rect : rects) {
+    GraspRect g = crop ? transform_rect_reference(rect, t.rotation, f, t.zoom, size)
+                       : transform_rect_continuous(rect, t.rotation, f, t.zoom, size);
+    if (t.flip)
+      for (auto& p : g.pts) p.c = (size - 1) - p.c;
+    s.gt.push_back(g);
+  }
+  s.target = draw_targets(s.gt, size, options.target);
+
+  // Input [C, size, size]: depth first, then R, G, B.
+  const size_t plane = static_cast<size_t>(size) * size;
+  s.input.assign(static_cast<size_t>(s.channels) * plane, 0.0f);
+  size_t ch = 0;
+  if (options.channels != InputChannels::kRgb) {
+    for (int r = 0; r < size; ++r) std::copy_n(depth.ptr<float>(r), size, s.input.data() + r * size);
+    ch = 1;
+  }
+  if (options.channels != InputChannels::kDepth) {
+    float* out = s.input.data() + ch * plane;
+    double sum = 0;
+    for (int r = 0; r < size; ++r) {
+      const uint8_t* p = rgb.ptr<uint8_t>(r);
+      for (int c = 0; c < size; ++c)
+        for (int k = 0; k < 3; ++k) {
+          const float v = static_cast<float>(p[c * 3 + k]) / 255.0f;
+          out[k * plane + r * size + c] = v;
+          sum += v;
+        }
+    }
+    const float mean = static_cast<float>(sum / (3.0 * plane));
+    for (size_t i = 0; i < 3 * plane; ++i) out[i] -= mean;
+  }
+  return s;
+}
+
+}  // namespace grasp::data

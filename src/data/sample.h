@@ -1,0 +1,68 @@
+// One network sample from a dataset image: the reference crop/rotate/zoom/normalise pipeline, the
+// same geometry applied to the GT rectangles, and the target maps.
+#pragma once
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "common/grasp.h"
+#include "data/dataset.h"
+#include "data/targets.h"
+
+namespace grasp::data {
+
+// Which input channels the network gets; the order is always depth, R, G, B.
+enum class InputChannels { kDepth, kRgb, kRgbd };
+InputChannels parse_input_channels(const std::string& name);  // "depth" | "rgb" | "rgbd"
+std::string to_string(InputChannels channels);
+int channel_count(InputChannels channels);
+
+// The geometric and photometric transform of one sample (identity by default). Geometric parts
+// apply to the images and to the GT rectangles alike.
+struct SampleTransform {
+  double rotation = 0;  // radians, counter-clockwise on screen, about the GT centre (Cornell) or
+                        // the image centre (Jacquard); the reference uses multiples of pi/2
+  double zoom = 1;      // (0, 1]: keep the central zoom fraction and resize it back
+  int shift_r = 0;      // crop window translation in output pixels (clamped inside a Cornell image)
+  int shift_c = 0;
+  bool flip = false;      // mirror the output left-right (after everything else)
+  double brightness = 0;  // RGB offset as a fraction of 255 (mostly cancelled by the mean removal)
+  double contrast = 1;    // RGB scaled about its mean
+  bool operator==(const SampleTransform&) const = default;
+};
+
+struct SampleOptions {
+  int output_size = 224;
+  InputChannels channels = InputChannels::kRgbd;
+  TargetOptions target;  // corrected compact rectangles by default
+};
+
+struct Sample {
+  std::string id;
+  size_t index = 0;  // dataset index
+  int channels = 0;
+  int size = 0;
+  std::vector<float> input;   // [C, size, size]: depth - crop mean clipped to [-1, 1]; RGB/255 - mean
+  std::vector<float> target;  // [4, size, size]: pos, cos 2θ, sin 2θ, width / (size / 2) clipped
+  std::vector<GraspRect> gt;  // full positive GT rectangles after the same transforms (evaluation)
+  // Where the crop came from: Cornell: its top-left corner in the rotated source image and the
+  // rotation centre (the GT centre); Jacquard: 0, 0 and the image centre.
+  int crop_top = 0, crop_left = 0;
+  PointRC rotation_center;
+  SampleTransform transform;
+  cv::Mat rgb;  // [size, size, 3] uint8 RGB after all transforms, for visualisation
+};
+
+// Builds sample `index` of `dataset` with `transform`. Cornell (framing kCropAroundGrasps) follows
+// the reference exactly: rotate the full image about the GT centre (skimage rotate, bilinear,
+// symmetric), crop, normalise depth, zoom; rectangles rotated/offset/zoomed with integer truncation.
+// Jacquard (kResizeWhole): rotate about the image centre, normalise, zoom and resize the whole image
+// (area averaging when shrinking); rectangles follow the same continuous map (no truncation).
+Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& transform = {},
+                   const SampleOptions& options = {});
+
+// The GT centre used for the Cornell crop: the integer (truncated) mean of all corners.
+PointRC grasp_center(const std::vector<GraspRect>& rects);
+
+}  // namespace grasp::data
