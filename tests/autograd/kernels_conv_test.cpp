@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "autograd/kernels/conv.h"
+#include "common/check.h"
 
 namespace grasp::kernels {
 namespace {
@@ -40,25 +42,37 @@ double relative_error(const std::vector<float>& a, const std::vector<float>& b) 
   return scale > 0.0 ? diff / scale : diff;
 }
 
-// The three kernels of one algorithm.
+// The three kernels of one algorithm (FFT with fixed options).
 struct Kernels {
-  decltype(&conv2d_forward) forward;
-  decltype(&conv2d_backward_input) backward_input;
-  decltype(&conv2d_backward_weight) backward_weight;
+  std::function<void(const ConvGeom&, const float*, const float*, const float*, float*)> forward;
+  std::function<void(const ConvGeom&, const float*, const float*, float*)> backward_input;
+  std::function<void(const ConvGeom&, const float*, const float*, float*, float*)> backward_weight;
 };
 
-Kernels kernels_for(ConvAlgo algo) {
+Kernels kernels_for(ConvAlgo algo, const fft::Options& opt = {}) {
   switch (algo) {
     case ConvAlgo::Gemm:
       return {&gemm::conv2d_forward, &gemm::conv2d_backward_input, &gemm::conv2d_backward_weight};
+    case ConvAlgo::Fft:
+      return {[opt](const ConvGeom& g, const float* x, const float* w, const float* b, float* y) {
+                fft::conv2d_forward(g, x, w, b, y, opt);
+              },
+              [opt](const ConvGeom& g, const float* gy, const float* w, float* gx) {
+                fft::conv2d_backward_input(g, gy, w, gx, opt);
+              },
+              [opt](const ConvGeom& g, const float* x, const float* gy, float* gw, float* gb) {
+                fft::conv2d_backward_weight(g, x, gy, gw, gb, opt);
+              }};
     default:
       return {&conv2d_forward, &conv2d_backward_input, &conv2d_backward_weight};
   }
 }
 
 // Runs all three kernels of algo on random data and compares each with the reference.
-void expect_matches_reference(const ConvGeom& g, ConvAlgo algo, double tol, unsigned seed) {
-  SCOPED_TRACE(describe(g));
+void expect_matches_reference(const ConvGeom& g, ConvAlgo algo, double tol, unsigned seed,
+                              const fft::Options& opt = {}) {
+  SCOPED_TRACE(describe(g) + " tile " + std::to_string(opt.tile_h) + "x" + std::to_string(opt.tile_w) +
+               " chunk " + std::to_string(opt.chunk_images));
   ASSERT_GE(g.H_out(), 1);
   ASSERT_GE(g.W_out(), 1);
   std::mt19937 rng(seed);
@@ -68,7 +82,7 @@ void expect_matches_reference(const ConvGeom& g, ConvAlgo algo, double tol, unsi
   const auto x = random_values(nx, rng), w = random_values(nw, rng), gy = random_values(ny, rng);
   const auto bias = random_values(g.C_out, rng);
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const Kernels k = kernels_for(algo);
+  const Kernels k = kernels_for(algo, opt);
 
   std::vector<float> y(ny, nan), y_ref(ny);
   k.forward(g, x.data(), w.data(), bias.data(), y.data());
@@ -174,6 +188,61 @@ TEST(ConvKernels, TransposedGeometryHasGinnetSizes) {
   EXPECT_EQ(transposed_geom(1, 64, 32, 113, 4, 2, 2, 1).H, 225);
   EXPECT_EQ(transposed_geom(1, 64, 32, 113, 4, 2, 2, 1).H_out(), 113);
   EXPECT_EQ(transposed_geom(1, 32, 32, 225, 9, 1, 4, 0).H_out(), 225);
+}
+
+
+// Single precision FFT: errors stay around 1e-6 of the output scale at these sizes.
+constexpr double kFftTol = 1e-5;
+
+TEST(ConvKernelsFft, MatchesReferenceOnRandomGeometriesWithChosenTiles) {
+  unsigned seed = 500;
+  for (const ConvGeom& g : random_geometries(60, true, 11)) expect_matches_reference(g, ConvAlgo::Fft, kFftTol, seed++);
+}
+
+TEST(ConvKernelsFft, MatchesReferenceWithManySmallTilesAndChunks) {
+  // Forced small (odd and even) transforms: many overlapping tiles, partial edge tiles, one image per chunk.
+  std::mt19937 rng(3);
+  unsigned seed = 600;
+  for (const ConvGeom& g : random_geometries(60, true, 13)) {
+    fft::Options opt;
+    opt.tile_h = g.kH + std::uniform_int_distribution<int>(0, 6)(rng);
+    opt.tile_w = g.kW + std::uniform_int_distribution<int>(0, 6)(rng);
+    opt.chunk_images = std::uniform_int_distribution<int>(1, 2)(rng);
+    expect_matches_reference(g, ConvAlgo::Fft, kFftTol, seed++, opt);
+  }
+}
+
+TEST(ConvKernelsFft, MatchesReferenceOnGinnet9x9Geometries) {
+  // conv1 (4 -> 32, k9 p4 at 224) and conv6 (ConvT 32 -> 32, k9 p4 at 225) with reduced channels,
+  // with the tile the cost model picks for the full-size layer.
+  ConvGeom conv1 = geom(2, 4, 224, 224, 3, 9, 1, 4), conv6 = transposed_geom(1, 3, 2, 225, 9, 1, 4, 0);
+  ConvGeom conv1_full = conv1, conv6_full = conv6;
+  conv1_full.N = 8, conv1_full.C_out = 32, conv6_full.N = 8, conv6_full.C_in = conv6_full.C_out = 32;
+  fft::Options t1 = fft::choose_tile(conv1_full), t6 = fft::choose_tile(conv6_full);
+  t1.chunk_images = 1;
+  expect_matches_reference(conv1, ConvAlgo::Fft, kFftTol, 90, t1);
+  expect_matches_reference(conv6, ConvAlgo::Fft, kFftTol, 91, t6);
+  expect_matches_reference(conv6, ConvAlgo::Fft, kFftTol, 92);
+}
+
+TEST(ConvKernelsFft, AutoUsesFftForThe9x9LayersOnly) {
+  ConvGeom conv1 = geom(8, 4, 224, 224, 32, 9, 1, 4), conv6 = transposed_geom(8, 32, 32, 225, 9, 1, 4, 0);
+  EXPECT_EQ(choose_conv_algo(conv1), ConvAlgo::Fft);
+  EXPECT_EQ(choose_conv_algo(conv6), ConvAlgo::Fft);
+  EXPECT_EQ(choose_conv_algo(geom(8, 32, 56, 56, 68, 3, 1, 1)), ConvAlgo::Gemm);
+  EXPECT_EQ(choose_conv_algo(geom(8, 32, 224, 224, 64, 4, 2, 1)), ConvAlgo::Gemm);
+  set_conv_algo(ConvAlgo::Gemm);
+  EXPECT_EQ(choose_conv_algo(conv6), ConvAlgo::Gemm);
+  set_conv_algo(ConvAlgo::Fft);
+  EXPECT_EQ(choose_conv_algo(geom(8, 32, 56, 56, 68, 3, 1, 1)), ConvAlgo::Fft);
+  EXPECT_EQ(choose_conv_algo(geom(8, 32, 224, 224, 64, 4, 2, 1)), ConvAlgo::Gemm);  // stride 2: no FFT
+  set_conv_algo(ConvAlgo::Auto);
+}
+
+TEST(ConvKernelsFft, RejectsStridedGeometry) {
+  const ConvGeom g = geom(1, 1, 8, 8, 1, 3, 2, 0);
+  std::vector<float> x(64), w(9), y(size_t(g.H_out()) * g.W_out());
+  EXPECT_THROW(fft::conv2d_forward(g, x.data(), w.data(), nullptr, y.data()), grasp::Error);
 }
 
 }  // namespace

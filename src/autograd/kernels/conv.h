@@ -51,10 +51,23 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
 }  // namespace gemm
 
 // Overlap-save FFT convolution (FFTW single precision, tiled, plans cached); stride 1 only.
+// The input is cut into tiles of tile_h x tile_w samples (the transform size) overlapping by
+// k - 1; a cost model picks the tile size unless the options fix it (tests use that).
 namespace fft {
-void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
-void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
-void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+struct Options {
+  int tile_h = 0, tile_w = 0;  // transform size; 0 = chosen by the cost model
+  int chunk_images = 0;        // images transformed per pass over the spectra; 0 = by memory budget
+};
+// Transform size the cost model picks for g (as {tile_h, tile_w}).
+Options choose_tile(const ConvGeom& g);
+// Estimated single-thread time (ns) of one pass with that tile, and of the GEMM path.
+double estimated_ns(const ConvGeom& g, const Options& tile);
+double estimated_gemm_ns(const ConvGeom& g);
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y,
+                    const Options& opt = {});
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx, const Options& opt = {});
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
+                            const Options& opt = {});
 }  // namespace fft
 
 // Slow, obviously-correct loops used as the test oracle for the three kernels above.
