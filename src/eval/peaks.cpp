@@ -9,12 +9,22 @@ namespace grasp::eval {
 namespace {
 
 // 1-D running maximum along lines of n samples spaced `stride` apart, zero outside the line.
-void max_line(const float* in, float* out, int n, size_t stride, int radius) {
-  for (int i = 0; i < n; ++i) {
-    const int lo = i - radius, hi = i + radius;
-    float m = (lo < 0 || hi >= n) ? 0.0f : in[size_t(lo) * stride];
-    for (int j = std::max(lo, 0); j <= std::min(hi, n - 1); ++j) m = std::max(m, in[size_t(j) * stride]);
-    out[size_t(i) * stride] = m;
+// Monotonic queue of indices into the zero-padded line (O(n) per line, exact).
+void max_line(const float* in, float* out, int n, size_t stride, int radius, std::vector<int>& queue) {
+  const auto value = [&](int padded_index) {  // padded index p <-> line index p - radius
+    const int i = padded_index - radius;
+    return (i < 0 || i >= n) ? 0.0f : in[size_t(i) * stride];
+  };
+  queue.assign(size_t(n + 2 * radius + 1), 0);
+  size_t head = 0, tail = 0;  // queue[head, tail): indices with decreasing values
+  for (int p = 0; p < n + 2 * radius; ++p) {
+    const float v = value(p);
+    while (tail > head && value(queue[tail - 1]) <= v) --tail;
+    queue[tail++] = p;
+    const int window_start = p - 2 * radius;  // window [p - 2r, p] is centred on line index p - 2r
+    if (window_start < 0) continue;
+    while (queue[head] < window_start) ++head;
+    out[size_t(window_start) * stride] = value(queue[head]);
   }
 }
 
@@ -23,10 +33,12 @@ void max_line(const float* in, float* out, int n, size_t stride, int radius) {
 Map maximum_filter(const Map& image, int radius) {
   GRASP_CHECK(radius >= 0, "maximum_filter: expected radius >= 0, got ", radius);
   Map tmp(image.rows, image.cols), out(image.rows, image.cols);
+  std::vector<int> queue;
   for (int c = 0; c < image.cols; ++c)
-    max_line(image.data.data() + c, tmp.data.data() + c, image.rows, size_t(image.cols), radius);
+    max_line(image.data.data() + c, tmp.data.data() + c, image.rows, size_t(image.cols), radius, queue);
   for (int r = 0; r < image.rows; ++r)
-    max_line(tmp.data.data() + size_t(r) * image.cols, out.data.data() + size_t(r) * image.cols, image.cols, 1, radius);
+    max_line(tmp.data.data() + size_t(r) * image.cols, out.data.data() + size_t(r) * image.cols, image.cols, 1, radius,
+             queue);
   return out;
 }
 

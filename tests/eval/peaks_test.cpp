@@ -5,6 +5,8 @@
 
 #include "eval/detect.h"
 
+#include <random>
+
 using namespace grasp::eval;
 
 namespace {
@@ -29,6 +31,27 @@ TEST(MaximumFilter, PadsWithZero) {
   big.at(4, 4) = 0.9f;
   EXPECT_EQ(maximum_filter(big, 2).at(2, 2), 0.9f);
   EXPECT_EQ(maximum_filter(big, 2).at(1, 2), 0.1f);
+}
+
+TEST(MaximumFilter, MatchesBruteForceWindowMaximum) {
+  std::mt19937 gen(11);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  Map m(17, 29);
+  for (float& v : m.data) v = u(gen);
+  for (int radius : {0, 1, 3, 8, 20}) {
+    const Map out = maximum_filter(m, radius);
+    for (int r = 0; r < m.rows; ++r)
+      for (int c = 0; c < m.cols; ++c) {
+        float expected = -2.0f;
+        for (int dr = -radius; dr <= radius; ++dr)
+          for (int dc = -radius; dc <= radius; ++dc) {
+            const int rr = r + dr, cc = c + dc;
+            const bool inside = rr >= 0 && rr < m.rows && cc >= 0 && cc < m.cols;
+            expected = std::max(expected, inside ? m.at(rr, cc) : 0.0f);
+          }
+        ASSERT_EQ(out.at(r, c), expected) << "radius " << radius << " at " << r << "," << c;
+      }
+  }
 }
 
 TEST(Peaks, SinglePeakIsFoundAtItsPixel) {
