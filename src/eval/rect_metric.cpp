@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <limits>
 
+#include "common/check.h"
+
 namespace grasp::eval {
 
 namespace {
@@ -45,6 +47,10 @@ std::vector<PixelRC> polygon_pixels(const std::vector<PointRC>& polygon) {
   if (!std::isfinite(min_r) || !std::isfinite(max_r) || !std::isfinite(min_c) || !std::isfinite(max_c)) return pixels;
   const long r0 = long(std::max(0.0, min_r)), r1 = long(std::ceil(max_r));
   const long c0 = long(std::max(0.0, min_c)), c1 = long(std::ceil(max_c));
+  constexpr double max_scan = 1e8;  // a 10000 x 10000 px box: far beyond any grasp in a 224 crop
+  GRASP_CHECK(double(std::max(0L, r1 - r0 + 1)) * double(std::max(0L, c1 - c0 + 1)) <= max_scan,
+              "polygon_pixels: expected a polygon within 1e8 scanned pixels, got rows ", r0, "..", r1, ", cols ", c0,
+              "..", c1);
   for (long r = r0; r <= r1; ++r)
     for (long c = c0; c <= c1; ++c)
       if (inside_or_on_boundary(xs, ys, double(c), double(r))) pixels.push_back({int(r), int(c)});

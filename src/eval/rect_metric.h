@@ -17,7 +17,7 @@ struct PixelRC {
 // int(max(0, min r))..ceil(max r) and columns int(max(0, min c))..ceil(max c) (so negative
 // coordinates are dropped) and keeps a pixel if it lies inside the polygon or on an edge or
 // vertex (O'Rourke's ray crossing with left and right crossings, vertex tolerance 1e-7).
-// Row-major order.
+// Row-major order. Throws grasp::Error when the scan box exceeds 1e8 pixels (a broken width map).
 std::vector<PixelRC> polygon_pixels(const std::vector<PointRC>& polygon);
 std::vector<PixelRC> polygon_pixels(const GraspRect& rect);
 

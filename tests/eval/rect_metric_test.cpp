@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/check.h"
 #include "support/shared.h"
 
 using namespace grasp;
@@ -64,6 +65,7 @@ TEST(RectMetric, NegativeCoordinatesAreDropped) {
   EXPECT_EQ(px.size(), 2u * 3u);  // rows 0..1, cols 0..2
   for (const PixelRC& p : px) EXPECT_TRUE(p.r >= 0 && p.c >= 0);
   EXPECT_TRUE(polygon_pixels(box(-9, -9, -2, -3)).empty());
+  EXPECT_THROW(polygon_pixels(box(0, 0, 2e4, 2e4)), grasp::Error);
   // A GT box hanging over the left border keeps only its visible part in the IoU.
   EXPECT_DOUBLE_EQ(rect_iou(box(0, 0, 4, 4), box(0, -5, 4, 4)), 1.0);
 }
