@@ -102,6 +102,18 @@ void normalise_depth(cv::Mat& depth) {
   }
 }
 
+// Mirrors [4, size, size] target maps left-right; the angle changes sign, so sin 2θ does too.
+void mirror_targets(std::vector<float>& target, int size) {
+  const size_t plane = static_cast<size_t>(size) * size;
+  for (int k = 0; k < 4; ++k)
+    for (int r = 0; r < size; ++r) {
+      float* row = target.data() + k * plane + static_cast<size_t>(r) * size;
+      std::reverse(row, row + size);
+      if (k == 2)
+        for (int c = 0; c < size; ++c) row[c] = -row[c];
+    }
+}
+
 void jitter_rgb(cv::Mat& rgb, double brightness, double contrast) {
   if (brightness == 0 && contrast == 1) return;
   const cv::Scalar m = cv::mean(rgb);
@@ -168,14 +180,18 @@ Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& 
   s.transform = t;
   s.rgb = rgb;
 
-  for (const auto& rect : rects) {
-    GraspRect g = crop ? transform_rect_reference(rect, t.rotation, f, t.zoom, size)
-                       : transform_rect_continuous(rect, t.rotation, f, t.zoom, size);
-    if (t.flip)
-      for (auto& p : g.pts) p.c = (size - 1) - p.c;
-    s.gt.push_back(g);
-  }
+  for (const auto& rect : rects)
+    s.gt.push_back(crop ? transform_rect_reference(rect, t.rotation, f, t.zoom, size)
+                        : transform_rect_continuous(rect, t.rotation, f, t.zoom, size));
+  // Targets are drawn before the flip and mirrored with the image, so a flipped sample is the
+  // exact mirror of the unflipped one (re-rasterising mirrored rectangles would move the compact
+  // regions by the truncation of their centres).
   s.target = draw_targets(s.gt, size, options.target);
+  if (t.flip) {
+    for (auto& g : s.gt)
+      for (auto& p : g.pts) p.c = (size - 1) - p.c;
+    mirror_targets(s.target, size);
+  }
 
   // Input [C, size, size]: depth first, then R, G, B.
   const size_t plane = static_cast<size_t>(size) * size;
