@@ -1,7 +1,10 @@
 // Conv kernel benchmarks at GI-NNet layer shapes (GFLOP/s of direct-conv FLOPs) next to an Eigen SGEMM.
 #include <benchmark/benchmark.h>
 
+#include <omp.h>
+
 #include <Eigen/Core>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -100,21 +103,40 @@ struct LayerBuffers {
   }
 };
 
-void set_gflops(benchmark::State& state, double flops_per_iter) {
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// Process CPU time across all threads, to rate a run on a shared (oversubscribed) machine.
+struct CpuClock {
+  double start = process_cpu_seconds();
+  double elapsed() const { return process_cpu_seconds() - start; }
+};
+
+// GFLOPS: direct-conv FLOPs per wall second. GFLOPS_cpu: per (process CPU seconds / threads), i.e.
+// the wall rate the run would have had with its threads alone on their cores.
+void set_gflops(benchmark::State& state, double flops_per_iter, const CpuClock& cpu) {
   state.counters["GFLOPS"] = benchmark::Counter(flops_per_iter * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  const double cpu_wall = cpu.elapsed() / omp_get_max_threads();
+  if (cpu_wall > 0.0) state.counters["GFLOPS_cpu"] = flops_per_iter * 1e-9 * double(state.iterations()) / cpu_wall;
 }
 
 void bm_layer(benchmark::State& state, Layer l, int batch, bool train, ConvAlgo algo) {
   kn::set_conv_algo(algo);
   l.g.N = batch;
   LayerBuffers buf(l.g);
+  buf.forward(l);  // warm-up: FFTW plans, first-touch pages
+  if (train) buf.backward(l);
   double flops = 0.0;
+  const CpuClock cpu;
   for (auto _ : state) {
     flops = buf.forward(l);
     if (train) flops += buf.backward(l);
     benchmark::ClobberMemory();
   }
-  set_gflops(state, flops);
+  set_gflops(state, flops, cpu);
   state.SetLabel(std::string(kn::choose_conv_algo(l.g) == ConvAlgo::Fft ? "fft" : "gemm"));
   kn::set_conv_algo(ConvAlgo::Auto);
 }
@@ -128,7 +150,12 @@ void bm_ginnet_convs(benchmark::State& state, int batch, bool train) {
     l.g.N = batch;
     bufs.emplace_back(l.g);
   }
+  for (size_t i = 0; i < layers.size(); ++i) {  // warm-up
+    bufs[i].forward(layers[i]);
+    if (train) bufs[i].backward(layers[i]);
+  }
   double flops = 0.0;
+  const CpuClock cpu;
   for (auto _ : state) {
     flops = 0.0;
     for (size_t i = 0; i < layers.size(); ++i)
@@ -138,18 +165,19 @@ void bm_ginnet_convs(benchmark::State& state, int batch, bool train) {
         for (int r = 0; r < ginnet_repeats(layers[i].name); ++r) flops += bufs[i].backward(layers[i]);
     benchmark::ClobberMemory();
   }
-  set_gflops(state, flops);
+  set_gflops(state, flops, cpu);
 }
 
 void bm_eigen_gemm(benchmark::State& state) {
   const int n = int(state.range(0));
   Eigen::MatrixXf a = Eigen::MatrixXf::Random(n, n), b = Eigen::MatrixXf::Random(n, n), c(n, n);
+  const CpuClock cpu;
   for (auto _ : state) {
     c.noalias() = a * b;
     benchmark::DoNotOptimize(c.data());
     benchmark::ClobberMemory();
   }
-  set_gflops(state, 2.0 * n * n * n);
+  set_gflops(state, 2.0 * n * n * n, cpu);
 }
 
 }  // namespace

@@ -3,7 +3,6 @@
 #include <omp.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -11,6 +10,7 @@
 #include <utility>
 
 #include "autograd/kernels/conv_fft_detail.h"
+#include "autograd/kernels/scratch.h"
 #include "common/check.h"
 
 namespace grasp::kernels::fft {
@@ -23,19 +23,10 @@ using detail::Tiling;
 // Spectral scratch per chunk of images stays under this many bytes (at least one image).
 constexpr size_t kChunkBytes = size_t(64) << 20;
 
-struct AlignedFree {
-  void operator()(float* p) const { std::free(p); }
-};
-using Buffer = std::unique_ptr<float[], AlignedFree>;
-
-// 64-byte aligned floats: full AVX-512 lines for the spectra, and one alignment for every array
-// handed to FFTW (new-array execute needs the alignment the plans were made with).
-Buffer alloc_floats(size_t n) {
-  const size_t bytes = (sizeof(float) * std::max<size_t>(n, kBlockFloats) + 63) / 64 * 64;
-  auto* p = static_cast<float*>(std::aligned_alloc(64, bytes));
-  GRASP_CHECK(p != nullptr, "fft conv: out of memory allocating ", n, " floats");
-  return Buffer(p);
-}
+// 64-byte aligned pooled floats: full AVX-512 lines for the spectra, and one alignment for every
+// array handed to FFTW (new-array execute needs the alignment the plans were made with).
+using Buffer = ScratchBuffer;
+Buffer alloc_floats(size_t n) { return ScratchBuffer(std::max<size_t>(n, kBlockFloats)); }
 
 struct Plan {
   fftwf_plan r2c = nullptr, c2r = nullptr;

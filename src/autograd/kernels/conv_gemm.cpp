@@ -4,10 +4,10 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstring>
-#include <memory>
 #include <vector>
 
 #include "autograd/kernels/conv.h"
+#include "autograd/kernels/scratch.h"
 
 namespace grasp::kernels::gemm {
 namespace {
@@ -104,8 +104,8 @@ void col2im_add(const ConvGeom& g, const float* col, int r0, int nr, float* gxn)
       }
 }
 
-// Uninitialized per-thread scratch.
-std::unique_ptr<float[]> scratch(size_t n) { return std::unique_ptr<float[]>(new float[std::max<size_t>(n, 1)]); }
+// Uninitialized per-thread scratch from the pool.
+ScratchBuffer scratch(size_t n) { return ScratchBuffer(n); }
 
 }  // namespace
 
