@@ -5,8 +5,10 @@
 #include <map>
 
 #include "common/check.h"
+#include "nn/models/ggcnn.h"
 #include "nn/models/ginnet.h"
 #include "nn/models/grconvnet.h"
+#include "nn/models/rginnet.h"
 
 namespace grasp::nn {
 
@@ -16,6 +18,8 @@ const std::map<std::string, Builder>& builders() {
   static const std::map<std::string, Builder> table = {
       {"ginnet", [](const ModelConfig& c) { return std::make_shared<GINNet>(c); }},
       {"grconvnet", [](const ModelConfig& c) { return std::make_shared<GRConvNet>(c); }},
+      {"ggcnn", [](const ModelConfig& c) { return std::make_shared<GGCNN>(c); }},
+      {"rginnet", [](const ModelConfig& c) { return std::make_shared<RGINNet>(c); }},
   };
   return table;
 }
