@@ -1,0 +1,48 @@
+// Checkpoints: model state, optimizer state and metadata (architecture, options, step, config) in one safetensors file.
+#pragma once
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "nn/models/grasp_model.h"
+#include "nn/optim.h"
+
+namespace grasp::nn {
+
+struct CheckpointMeta {
+  ModelConfig model;           // architecture and options (metadata "model")
+  int64_t step = 0;            // optimizer steps taken
+  int64_t epoch = 0;           // completed epochs
+  std::string config_yaml;     // the resolved run configuration (metadata "config")
+  std::string extra_json = "{}";  // anything else (metrics, split ids file, ...) (metadata "extra")
+};
+
+// Writes model tensors under their state-dict names, the optimizer state under "optim.", the
+// nn::generator() state and the metadata; atomically (temporary file, fsync, rename).
+void save_checkpoint(const std::filesystem::path& path, const GraspModel& model, const Optimizer* optimizer,
+                     const CheckpointMeta& meta);
+
+// Metadata of a checkpoint written here; std::nullopt for foreign files (e.g. converted PyTorch weights).
+std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file);
+
+// Options the user gave on the command line; unset fields come from the file's metadata, else
+// from the weights themselves (input channels and channel size from conv1.weight), else defaults.
+struct ModelOverrides {
+  std::optional<std::string> arch;
+  std::optional<int> channel_size;
+  std::optional<int> input_channels;
+};
+
+// Builds the model described by a checkpoint (or by the overrides) and loads its weights strictly.
+std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const ModelOverrides& overrides = {},
+                                       CheckpointMeta* meta_out = nullptr);
+
+// Restores optimizer state and the generator from a checkpoint written by save_checkpoint.
+void load_optimizer_state(const std::filesystem::path& path, Optimizer& optimizer);
+void restore_generator(const SafeTensorsFile& file);
+
+std::string model_config_json(const ModelConfig& config);
+ModelConfig model_config_from_json(const std::string& json, const std::string& source);
+
+}  // namespace grasp::nn

@@ -1,0 +1,56 @@
+// `grasp forward` end to end on the real checkpoints: outputs match PyTorch's.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+
+#include "common/safetensors.h"
+#include "support/shared.h"
+
+using namespace grasp;
+
+static double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
+  double m = a.size() == b.size() ? 0 : 1e9;
+  for (size_t i = 0; i < a.size() && i < b.size(); ++i) m = std::max(m, std::fabs(double(a[i]) - b[i]));
+  return m;
+}
+
+static void forward_matches(const std::string& weights, const std::string& golden, const std::string& args) {
+  GRASP_SHARED_FILE(w, "weights/" + weights);
+  GRASP_SHARED_FILE(g, "golden/" + golden);
+  GRASP_SHARED_FILE(in, "golden/cornell_inputs_targets.safetensors");
+  const auto out = std::filesystem::temp_directory_path() / ("grasp_forward_" + weights);
+  const std::string cmd = std::string(GRASP_BINARY) + " forward --checkpoint " + w.string() + " " + args + " --input " +
+                          in.string() + " --key pcd0101.input --out " + out.string() + " 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const auto mine = read_safetensors(out), ref = read_safetensors(g);
+  for (const std::string k : {"pos", "cos", "sin", "width"}) {
+    EXPECT_EQ(mine.at(k).shape, (std::vector<int64_t>{224, 224}));
+    EXPECT_LT(max_abs_diff(mine.at(k).to_f32(), ref.at("pcd0101." + k).to_f32()), 1e-4) << k;
+  }
+}
+
+TEST(CliForward, GINNetAuthorsWithArchOnly) {
+  forward_matches("ginnet_authors_epoch06.safetensors", "ginnet_authors_forward.safetensors", "--arch ginnet");
+}
+
+TEST(CliForward, GRConvNetCh16) {
+  forward_matches("grconvnet3_ch16_epoch30.safetensors", "grconvnet3_ch16_forward.safetensors",
+                  "--arch grconvnet --channel-size 16");
+}
+
+TEST(CliForward, BadInputGivesOneLineErrorAndNonZeroExit) {
+  GRASP_SHARED_FILE(w, "weights/ginnet_authors_epoch06.safetensors");
+  const std::string cmd = std::string(GRASP_BINARY) + " forward --checkpoint " + w.string() + " --arch grconvnet --input " +
+                          w.string() + " --out /dev/null 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[4096] = {0};
+  std::string text;
+  while (fgets(buf, sizeof buf, p)) text += buf;
+  const int rc = pclose(p);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(text.find("grasp: error:"), std::string::npos) << text;
+  EXPECT_NE(text.find("does not fit architecture 'grconvnet'"), std::string::npos) << text;
+}
