@@ -48,7 +48,9 @@ CornellDataset::CornellDataset(const std::filesystem::path& root, CornellOptions
               " or its subfolders, found none");
   validate_entries();
   for (const auto& e : entries_) {
-    rects_.push_back(read_cornell_rects(e.labels));
+    size_t skipped = 0;
+    rects_.push_back(read_cornell_rects(e.labels, &skipped));
+    skipped_ += skipped;
     GRASP_CHECK(!rects_.back().empty(), "cornell dataset: ", e.labels.string(),
                 ": expected at least one rectangle without NaN, got none");
     if (options_.load_negatives) {

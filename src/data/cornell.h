@@ -27,9 +27,12 @@ class CornellDataset : public Dataset {
 
   // Negative rectangles (only when options.load_negatives; empty when the cneg file is absent).
   const std::vector<GraspRect>& negative_rects(size_t i) const;
+  // Positive rectangles dropped for NaN coordinates, over all files.
+  size_t skipped_rects() const { return skipped_; }
 
  private:
   CornellOptions options_;
+  size_t skipped_ = 0;
   std::vector<std::vector<GraspRect>> negatives_;
 };
 

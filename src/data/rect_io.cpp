@@ -60,11 +60,12 @@ bool is_space(char ch) { return ch == ' ' || ch == '\t'; }
 
 }  // namespace
 
-std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file) {
+std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file, size_t* skipped) {
   const std::vector<std::string> lines = read_lines(file, "read cornell rectangles");
   GRASP_CHECK(lines.size() % 4 == 0, "read cornell rectangles: ", file.string(), ":", lines.size() - lines.size() % 4 + 1,
               ": expected 4 vertex lines per rectangle, got ", lines.size() % 4, " trailing line(s)");
   std::vector<GraspRect> rects;
+  if (skipped) *skipped = 0;
   for (size_t first = 0; first < lines.size(); first += 4) {
     GraspRect rect;
     bool finite = true;
@@ -82,6 +83,7 @@ std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file) {
       rect.pts[k] = {std::nearbyint(y), std::nearbyint(x)};  // half to even, like Python's round
     }
     if (finite) rects.push_back(rect);
+    else if (skipped) ++*skipped;
   }
   return rects;
 }

@@ -36,33 +36,32 @@ void check_supported(const cv::Mat& src, const char* op) {
 }
 
 template <typename T>
-inline double pixel(const cv::Mat& src, long r, long c, int ch, int channels) {
-  return static_cast<double>(src.ptr<T>(static_cast<int>(r))[c * channels + ch]);
-}
-
-template <typename T>
-inline void store(cv::Mat& dst, int r, int c, int ch, int channels, double v) {
+inline void store(T* dst, double v) {
   if constexpr (std::is_same_v<T, uint8_t>) {
     // numpy astype(uint8) of values in [0, 255]: truncation toward zero.
-    v = v < 0 ? 0 : (v > 255 ? 255 : v);
-    dst.ptr<uint8_t>(r)[c * channels + ch] = static_cast<uint8_t>(v);
+    *dst = static_cast<uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
   } else {
-    dst.ptr<float>(r)[c * channels + ch] = static_cast<float>(v);
+    *dst = static_cast<float>(v);
   }
 }
 
-// skimage bilinear_interpolation: neighbours floor/ceil of the coordinate, symmetric boundary.
+// skimage bilinear_interpolation at (r, c): neighbours floor/ceil of the coordinate (equal when it
+// is an integer), symmetric boundary; the same weights for every channel.
 template <typename T>
-inline double bilinear(const cv::Mat& src, double r, double c, int ch, int channels) {
+inline void bilinear(const cv::Mat& src, double r, double c, T* out) {
+  const int channels = src.channels();
   const long rows = src.rows, cols = src.cols;
   const long minr = static_cast<long>(std::floor(r)), minc = static_cast<long>(std::floor(c));
   const long maxr = static_cast<long>(std::ceil(r)), maxc = static_cast<long>(std::ceil(c));
   const double dr = r - minr, dc = c - minc;
-  const long r0 = mirror_index(minr, rows), r1 = mirror_index(maxr, rows);
-  const long c0 = mirror_index(minc, cols), c1 = mirror_index(maxc, cols);
-  const double top = (1 - dc) * pixel<T>(src, r0, c0, ch, channels) + dc * pixel<T>(src, r0, c1, ch, channels);
-  const double bottom = (1 - dc) * pixel<T>(src, r1, c0, ch, channels) + dc * pixel<T>(src, r1, c1, ch, channels);
-  return (1 - dr) * top + dr * bottom;
+  const T* row0 = src.ptr<T>(static_cast<int>(mirror_index(minr, rows)));
+  const T* row1 = src.ptr<T>(static_cast<int>(mirror_index(maxr, rows)));
+  const long c0 = mirror_index(minc, cols) * channels, c1 = mirror_index(maxc, cols) * channels;
+  for (int ch = 0; ch < channels; ++ch) {
+    const double top = (1 - dc) * static_cast<double>(row0[c0 + ch]) + dc * static_cast<double>(row0[c1 + ch]);
+    const double bottom = (1 - dc) * static_cast<double>(row1[c0 + ch]) + dc * static_cast<double>(row1[c1 + ch]);
+    store<T>(out + ch, (1 - dr) * top + dr * bottom);
+  }
 }
 
 template <typename T>
@@ -72,11 +71,12 @@ cv::Mat warp_impl(const cv::Mat& src, const InverseAffine& map, cv::Size out_siz
   const auto& m = map.m;
   for (int r = 0; r < out_size.height; ++r) {
     const double y = r + offset.y;
+    T* out = dst.ptr<T>(r);
     for (int c = 0; c < out_size.width; ++c) {
       const double x = c + offset.x;
       const double xi = m[0] * x + m[1] * y + m[2];
       const double yi = m[3] * x + m[4] * y + m[5];
-      for (int ch = 0; ch < channels; ++ch) store<T>(dst, r, c, ch, channels, bilinear<T>(src, yi, xi, ch, channels));
+      bilinear<T>(src, yi, xi, out + c * channels);
     }
   }
   return dst;
@@ -102,9 +102,10 @@ cv::Mat resize_linear_impl(const cv::Mat& src, cv::Size size) {
   const auto rows = zoom_coordinates(src.rows, size.height);
   const auto cols = zoom_coordinates(src.cols, size.width);
   cv::Mat dst(size, src.type());
-  for (int y = 0; y < size.height; ++y)
-    for (int x = 0; x < size.width; ++x)
-      for (int ch = 0; ch < channels; ++ch) store<T>(dst, y, x, ch, channels, bilinear<T>(src, rows[y], cols[x], ch, channels));
+  for (int y = 0; y < size.height; ++y) {
+    T* out = dst.ptr<T>(y);
+    for (int x = 0; x < size.width; ++x) bilinear<T>(src, rows[y], cols[x], out + x * channels);
+  }
   return dst;
 }
 

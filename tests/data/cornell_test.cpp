@@ -54,6 +54,7 @@ TEST(Cornell, Loads75SortedSamplesWithTheirFiles) {
     EXPECT_EQ(ds.rects(i).size(), count_lines(ds.entry(i).labels) / 4 - count_nan_rects(ds.entry(i).labels)) << want;
   }
   EXPECT_EQ(ds.index_of("pcd0132"), 32u);
+  EXPECT_EQ(ds.skipped_rects(), count_nan_rects(root / "01/pcd0132cpos.txt") + count_nan_rects(root / "01/pcd0165cpos.txt"));
   EXPECT_THROW(ds.index_of("pcd9999"), Error);
 }
 
