@@ -1,0 +1,38 @@
+// `grasp info`: per-layer output shapes and parameter counts of an architecture (one traced forward on zeros).
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "cli/command.h"
+#include "nn/info.h"
+
+namespace {
+
+struct Args {
+  grasp::nn::InfoOptions options;
+  bool json = false;
+};
+
+const bool registered = grasp::cli::register_command(
+    {"info", "Print a model's layers, output shapes and trainable parameter count", [](CLI::App& sub) {
+       auto a = std::make_shared<Args>();
+       std::string archs;
+       for (const auto& n : grasp::nn::info_architectures()) archs += (archs.empty() ? "" : " | ") + n;
+       sub.add_option("--arch", a->options.arch, "Architecture: " + archs)->required();
+       sub.add_option("--channel-size", a->options.channel_size, "Base channel count (GI-NNet, GR-ConvNet, GG-CNN)")
+           ->capture_default_str();
+       sub.add_option("--input-channels", a->options.input_channels,
+                      "Input channels (default: ggcnn 1, vqvae/rginnet 3, others 4)");
+       sub.add_option("--input-size", a->options.input_size, "Side S of the zero input [1, C, S, S]")->capture_default_str();
+       sub.add_option("--depth", a->options.max_depth, "Also list nested layers down to this depth")->capture_default_str();
+       sub.add_flag("--json", a->json, "Print JSON instead of a table");
+       return [a] {
+         std::fprintf(stderr, "info: building %s and running one forward on zeros\n", a->options.arch.c_str());
+         const grasp::nn::ModelInfo info = grasp::nn::model_info(a->options);
+         const std::string text = a->json ? grasp::nn::format_json(info) + "\n" : grasp::nn::format_table(info);
+         std::fputs(text.c_str(), stdout);
+         return 0;
+       };
+     }});
+
+}  // namespace
