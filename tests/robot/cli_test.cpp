@@ -1,0 +1,193 @@
+// Runs the `grasp` binary: fk / ik / plan / ik-bench JSON output and one-line errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "robot/camera.h"
+#include "robot/pose_math.h"
+#include "robot/robot_model.h"
+#include "test_paths.h"
+
+namespace grasp::robot {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class GraspCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("grasp_robot_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  CliRun run(const std::string& args) {
+    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+    const std::string cmd = std::string(GRASP_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    CliRun r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  }
+  std::string robot() const { return testing::baxter_left_yaml(); }
+  fs::path dir_;
+};
+
+TEST_F(GraspCli, FkJsonMatchesGolden) {
+  const CliRun r = run("fk --robot " + robot() + " --q \"0,-0.55,0,0.75,0,1.26,0\" --frame left_hand --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["frame"], "left_hand");
+  const double golden_p[3] = {0.633928, 0.828931, 0.219351}, golden_q[4] = {-0.382097, 0.922462, 0.021189, 0.051155};
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(j["position"][i].get<double>(), golden_p[i], 1e-6);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(j["quaternion_xyzw"][i].get<double>(), golden_q[i], 1e-6);
+}
+
+TEST_F(GraspCli, FkDefaultsToTheToolFrameAndRejectsBadInput) {
+  const CliRun r = run("fk --robot " + robot() + " --q 0,0,0,0,0,0,0 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["frame"], "left_gripper");
+  const CliRun bad = run("fk --robot " + robot() + " --q 0,0,0");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("expected 7"), std::string::npos) << bad.err;
+  const CliRun limits = run("fk --robot " + robot() + " --q 0,0,0,-1,0,0,0");  // e1 below -0.05
+  EXPECT_EQ(limits.code, 1);
+  EXPECT_NE(limits.err.find("left_e1"), std::string::npos) << limits.err;
+}
+
+TEST_F(GraspCli, IkJsonSolvesAnFkPose) {
+  const RobotModel model = RobotModel::load(robot());
+  JointVector q(7);
+  q << 0.3, -0.4, -0.5, 1.2, 0.6, 0.9, -1.0;
+  const Eigen::Isometry3d T = model.fk(q);
+  const auto quat = quaternion_xyzw(T.linear());
+  std::ostringstream pose;
+  pose.precision(17);
+  pose << T.translation().x() << "," << T.translation().y() << "," << T.translation().z() << "," << quat[0] << "," << quat[1]
+       << "," << quat[2] << "," << quat[3];
+  const CliRun r = run("ik --robot " + robot() + " --pose " + pose.str() + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  for (const char* k : {"position_error_m", "orientation_error_rad", "iterations", "time_ms"}) EXPECT_TRUE(j.contains(k)) << k;
+  JointVector sol(7);
+  int i = 0;
+  for (const auto& name : model.joint_names()) sol[i++] = j["joints"][name].get<double>();
+  EXPECT_TRUE(model.within_limits(sol));
+  EXPECT_LT((model.fk(sol).translation() - T.translation()).norm(), 1e-5);
+  EXPECT_LE(j["position_error_m"].get<double>(), 1e-5);
+}
+
+TEST_F(GraspCli, IkUnreachableExitsNonZeroWithOneLine) {
+  const CliRun r = run("ik --robot " + robot() + " --pose 2.5,0,0,0,0,0,1 --budget-ms 2 --json");
+  EXPECT_EQ(r.code, 2);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_TRUE(j["joints"].is_null());
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+// A flat float32 depth TIFF at `depth_m`, seen by a straight-down camera YAML written next to it.
+std::string write_scene(const fs::path& dir, double depth_m) {
+  const cv::Mat depth(480, 640, CV_32F, cv::Scalar(depth_m));
+  const std::string path = (dir / "depth.tiff").string();
+  EXPECT_TRUE(cv::imwrite(path, depth));
+  return path;
+}
+
+TEST_F(GraspCli, PlanWritesTheJsonForAReachableGrasp) {
+  // With the metres D435 config (camera at z 0.95 looking down), depth 1.05 puts the grasp at z = −0.10.
+  const std::string depth = write_scene(dir_, 1.05);
+  const std::string camera = testing::config_path("configs/cameras/realsense_d435_640x480_metres.yaml");
+  const fs::path json = dir_ / "plan.json";
+  const CliRun r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth +
+                    " --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const auto j = nlohmann::json::parse(slurp(json));
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_NEAR(j["target_pose"]["position"][0].get<double>(), 0.65, 1e-6);
+  EXPECT_NEAR(j["target_pose"]["position"][1].get<double>(), 0.35, 1e-6);
+  EXPECT_NEAR(j["target_pose"]["position"][2].get<double>(), -0.10, 1e-6);
+  EXPECT_NEAR(j["image_grasp"]["width_px"].get<double>(), 25.0, 1e-12);
+  EXPECT_TRUE(j.contains("gripper_opening_m"));
+  const RobotModel model = RobotModel::load(robot());
+  for (const char* t : {"pregrasp", "grasp"}) {
+    const auto& tj = j["targets"][t];
+    ASSERT_TRUE(tj["reachable"].get<bool>()) << t;
+    JointVector q(7);
+    int i = 0;
+    for (const auto& name : model.joint_names()) q[i++] = tj["joints"][name].get<double>();
+    EXPECT_TRUE(model.within_limits(q));
+    EXPECT_GE(tj["min_limit_margin_rad"].get<double>(), 0.0);
+  }
+}
+
+TEST_F(GraspCli, PlanUnreachableAndInvalidDepthExitNonZero) {
+  const std::string camera = testing::config_path("configs/cameras/realsense_d435_640x480_metres.yaml");
+  std::string depth = write_scene(dir_, 3.0);  // z = −2.05: out of reach
+  CliRun r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth);
+  EXPECT_EQ(r.code, 2);
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "grasp_unreachable");
+  EXPECT_TRUE(j["targets"]["grasp"]["joints"].is_null());
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("unreachable"), std::string::npos);
+
+  depth = write_scene(dir_, 0.0);  // no valid depth at all
+  r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth);
+  EXPECT_EQ(r.code, 2);
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "invalid_depth");
+  EXPECT_NE(r.err.find("invalid depth"), std::string::npos);
+}
+
+TEST_F(GraspCli, BadConfigNamesTheFile) {
+  const fs::path bad = dir_ / "broken_robot.yaml";
+  std::ofstream(bad) << "name: x\njoints: 3\n";
+  const CliRun r = run("fk --robot " + bad.string() + " --q 0");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("broken_robot.yaml"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("joints"), std::string::npos) << r.err;
+}
+
+TEST_F(GraspCli, IkBenchSmallRunWritesJson) {
+  const fs::path json = dir_ / "bench.json";
+  const CliRun r = run("ik-bench --robot " + robot() + " --n 200 --seed 3 --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(json));
+  EXPECT_EQ(j["n"].get<int>(), 200);
+  ASSERT_GE(j["solvers"].size(), 4u);
+  EXPECT_EQ(j["solvers"][0]["name"], "grasp_lm");
+  for (const auto& s : j["solvers"]) {
+    for (const char* k : {"name", "success_rate", "mean_ms", "median_ms", "p99_ms"}) EXPECT_TRUE(s.contains(k)) << k;
+    EXPECT_GE(s["success_rate"].get<double>(), 0.0);
+    EXPECT_LE(s["success_rate"].get<double>(), 1.0);
+    EXPECT_LE(s["median_ms"].get<double>(), s["p99_ms"].get<double>());
+  }
+  EXPECT_NE(r.out.find("grasp_lm"), std::string::npos);
+  EXPECT_NE(r.out.find("kdl_nr_jl"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace grasp::robot
