@@ -50,6 +50,7 @@ void expect_parity(const CornellDataset& ds, const SafeTensorsFile& golden, cons
     const std::vector<float> a(s.input.begin() + ch * plane, s.input.begin() + (ch + 1) * plane);
     const std::vector<float> b(want_input.begin() + ch * plane, want_input.begin() + (ch + 1) * plane);
     const Diff d = max_abs_diff(a, b);
+    std::printf("%s channel %d: max |input - golden| = %.3g\n", key.c_str(), ch, d.max_abs);
     EXPECT_LE(d.max_abs, 1e-3) << key << " channel " << ch << " worst at (" << d.max_at / 224 << ", " << d.max_at % 224
                                << "): got " << a[d.max_at] << ", want " << b[d.max_at];
   }
