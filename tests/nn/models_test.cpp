@@ -66,6 +66,16 @@ TEST(GGCNN, BareNetworkPreservesOnlyMultiplesOfTwelve) {
   EXPECT_EQ(GGCNN::bare_output_size(224), 228);
   EXPECT_EQ(GGCNN::bare_output_size(225), 228);
   for (int s = 12; s <= 312; ++s) EXPECT_EQ(GGCNN::bare_output_size(s) == s, s % 12 == 0) << s;
+  // The formula agrees with the layers run without the padding.
+  GGCNN m(GGCNN::default_config());
+  ag::NoGradGuard ng;
+  for (int s : {224, 225, 226, 230, 300}) {
+    Tensor y = Tensor::zeros({1, 1, s, s});
+    for (Layer* l : std::vector<Layer*>{m.conv1.get(), m.conv2.get(), m.conv3.get(), m.convt1.get(), m.convt2.get(),
+                                        m.convt3.get(), m.pos_output.get()})
+      y = (*l)(y);
+    EXPECT_EQ(y.size(2), GGCNN::bare_output_size(s)) << s;
+  }
 }
 
 TEST(GGCNN, OutputsMatchTheInputSize) {
