@@ -11,9 +11,9 @@ namespace grasp::nn {
 InceptionBlock::InceptionBlock(int c) : Layer("InceptionBlock") {
   const double s = c / 128.0;
   auto scaled = [s](int v) { return std::max(1, static_cast<int>(std::lround(v * s))); };
-  const int n1 = scaled(36), n3 = scaled(68), n5 = scaled(16), r3 = scaled(32), r5 = scaled(8);
-  const int np = c - n1 - n3 - n5;
-  GRASP_CHECK(np >= 1, "InceptionBlock: ", c, " channels are too few for four branches");
+  const int n1 = scaled(36), n5 = scaled(16), np = scaled(8), r3 = scaled(32), r5 = scaled(8);
+  const int n3 = c - n1 - n5 - np;  // 68 at 128 channels; absorbs the rounding elsewhere
+  GRASP_CHECK(n3 >= 1, "InceptionBlock: ", c, " channels are too few for four branches");
   conv_cat1 = register_module("conv_cat1", std::make_shared<Conv2d>(Conv2dConfig{c, n1, 1}));
   conv_cat2pre = register_module("conv_cat2pre", std::make_shared<Conv2d>(Conv2dConfig{c, r3, 1}));
   conv_cat2 = register_module("conv_cat2", std::make_shared<Conv2d>(Conv2dConfig{r3, n3, 3, 1, 1}));

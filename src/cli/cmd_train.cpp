@@ -1,0 +1,66 @@
+// `grasp train CONFIG.yaml [--set key=value]... [--out RUN_DIR] [--resume RUN_DIR]`.
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+
+#include "cli/command.h"
+#include "common/check.h"
+#include "train/config.h"
+#include "train/trainer.h"
+
+namespace {
+
+std::atomic<bool> stop_requested{false};
+extern "C" void on_signal(int) { stop_requested.store(true); }
+
+struct TrainArgs {
+  std::string config;
+  std::vector<std::string> sets;
+  std::string out, resume;
+  bool quiet = false;
+};
+
+std::string default_run_dir(const std::string& config) {
+  char stamp[32];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::localtime(&now));
+  return "runs/" + std::filesystem::path(config).stem().string() + "-" + stamp;
+}
+
+int run_train(const TrainArgs& a) {
+  using namespace grasp;
+  std::filesystem::path run_dir = !a.resume.empty() ? a.resume : (!a.out.empty() ? a.out : default_run_dir(a.config));
+  std::string config_path = a.config;
+  if (config_path.empty()) {
+    GRASP_CHECK(!a.resume.empty(), "train: give a CONFIG.yaml (or --resume RUN_DIR)");
+    config_path = (run_dir / "config.yaml").string();
+  }
+  const train::TrainConfig cfg = train::load_config(config_path, a.sets);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  train::RunOptions o;
+  o.run_dir = run_dir;
+  o.resume = !a.resume.empty();
+  o.progress = !a.quiet;
+  o.stop = &stop_requested;
+  const train::RunSummary s = train::run_training(cfg, o);
+  if (s.interrupted) return 130;
+  std::printf("run: %s\nepochs: %d%s, best epoch %d (validation accuracy %.2f%%)\n", run_dir.c_str(), s.epochs_done,
+              s.early_stopped ? " (early stop)" : "", s.best_epoch + 1, 100.0 * s.best_val_accuracy);
+  if (!s.test_table.empty()) std::printf("\n%s", s.test_table.c_str());
+  return 0;
+}
+
+const bool registered = grasp::cli::register_command(
+    {"train", "Train a grasp network from a YAML configuration (checkpoints, resume, metrics, curves)",
+     [](CLI::App& sub) {
+       auto a = std::make_shared<TrainArgs>();
+       sub.add_option("config", a->config, "Configuration file (YAML); optional with --resume");
+       sub.add_option("--set", a->sets, "Override one key, e.g. --set train.epochs=1 (repeatable)");
+       sub.add_option("--out", a->out, "Run directory (default runs/<config>-<time>)");
+       sub.add_option("--resume", a->resume, "Continue the run in this directory from checkpoints/last");
+       sub.add_flag("--quiet", a->quiet, "No progress bar");
+       return [a] { return run_train(*a); };
+     }});
+
+}  // namespace

@@ -1,0 +1,85 @@
+// Training configuration: typed, validated structs read from YAML (+ --set overrides), and back.
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "data/augment.h"
+#include "nn/models/grasp_model.h"
+
+namespace grasp::train {
+
+struct DataConfig {
+  std::string root;                 // dataset folder
+  std::string dataset = "cornell";  // cornell | jacquard | synthetic (Cornell layout)
+  std::string split = "seq:0.9";    // train/test split spec (data/split.h)
+  std::string labels = "all";       // label fraction of the training images (RGI-NNet)
+  double val_fraction = 0.1;        // validation images drawn from the training ids (never the test ids)
+  uint64_t val_seed = 7;
+  std::string jacquard_depth = "perfect";  // perfect | stereo
+  int output_size = 224;
+};
+
+struct TrainLoopConfig {
+  int epochs = 30;
+  int batch_size = 8;
+  int steps_per_epoch = 0;      // 0: one pass over the training images; >0: that many batches
+  uint64_t seed = 123;
+  int early_stopping_patience = 0;  // epochs without validation improvement before stopping; 0 = off
+  std::string select_on = "val";    // val (honest) | test (the reference protocol, labelled as such)
+  int val_every = 1;                // validate every N epochs
+  int max_val_images = 0;           // 0: all validation images
+  int threads = 0;                  // OpenMP threads; 0 = all cores
+};
+
+struct OptimConfig {
+  std::string name = "adam";  // adam | sgd
+  float lr = 1e-3f;
+  float beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f;
+  float momentum = 0.9f;
+  float weight_decay = 0.f;
+};
+
+struct ScheduleConfig {
+  std::string name = "constant";  // constant | step | cosine
+  int step_epochs = 10;           // step: multiply by gamma every step_epochs
+  float gamma = 0.1f;
+  float min_lr = 0.f;             // cosine: final learning rate
+  int warmup_epochs = 0;          // linear warm-up (any schedule)
+};
+
+struct LossConfig {
+  std::string kind = "smooth_l1";  // smooth_l1 | mse
+  float beta = 1.f;
+};
+
+struct EvalConfig {
+  double iou_threshold = 0.25;
+  int top_k = 1;
+};
+
+struct TrainConfig {
+  nn::ModelConfig model;
+  DataConfig data;
+  data::AugmentOptions augment = data::AugmentOptions::reference();
+  TrainLoopConfig train;
+  OptimConfig optim;
+  ScheduleConfig schedule;
+  LossConfig loss;
+  EvalConfig eval;
+  std::string source;  // file it came from
+};
+
+// Reads `path`, applies the `key=value` overrides (dotted keys, YAML values), validates. Unknown keys,
+// wrong types and bad values throw grasp::Error naming the file, line and key.
+TrainConfig load_config(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
+TrainConfig parse_config(const std::string& yaml_text, const std::string& source,
+                         const std::vector<std::string>& overrides = {});
+
+// The resolved configuration as YAML (every field, loadable by parse_config).
+std::string to_yaml(const TrainConfig& config);
+
+// Learning rate at the start of `epoch` (0-based) for `schedule` and base rate `lr`.
+float scheduled_lr(const ScheduleConfig& schedule, float lr, int epoch, int epochs);
+
+}  // namespace grasp::train

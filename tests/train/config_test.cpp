@@ -1,0 +1,66 @@
+// Training configuration: parsing, overrides, strict keys with file:line messages, schedules.
+#include "train/config.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/check.h"
+
+using namespace grasp;
+using namespace grasp::train;
+
+static std::string error_of(const std::string& yaml, std::vector<std::string> sets = {}) {
+  try {
+    parse_config(yaml, "cfg.yaml", sets);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TrainConfig, ParsesSectionsAndOverrides) {
+  const auto c = parse_config("model:\n  arch: grconvnet\n  channel_size: 16\ndata:\n  root: /data\n  split: fold:1/5\n"
+                              "train:\n  epochs: 3\noptim:\n  name: sgd\n  lr: 0.01\n",
+                              "cfg.yaml", {"train.epochs=1", "train.batch_size=4", "augment.flip=true"});
+  EXPECT_EQ(c.model.arch, "grconvnet");
+  EXPECT_EQ(c.model.channel_size, 16);
+  EXPECT_EQ(c.data.split, "fold:1/5");
+  EXPECT_EQ(c.train.epochs, 1);
+  EXPECT_EQ(c.train.batch_size, 4);
+  EXPECT_EQ(c.optim.name, "sgd");
+  EXPECT_TRUE(c.augment.flip);
+  // the resolved YAML parses back to the same configuration
+  const auto again = parse_config(to_yaml(c), "resolved.yaml");
+  EXPECT_EQ(to_yaml(again), to_yaml(c));
+}
+
+TEST(TrainConfig, UnknownKeysAndWrongTypesNameFileLineAndKey) {
+  EXPECT_EQ(error_of("data:\n  root: x\ntrain:\n  epochz: 3\n").rfind("cfg.yaml:4: unknown key 'train.epochz'", 0), 0u)
+      << error_of("data:\n  root: x\ntrain:\n  epochz: 3\n");
+  const std::string t = error_of("data:\n  root: x\ntrain:\n  epochs: many\n");
+  EXPECT_NE(t.find("cfg.yaml:4"), std::string::npos) << t;
+  EXPECT_NE(t.find("'train.epochs': expected an integer, got 'many'"), std::string::npos) << t;
+  EXPECT_NE(error_of("modle:\n  arch: ginnet\n").find("unknown section 'modle'"), std::string::npos);
+  EXPECT_NE(error_of("data:\n  root: x\noptim:\n  lr: -1\n").find("optim.lr"), std::string::npos);
+  EXPECT_NE(error_of("train:\n  epochs: 1\n").find("data.root"), std::string::npos);
+  EXPECT_NE(error_of("data:\n  root: x\n", {"train.epochs"}).find("key=value"), std::string::npos);
+  EXPECT_NE(error_of("data: [1, 2\n").find("invalid YAML"), std::string::npos);
+}
+
+TEST(TrainConfig, LearningRateSchedules) {
+  ScheduleConfig s;
+  EXPECT_FLOAT_EQ(scheduled_lr(s, 1e-3f, 7, 10), 1e-3f);
+  s.name = "step";
+  s.step_epochs = 2;
+  s.gamma = 0.5f;
+  EXPECT_FLOAT_EQ(scheduled_lr(s, 1.f, 0, 10), 1.f);
+  EXPECT_FLOAT_EQ(scheduled_lr(s, 1.f, 5, 10), 0.25f);
+  s.name = "cosine";
+  s.min_lr = 0.1f;
+  EXPECT_FLOAT_EQ(scheduled_lr(s, 1.f, 0, 11), 1.f);
+  EXPECT_NEAR(scheduled_lr(s, 1.f, 5, 11), 0.55f, 1e-6);
+  EXPECT_NEAR(scheduled_lr(s, 1.f, 10, 11), 0.1f, 1e-6);
+  s.warmup_epochs = 3;
+  EXPECT_NEAR(scheduled_lr(s, 1.f, 0, 11), 0.25f, 1e-6);
+}

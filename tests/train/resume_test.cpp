@@ -1,0 +1,85 @@
+// Training runs: run directory contents, and exact resume after an interruption at any step.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "support/shared.h"
+#include "train/config.h"
+#include "train/trainer.h"
+
+using namespace grasp;
+using namespace grasp::train;
+
+static TrainConfig tiny_config(const std::filesystem::path& root, int epochs) {
+  TrainConfig c = parse_config(
+      "model: {arch: ginnet, channel_size: 4}\n"
+      "data: {split: 'fold:1/75', val_fraction: 0.03}\n"
+      "train: {batch_size: 2, steps_per_epoch: 2, seed: 11}\n",
+      "tiny.yaml", {"data.root=" + root.string(), "train.epochs=" + std::to_string(epochs)});
+  return c;
+}
+
+static std::string read(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// metrics.csv without the timing columns (images_per_s, seconds)
+static std::string losses_of(const std::filesystem::path& run) {
+  std::stringstream in(read(run / "metrics.csv"));
+  std::string out, line;
+  while (std::getline(in, line)) {
+    for (int k = 0; k < 2; ++k) line = line.substr(0, line.rfind(','));
+    out += line + "\n";
+  }
+  return out;
+}
+
+TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
+  GRASP_SHARED_FILE(root, "data/cornell");
+  const auto base = std::filesystem::temp_directory_path() / ("grasp_resume_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(base);
+  RunOptions full;
+  full.run_dir = base / "full";
+  full.progress = false;
+  const RunSummary a = run_training(tiny_config(root, 2), full);
+  EXPECT_EQ(a.epochs_done, 2);
+  for (const char* f : {"config.yaml", "split.txt", "val_ids.txt", "metrics.csv", "train.log", "curves.png",
+                        "checkpoints/last.safetensors", "checkpoints/best.safetensors", "test_eval.md"})
+    EXPECT_TRUE(std::filesystem::exists(full.run_dir / f)) << f;
+
+  // 1) stop at an epoch boundary (epochs=1), then resume to 2 epochs
+  RunOptions part;
+  part.run_dir = base / "part";
+  part.progress = false;
+  run_training(tiny_config(root, 1), part);
+  part.resume = true;
+  run_training(tiny_config(root, 2), part);
+  EXPECT_EQ(losses_of(part.run_dir), losses_of(full.run_dir));
+
+  // 2) stop inside the first epoch (after one step: the flag is raised before the second step)
+  RunOptions mid;
+  mid.run_dir = base / "mid";
+  mid.progress = false;
+  std::atomic<bool> stop{false};
+  mid.stop = &stop;
+  std::thread raiser([&] {
+    while (!std::filesystem::exists(mid.run_dir / "config.yaml")) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    stop = true;
+  });
+  const RunSummary s = run_training(tiny_config(root, 2), mid);
+  raiser.join();
+  EXPECT_TRUE(s.interrupted);
+  stop = false;
+  mid.resume = true;
+  const RunSummary done = run_training(tiny_config(root, 2), mid);
+  EXPECT_FALSE(done.interrupted);
+  EXPECT_EQ(losses_of(mid.run_dir), losses_of(full.run_dir));
+  std::filesystem::remove_all(base);
+}
