@@ -1,0 +1,24 @@
+# The demo's embedded default: a small GI-NNet trained for a few minutes on synthetic table-top
+# scenes made by `grasp synth` (Cornell file layout). scripts/demo.sh sets data.root.
+model:
+  arch: ginnet
+  input_channels: 4
+  channel_size: 16
+data:
+  root: runs/demo/data
+  dataset: synthetic
+  split: seq:0.8
+  val_fraction: 0.1
+augment: reference
+train:
+  epochs: 6
+  batch_size: 4
+  steps_per_epoch: 20
+  seed: 1
+  early_stopping_patience: 3
+optim:
+  name: adam
+  lr: 0.001
+schedule:
+  name: cosine
+  min_lr: 0.0001
