@@ -72,7 +72,7 @@ Kernels kernels_for(ConvAlgo algo, const fft::Options& opt = {}) {
 void expect_matches_reference(const ConvGeom& g, ConvAlgo algo, double tol, unsigned seed,
                               const fft::Options& opt = {}) {
   SCOPED_TRACE(describe(g) + " tile " + std::to_string(opt.tile_h) + "x" + std::to_string(opt.tile_w) +
-               " chunk " + std::to_string(opt.chunk_images));
+               " chunk " + std::to_string(opt.chunk_vectors));
   ASSERT_GE(g.H_out(), 1);
   ASSERT_GE(g.W_out(), 1);
   std::mt19937 rng(seed);
@@ -199,15 +199,22 @@ TEST(ConvKernelsFft, MatchesReferenceOnRandomGeometriesWithChosenTiles) {
   for (const ConvGeom& g : random_geometries(60, true, 11)) expect_matches_reference(g, ConvAlgo::Fft, kFftTol, seed++);
 }
 
+int next_pow2(int n) {
+  int p = 2;
+  while (p < n) p *= 2;
+  return p;
+}
+
 TEST(ConvKernelsFft, MatchesReferenceWithManySmallTilesAndChunks) {
-  // Forced small (odd and even) transforms: many overlapping tiles, partial edge tiles, one image per chunk.
+  // Forced small transforms (the smallest power of two >= k, or twice that): many overlapping
+  // tiles, partial edge tiles, one or two lane vectors of tiles per chunk.
   std::mt19937 rng(3);
   unsigned seed = 600;
   for (const ConvGeom& g : random_geometries(60, true, 13)) {
     fft::Options opt;
-    opt.tile_h = g.kH + std::uniform_int_distribution<int>(0, 6)(rng);
-    opt.tile_w = g.kW + std::uniform_int_distribution<int>(0, 6)(rng);
-    opt.chunk_images = std::uniform_int_distribution<int>(1, 2)(rng);
+    opt.tile_h = next_pow2(g.kH) << std::uniform_int_distribution<int>(0, 1)(rng);
+    opt.tile_w = next_pow2(g.kW) << std::uniform_int_distribution<int>(0, 1)(rng);
+    opt.chunk_vectors = std::uniform_int_distribution<int>(1, 2)(rng);
     expect_matches_reference(g, ConvAlgo::Fft, kFftTol, seed++, opt);
   }
 }
@@ -219,7 +226,7 @@ TEST(ConvKernelsFft, MatchesReferenceOnGinnet9x9Geometries) {
   ConvGeom conv1_full = conv1, conv6_full = conv6;
   conv1_full.N = 8, conv1_full.C_out = 32, conv6_full.N = 8, conv6_full.C_in = conv6_full.C_out = 32;
   fft::Options t1 = fft::choose_tile(conv1_full), t6 = fft::choose_tile(conv6_full);
-  t1.chunk_images = 1;
+  t1.chunk_vectors = 3;
   expect_matches_reference(conv1, ConvAlgo::Fft, kFftTol, 90, t1);
   expect_matches_reference(conv6, ConvAlgo::Fft, kFftTol, 91, t6);
   expect_matches_reference(conv6, ConvAlgo::Fft, kFftTol, 92);

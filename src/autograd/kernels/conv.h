@@ -50,13 +50,14 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
 }  // namespace gemm
 
-// Overlap-save FFT convolution (FFTW single precision, tiled, plans cached); stride 1 only.
-// The input is cut into tiles of tile_h x tile_w samples (the transform size) overlapping by
-// k - 1; a cost model picks the tile size unless the options fix it (tests use that).
+// Overlap-save FFT convolution, stride 1 only. The input is cut into tiles of tile_h x tile_w
+// samples (the transform size, powers of two) overlapping by k - 1; 2-D FFTs run 32 tiles at a
+// time (one per SIMD lane) and the channel sums run per frequency bin. A cost model picks the
+// tile size unless the options fix it (tests use that).
 namespace fft {
 struct Options {
   int tile_h = 0, tile_w = 0;  // transform size; 0 = chosen by the cost model
-  int chunk_images = 0;        // images transformed per pass over the spectra; 0 = by memory budget
+  int chunk_vectors = 0;       // groups of 16 tiles transformed per pass; 0 = by memory budget
 };
 // Transform size the cost model picks for g (as {tile_h, tile_w}).
 Options choose_tile(const ConvGeom& g);

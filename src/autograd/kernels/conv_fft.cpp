@@ -1,290 +1,327 @@
-// Overlap-save FFT convolution kernels (forward, backward-input, backward-weight) on FFTW single precision.
-#include <fftw3.h>
+// Overlap-save FFT convolution kernels (forward, backward-input, backward-weight) on 32-tile lane FFTs.
 #include <omp.h>
 
 #include <algorithm>
-#include <cstring>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <utility>
 
 #include "autograd/kernels/conv_fft_detail.h"
+#include "autograd/kernels/lane_vec.h"
 #include "autograd/kernels/scratch.h"
 #include "common/check.h"
 
 namespace grasp::kernels::fft {
 namespace {
 
+using detail::ConstLaneSpectrum;
 using detail::kBlockFloats;
 using detail::kLanes;
+using detail::LaneFft;
+using detail::LaneSpectrum;
+using detail::load_range;
+using detail::splat;
+using detail::store;
+using detail::store_first;
+using detail::transpose16;
+using detail::vec;
+using detail::load;
 using detail::Tiling;
 
-// Spectral scratch per chunk of images stays under this many bytes (at least one image).
-constexpr size_t kChunkBytes = size_t(64) << 20;
+// Rows ahead that load_lanes prefetches.
+constexpr int kPrefetchRows = 4;
 
-// 64-byte aligned pooled floats: full AVX-512 lines for the spectra, and one alignment for every
-// array handed to FFTW (new-array execute needs the alignment the plans were made with).
-using Buffer = ScratchBuffer;
-Buffer alloc_floats(size_t n) { return ScratchBuffer(std::max<size_t>(n, kBlockFloats)); }
-
-struct Plan {
-  fftwf_plan r2c = nullptr, c2r = nullptr;
-};
-
-// FFTW plans per transform size, made once (FFTW_MEASURE) and kept for the process lifetime.
-// The FFTW planner is not thread-safe, so planning holds a mutex; executing a plan on new arrays is.
-Plan plan_for(int Th, int Tw) {
+// Transform tables per tile size, built once and shared (read-only) by all threads.
+const LaneFft& lane_fft(int Th, int Tw) {
   static std::mutex mu;
-  static std::map<std::pair<int, int>, Plan> cache;
+  static std::map<std::pair<int, int>, std::unique_ptr<LaneFft>> cache;
   std::lock_guard<std::mutex> lock(mu);
-  auto it = cache.find({Th, Tw});
-  if (it != cache.end()) return it->second;
-  Buffer real = alloc_floats(size_t(Th) * Tw), spec = alloc_floats(2 * size_t(Th) * (Tw / 2 + 1));
-  auto* c = reinterpret_cast<fftwf_complex*>(spec.get());
-  Plan p;
-  p.r2c = fftwf_plan_dft_r2c_2d(Th, Tw, real.get(), c, FFTW_MEASURE);
-  p.c2r = fftwf_plan_dft_c2r_2d(Th, Tw, c, real.get(), FFTW_MEASURE);
-  GRASP_CHECK(p.r2c && p.c2r, "fft conv: FFTW could not plan a ", Th, "x", Tw, " transform");
-  cache.emplace(std::make_pair(Th, Tw), p);
-  return p;
+  auto& slot = cache[{Th, Tw}];
+  if (!slot) slot = std::make_unique<LaneFft>(Th, Tw);
+  return *slot;
 }
 
-// Spectra of rows x cols real tiles in block layout [block][row][col][kBlockFloats].
-struct Spectra {
-  int rows = 0, cols = 0, blocks = 0;
-  Buffer data;
-  Spectra(int rows_, int cols_, int blocks_)
-      : rows(rows_), cols(cols_), blocks(blocks_), data(alloc_floats(size_t(blocks_) * rows_ * cols_ * kBlockFloats)) {}
-  float* at(int b, int r, int c) { return data.get() + ((size_t(b) * rows + r) * cols + c) * kBlockFloats; }
-  const float* at(int b, int r, int c) const {
-    return data.get() + ((size_t(b) * rows + r) * cols + c) * kBlockFloats;
+// A rectangle of one plane [H, W] read into a tile: rows row0 + [0, take_h), columns col0 + [0,
+// take_w); samples outside the plane or the take range are zero.
+struct Window {
+  const float* plane = nullptr;  // null: an all-zero tile
+  int H = 0, W = 0, row0 = 0, col0 = 0, take_h = 0, take_w = 0;
+};
+
+// Writes part `part` (0: real = group A, 1: imaginary = group B) of the work buffer: lane l
+// gets window w[l]. Rows of 16 lanes are transposed in registers into lane vectors.
+void load_lanes(const LaneFft& f, float* work, int part, const Window* w) {
+  const ptrdiff_t rf = f.row_floats();
+  int c_lo[kLanes], c_hi[kLanes];
+  for (int l = 0; l < kLanes; ++l) {
+    c_lo[l] = w[l].plane ? std::clamp(-w[l].col0, 0, w[l].take_w) : 0;
+    c_hi[l] = w[l].plane ? std::clamp(w[l].W - w[l].col0, c_lo[l], w[l].take_w) : 0;
+  }
+  const vec zero = splat(0.0f);
+  for (int r = 0; r < f.Th(); ++r) {
+    const float* src[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      const int ih = w[l].row0 + r;
+      const bool inside = w[l].plane && r < w[l].take_h && ih >= 0 && ih < w[l].H;
+      src[l] = inside ? w[l].plane + ptrdiff_t(ih) * w[l].W + w[l].col0 : nullptr;
+    }
+    // The 16 windows are 16 streams the hardware prefetcher does not follow: fetch rows ahead.
+    for (int l = 0; l < kLanes; ++l)
+      if (src[l] && r + kPrefetchRows < w[l].take_h && w[l].row0 + r + kPrefetchRows < w[l].H)
+        for (int c = c_lo[l]; c < c_hi[l]; c += 16) __builtin_prefetch(src[l] + kPrefetchRows * ptrdiff_t(w[l].W) + c);
+    float* dst = work + r * rf + part * kLanes;
+    for (int cb = 0; cb < f.Tw(); cb += kLanes) {
+      vec v[kLanes];
+      for (int l = 0; l < kLanes; ++l) {
+        const int lo = std::clamp(c_lo[l] - cb, 0, kLanes), hi = std::clamp(c_hi[l] - cb, lo, kLanes);
+        v[l] = src[l] && hi > lo ? load_range(src[l] + cb, lo, hi) : zero;
+      }
+      transpose16(v);
+      const int n = std::min(kLanes, f.Tw() - cb);
+      for (int c = 0; c < n; ++c) store(dst + (cb + c) * kBlockFloats, v[c]);
+    }
+  }
+}
+
+// Crops the tiles of part `part` out of the work buffer: lane l's rows [0, nr[l]) and columns
+// [0, nc[l]) go to dst[l] (row stride ld) plus bias; lanes with a null dst are skipped.
+void crop_lanes(const LaneFft& f, const float* work, int part, float* const* dst, const int* nr, const int* nc,
+                ptrdiff_t ld, float bias) {
+  const ptrdiff_t rf = f.row_floats();
+  int max_nr = 0, max_nc = 0;
+  for (int l = 0; l < kLanes; ++l)
+    if (dst[l]) max_nr = std::max(max_nr, nr[l]), max_nc = std::max(max_nc, nc[l]);
+  const vec zero = splat(0.0f), vb = splat(bias);
+  for (int r = 0; r < max_nr; ++r) {
+    const float* src = work + r * rf + part * kLanes;
+    for (int cb = 0; cb < max_nc; cb += kLanes) {
+      vec v[kLanes];
+      for (int c = 0; c < kLanes; ++c) v[c] = cb + c < f.Tw() ? load(src + (cb + c) * kBlockFloats) : zero;
+      transpose16(v);
+      for (int l = 0; l < kLanes; ++l)
+        if (dst[l] && r < nr[l] && nc[l] > cb) store_first(dst[l] + r * ld + cb, v[l] + vb, std::min(kLanes, nc[l] - cb));
+    }
+  }
+}
+
+// The tiles of a batch: column col = n * tiles + tile, grouped into lane vectors of 16 columns.
+struct Columns {
+  const ConvGeom& g;
+  const Tiling& t;
+  long count() const { return long(g.N) * t.tiles(); }
+  int vectors() const { return int((count() + kLanes - 1) / kLanes); }
+  // Window of padded-input channel c of column col (the tile's receptive field).
+  Window input(const float* x, int channels, int c, long col) const {
+    const int n = int(col / t.tiles()), tile = int(col % t.tiles());
+    const int th = tile / t.tiles_w, tw = tile % t.tiles_w;
+    return {x + (size_t(n) * channels + c) * g.H * g.W, g.H, g.W, th * t.Vh - g.pad_h, tw * t.Vw - g.pad_w,
+            t.Th, t.Tw};
+  }
+  // Window of output-gradient channel c of column col (the tile's valid outputs, zero-padded).
+  Window output(const float* gy, int c, long col) const {
+    const int n = int(col / t.tiles()), tile = int(col % t.tiles());
+    const int th = tile / t.tiles_w, tw = tile % t.tiles_w, Ho = g.H_out(), Wo = g.W_out();
+    return {gy + (size_t(n) * g.C_out + c) * Ho * Wo, Ho, Wo, th * t.Vh, tw * t.Vw, t.Vh, t.Vw};
   }
 };
 
-// Per-thread scratch: one real tile [Th, Tw] and its half spectrum [Th, Tw/2 + 1] (interleaved complex).
-struct Scratch {
-  Buffer real, spec;
-  explicit Scratch(const Tiling& t)
-      : real(alloc_floats(size_t(t.Th) * t.Tw)), spec(alloc_floats(size_t(t.blocks()) * kBlockFloats)) {}
+// Spectra [bin][channel][vector] of one chunk: `vectors` lane vectors of tiles per channel.
+struct ChunkSpectra {
+  int channels, vectors;
+  ScratchBuffer data;
+  ChunkSpectra(int bins, int channels_, int vectors_)
+      : channels(channels_), vectors(vectors_), data(size_t(bins) * channels_ * vectors_ * kBlockFloats) {}
+  ptrdiff_t bin_stride() const { return ptrdiff_t(channels) * vectors * kBlockFloats; }
+  float* bin(int b) const { return data.get() + b * bin_stride(); }
+  LaneSpectrum group(int c, int v) const {
+    float* re = data.get() + (ptrdiff_t(c) * vectors + v) * kBlockFloats;
+    return {re, re + kLanes, bin_stride()};
+  }
 };
 
-// real[Th, Tw] = plane[row0 + r, col0 + c] for r < take_h, c < take_w inside the plane [H, W]; 0 elsewhere.
-void load_window(const float* plane, int H, int W, int row0, int col0, int take_h, int take_w, const Tiling& t,
-                 float* real) {
-  const int c_lo = std::clamp(-col0, 0, take_w), c_hi = std::clamp(W - col0, c_lo, take_w);
-  for (int r = 0; r < t.Th; ++r) {
-    float* d = real + size_t(r) * t.Tw;
-    const int ih = row0 + r;
-    if (r >= take_h || ih < 0 || ih >= H) {
-      std::memset(d, 0, sizeof(float) * t.Tw);
-      continue;
+// Weight-shaped spectra [bin][co * C_in + ci] as planar real / imaginary scalars (entries padded to 32).
+struct WeightSpectra {
+  int entries, padded;
+  ScratchBuffer re, im;
+  WeightSpectra(int bins, int entries_)
+      : entries(entries_), padded((entries_ + 31) / 32 * 32), re(size_t(bins) * padded), im(size_t(bins) * padded) {}
+  int groups() const { return padded / kLanes; }
+  LaneSpectrum group(int q) const { return {re.get() + q * kLanes, im.get() + q * kLanes, padded}; }
+};
+
+ConstLaneSpectrum as_const(const LaneSpectrum& s) { return {s.re, s.im, s.stride}; }
+
+// Forward transforms of lane groups 2j and 2j + 1 (group B may not exist: count odd) into spectra.
+// window_of(q, lane) gives the tile of lane `lane` of group q.
+template <typename WindowOf, typename DestOf>
+void transform_pairs(const LaneFft& f, float* work, int groups, float scale, WindowOf window_of, DestOf dest_of) {
+  const int pairs = (groups + 1) / 2;
+#pragma omp for schedule(static)
+  for (int j = 0; j < pairs; ++j) {
+    for (int part = 0; part < 2; ++part) {
+      const int q = 2 * j + part;
+      Window w[kLanes];
+      if (q < groups)
+        for (int lane = 0; lane < kLanes; ++lane) w[lane] = window_of(q, lane);
+      load_lanes(f, work, part, w);
     }
-    const float* s = plane + size_t(ih) * W + col0;
-    std::memset(d, 0, sizeof(float) * c_lo);
-    std::memcpy(d + c_lo, s + c_lo, sizeof(float) * (c_hi - c_lo));
-    std::memset(d + c_hi, 0, sizeof(float) * (t.Tw - c_hi));
+    f.forward(work);
+    f.split(work, dest_of(2 * j), 2 * j + 1 < groups ? dest_of(2 * j + 1) : LaneSpectrum{}, scale);
   }
 }
 
-// r2c of s.real, scaled and scattered into entry (r, c) of every block of out.
-void to_spectrum(const Plan& p, const Tiling& t, Scratch& s, Spectra& out, int r, int c, float scale) {
-  fftwf_execute_dft_r2c(p.r2c, s.real.get(), reinterpret_cast<fftwf_complex*>(s.spec.get()));
-  const int bins = t.bins();
-  const float* src = s.spec.get();
-  for (int b = 0; b < out.blocks; ++b) {
-    float* dst = out.at(b, r, c);
-    const int lo = b * kLanes, n = std::min(kLanes, bins - lo);
-    for (int l = 0; l < n; ++l) {
-      dst[l] = src[2 * (lo + l)] * scale;
-      dst[kLanes + l] = src[2 * (lo + l) + 1] * scale;
-    }
-    for (int l = n; l < kLanes; ++l) dst[l] = dst[kLanes + l] = 0.0f;
+// Inverse transforms of lane-group pairs; sink(q, part) reads group q's tiles out of the work buffer.
+template <typename SourceOf, typename Sink>
+void inverse_pairs(const LaneFft& f, float* work, int groups, SourceOf source_of, Sink sink) {
+  const int pairs = (groups + 1) / 2;
+#pragma omp for schedule(static)
+  for (int j = 0; j < pairs; ++j) {
+    const bool has_b = 2 * j + 1 < groups;
+    f.merge(work, source_of(2 * j), has_b ? source_of(2 * j + 1) : ConstLaneSpectrum{});
+    f.inverse(work);
+    sink(2 * j, 0);
+    if (has_b) sink(2 * j + 1, 1);
   }
 }
 
-// s.real = c2r of entry (r, c) of in (unnormalized, as FFTW computes it).
-void from_spectrum(const Plan& p, const Tiling& t, Scratch& s, const Spectra& in, int r, int c) {
-  const int bins = t.bins();
-  float* dst = s.spec.get();
-  for (int b = 0; b < in.blocks; ++b) {
-    const float* src = in.at(b, r, c);
-    const int lo = b * kLanes, n = std::min(kLanes, bins - lo);
-    for (int l = 0; l < n; ++l) {
-      dst[2 * (lo + l)] = src[l];
-      dst[2 * (lo + l) + 1] = src[kLanes + l];
-    }
-  }
-  fftwf_execute_dft_c2r(p.c2r, reinterpret_cast<fftwf_complex*>(dst), s.real.get());
-}
-
-// Images per chunk so that spectra of `channels` planes per image stay within kChunkBytes.
-int images_per_chunk(const ConvGeom& g, const Tiling& t, int channels) {
-  const size_t per_image = size_t(channels) * t.tiles() * t.blocks() * kBlockFloats * sizeof(float);
-  return int(std::clamp<size_t>(kChunkBytes / std::max<size_t>(per_image, 1), 1, size_t(g.N)));
-}
-
-// Weight spectra W[block][co][ci] of the zero-padded kernels, scaled by 1 / (Th * Tw).
-void weight_spectra(const ConvGeom& g, const Tiling& t, const Plan& p, Scratch& s, const float* w, Spectra& W) {
-  const float scale = 1.0f / (float(t.Th) * t.Tw);
+// Spectra of the zero-padded kernels w[C_out, C_in, kH, kW], times scale.
+void weight_spectra(const ConvGeom& g, const LaneFft& f, float* work, const float* w, float scale, WeightSpectra& W) {
   const int kk = g.kH * g.kW;
-#pragma omp for schedule(static)
-  for (int e = 0; e < g.C_out * g.C_in; ++e) {
-    load_window(w + size_t(e) * kk, g.kH, g.kW, 0, 0, g.kH, g.kW, t, s.real.get());
-    to_spectrum(p, t, s, W, e / g.C_in, e % g.C_in, scale);
-  }
+  transform_pairs(
+      f, work, W.groups(), scale,
+      [&](int q, int lane) {
+        const int e = q * kLanes + lane;
+        return e < W.entries ? Window{w + size_t(e) * kk, g.kH, g.kW, 0, 0, g.kH, g.kW} : Window{};
+      },
+      [&](int q) { return W.group(q); });
 }
 
-// X[block][ci][col] for images [n0, n0 + ni): the padded-input windows of every tile.
-void input_spectra(const ConvGeom& g, const Tiling& t, const Plan& p, Scratch& s, const float* x, int n0, int ni,
-                   Spectra& X) {
-  const int P = t.tiles(), per_image = g.C_in * P;
-  const size_t HW = size_t(g.H) * g.W;
+// y = correlation of x with w (+ bias): the conv forward pass, also used (with flipped weights) for
+// the input gradient. Output tiles are disjoint, so every stage is a plain parallel loop.
+void correlate(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y, const Options& opt) {
+  const Tiling t = detail::pick_tiling(g, opt);
+  const LaneFft& f = lane_fft(t.Th, t.Tw);
+  const Columns cols{g, t};
+  const int bins = f.bins(), total = cols.vectors();
+  const int chunk = detail::chunk_vectors(t, g.C_in + g.C_out, total, opt);
+  const int Ho = g.H_out(), Wo = g.W_out();
+  WeightSpectra W(bins, g.C_out * g.C_in);
+  ChunkSpectra X(bins, g.C_in, chunk), Y(bins, g.C_out, chunk);
+#pragma omp parallel
+  {
+    ScratchBuffer work(f.work_floats());
+    weight_spectra(g, f, work.get(), w, 1.0f / (float(t.Th) * t.Tw), W);
+    for (int v0 = 0; v0 < total; v0 += chunk) {
+      const int nv = std::min(chunk, total - v0);
+      transform_pairs(
+          f, work.get(), g.C_in * nv, 1.0f,
+          [&](int q, int lane) {
+            const long col = long(v0 + q % nv) * kLanes + lane;
+            return col < cols.count() ? cols.input(x, g.C_in, q / nv, col) : Window{};
+          },
+          [&](int q) { return X.group(q / nv, q % nv); });
 #pragma omp for schedule(static)
-  for (int e = 0; e < ni * per_image; ++e) {
-    const int nl = e / per_image, ci = (e % per_image) / P, tile = e % P;
-    const int th = tile / t.tiles_w, tw = tile % t.tiles_w;
-    load_window(x + (size_t(n0 + nl) * g.C_in + ci) * HW, g.H, g.W, th * t.Vh - g.pad_h, tw * t.Vw - g.pad_w, t.Th,
-                t.Tw, t, s.real.get());
-    to_spectrum(p, t, s, X, ci, nl * P + tile, 1.0f);
+      for (int b = 0; b < bins; ++b)  // Y[co][v] = sum_ci conj(W[co][ci]) X[ci][v]
+        detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get() + b * W.padded, W.im.get() + b * W.padded,
+                                  g.C_in, 1, X.bin(b), X.vectors, 1, Y.bin(b), Y.vectors, 1);
+      inverse_pairs(
+          f, work.get(), g.C_out * nv, [&](int q) { return as_const(Y.group(q / nv, q % nv)); },
+          [&](int q, int part) {
+            const int co = q / nv;
+            float* dst[kLanes];
+            int nr[kLanes], nc[kLanes];
+            for (int lane = 0; lane < kLanes; ++lane) {
+              const long col = long(v0 + q % nv) * kLanes + lane;
+              dst[lane] = nullptr, nr[lane] = nc[lane] = 0;
+              if (col >= cols.count()) continue;
+              const int n = int(col / t.tiles()), tile = int(col % t.tiles());
+              const int r0 = (tile / t.tiles_w) * t.Vh, c0 = (tile % t.tiles_w) * t.Vw;
+              nr[lane] = std::min(t.Vh, Ho - r0), nc[lane] = std::min(t.Vw, Wo - c0);
+              dst[lane] = y + (size_t(n) * g.C_out + co) * Ho * Wo + size_t(r0) * Wo + c0;
+            }
+            crop_lanes(f, work.get(), part, dst, nr, nc, Wo, bias ? bias[co] : 0.0f);
+          });
+    }
   }
-}
-
-// G[block][co][col] for images [n0, n0 + ni): each tile's V x V block of gy, zero-padded to T x T.
-void output_grad_spectra(const ConvGeom& g, const Tiling& t, const Plan& p, Scratch& s, const float* gy, int n0,
-                         int ni, Spectra& G) {
-  const int P = t.tiles(), per_image = g.C_out * P, Ho = g.H_out(), Wo = g.W_out();
-  const size_t HWo = size_t(Ho) * Wo;
-#pragma omp for schedule(static)
-  for (int e = 0; e < ni * per_image; ++e) {
-    const int nl = e / per_image, co = (e % per_image) / P, tile = e % P;
-    const int th = tile / t.tiles_w, tw = tile % t.tiles_w;
-    load_window(gy + (size_t(n0 + nl) * g.C_out + co) * HWo, Ho, Wo, th * t.Vh, tw * t.Vw, t.Vh, t.Vw, t,
-                s.real.get());
-    to_spectrum(p, t, s, G, co, nl * P + tile, 1.0f);
-  }
-}
-
-struct Setup {
-  Tiling t;
-  Plan p;
-  int imgs = 1;
-};
-
-Setup setup(const ConvGeom& g, const Options& opt) {
-  Setup s;
-  s.t = detail::pick_tiling(g, opt);
-  s.p = plan_for(s.t.Th, s.t.Tw);
-  s.imgs = opt.chunk_images > 0 ? std::min(opt.chunk_images, g.N) : images_per_chunk(g, s.t, g.C_in + g.C_out);
-  return s;
 }
 
 }  // namespace
 
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y,
                     const Options& opt) {
-  const Setup su = setup(g, opt);
-  const Tiling& t = su.t;
-  const int P = t.tiles(), nb = t.blocks(), Ho = g.H_out(), Wo = g.W_out();
-  const size_t HWo = size_t(Ho) * Wo;
-  Spectra W(g.C_out, g.C_in, nb), X(g.C_in, su.imgs * P, nb), Y(g.C_out, su.imgs * P, nb);
-#pragma omp parallel
-  {
-    Scratch s(t);
-    weight_spectra(g, t, su.p, s, w, W);
-    for (int n0 = 0; n0 < g.N; n0 += su.imgs) {
-      const int ni = std::min(su.imgs, g.N - n0);
-      input_spectra(g, t, su.p, s, x, n0, ni, X);
-#pragma omp for schedule(static)
-      for (int b = 0; b < nb; ++b)  // Y[co][col] = sum_ci conj(W[co][ci]) X[ci][col]
-        detail::complex_block_gemm(g.C_out, ni * P, g.C_in, true, W.at(b, 0, 0), g.C_in, 1, X.at(b, 0, 0), 1, X.cols,
-                                   Y.at(b, 0, 0), Y.cols, 1, false);
-      const int per_image = g.C_out * P;
-#pragma omp for schedule(static)
-      for (int e = 0; e < ni * per_image; ++e) {
-        const int nl = e / per_image, co = (e % per_image) / P, tile = e % P;
-        const int th = tile / t.tiles_w, tw = tile % t.tiles_w;
-        from_spectrum(su.p, t, s, Y, co, nl * P + tile);
-        const float b = bias ? bias[co] : 0.0f;
-        const int r0 = th * t.Vh, c0 = tw * t.Vw, nr = std::min(t.Vh, Ho - r0), nc = std::min(t.Vw, Wo - c0);
-        float* plane = y + (size_t(n0 + nl) * g.C_out + co) * HWo;
-        for (int r = 0; r < nr; ++r) {
-          const float* src = s.real.get() + size_t(r) * t.Tw;
-          float* dst = plane + size_t(r0 + r) * Wo + c0;
-          for (int c = 0; c < nc; ++c) dst[c] = src[c] + b;
-        }
-      }
-    }
-  }
+  correlate(g, x, w, bias, y, opt);
 }
 
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx, const Options& opt) {
-  const Setup su = setup(g, opt);
-  const Tiling& t = su.t;
-  const int P = t.tiles(), nb = t.blocks();
-  const size_t HW = size_t(g.H) * g.W;
-  Spectra W(g.C_out, g.C_in, nb), G(g.C_out, su.imgs * P, nb), GX(g.C_in, su.imgs * P, nb);
-#pragma omp parallel
-  {
-    Scratch s(t);
-    weight_spectra(g, t, su.p, s, w, W);
-    for (int n0 = 0; n0 < g.N; n0 += su.imgs) {
-      const int ni = std::min(su.imgs, g.N - n0);
-      output_grad_spectra(g, t, su.p, s, gy, n0, ni, G);
-#pragma omp for schedule(static)
-      for (int b = 0; b < nb; ++b)  // GX[ci][col] = sum_co W[co][ci] G[co][col]
-        detail::complex_block_gemm(g.C_in, ni * P, g.C_out, false, W.at(b, 0, 0), 1, g.C_in, G.at(b, 0, 0), 1, G.cols,
-                                   GX.at(b, 0, 0), GX.cols, 1, false);
-      // Each (image, channel) plane is owned by one thread: its tiles overlap-add without races.
-#pragma omp for schedule(static)
-      for (int e = 0; e < ni * g.C_in; ++e) {
-        const int nl = e / g.C_in, ci = e % g.C_in;
-        float* plane = gx + (size_t(n0 + nl) * g.C_in + ci) * HW;
-        std::memset(plane, 0, sizeof(float) * HW);
-        for (int tile = 0; tile < P; ++tile) {
-          const int th = tile / t.tiles_w, tw = tile % t.tiles_w;
-          from_spectrum(su.p, t, s, GX, ci, nl * P + tile);
-          const int r0 = th * t.Vh - g.pad_h, c0 = tw * t.Vw - g.pad_w;
-          const int r_lo = std::max(0, -r0), r_hi = std::min(t.Th, g.H - r0);
-          const int c_lo = std::max(0, -c0), c_hi = std::min(t.Tw, g.W - c0);
-          for (int r = r_lo; r < r_hi; ++r) {
-            const float* src = s.real.get() + size_t(r) * t.Tw;
-            float* dst = plane + size_t(r0 + r) * g.W + c0;
-            for (int c = c_lo; c < c_hi; ++c) dst[c] += src[c];
-          }
-        }
-      }
+  GRASP_CHECK(fft_supports(g), "fft conv: expected stride 1, got ", g.stride_h, "x", g.stride_w);
+  // For stride 1, gx is the correlation of gy (padded by k - 1 - p) with the kernels rotated by
+  // 180 degrees and with C_in and C_out swapped.
+  ConvGeom gt = g;
+  gt.C_in = g.C_out, gt.C_out = g.C_in, gt.H = g.H_out(), gt.W = g.W_out();
+  gt.pad_h = g.kH - 1 - g.pad_h, gt.pad_w = g.kW - 1 - g.pad_w;
+  const int kk = g.kH * g.kW;
+  ScratchBuffer wt(size_t(g.C_out) * g.C_in * kk);
+  for (int co = 0; co < g.C_out; ++co)
+    for (int ci = 0; ci < g.C_in; ++ci) {
+      const float* src = w + (size_t(co) * g.C_in + ci) * kk;
+      float* dst = wt.get() + (size_t(ci) * g.C_out + co) * kk;
+      for (int i = 0; i < kk; ++i) dst[i] = src[kk - 1 - i];
     }
-  }
+  correlate(gt, gy, wt.get(), nullptr, gx, opt);
 }
 
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
                             const Options& opt) {
-  const Setup su = setup(g, opt);
-  const Tiling& t = su.t;
-  const int P = t.tiles(), nb = t.blocks();
-  const size_t HWo = size_t(g.H_out()) * g.W_out();
+  const Tiling t = detail::pick_tiling(g, opt);
+  const LaneFft& f = lane_fft(t.Th, t.Tw);
+  const Columns cols{g, t};
+  const int bins = f.bins(), total = cols.vectors();
+  const int chunk = detail::chunk_vectors(t, g.C_in + g.C_out, total, opt);
   const float scale = 1.0f / (float(t.Th) * t.Tw);
-  Spectra X(g.C_in, su.imgs * P, nb), G(g.C_out, su.imgs * P, nb), GW(g.C_out, g.C_in, nb);
+  const size_t HWo = size_t(g.H_out()) * g.W_out();
+  const int kk = g.kH * g.kW;
+  WeightSpectra GW(bins, g.C_out * g.C_in);
+  ChunkSpectra X(bins, g.C_in, chunk), G(bins, g.C_out, chunk);
 #pragma omp parallel
   {
-    Scratch s(t);
-    for (int n0 = 0; n0 < g.N; n0 += su.imgs) {
-      const int ni = std::min(su.imgs, g.N - n0);
-      input_spectra(g, t, su.p, s, x, n0, ni, X);
-      output_grad_spectra(g, t, su.p, s, gy, n0, ni, G);
+    ScratchBuffer work(f.work_floats());
 #pragma omp for schedule(static)
-      for (int b = 0; b < nb; ++b)  // GW[co][ci] += sum_col conj(G[co][col]) X[ci][col]
-        detail::complex_block_gemm(g.C_out, g.C_in, ni * P, true, G.at(b, 0, 0), G.cols, 1, X.at(b, 0, 0), X.cols, 1,
-                                   GW.at(b, 0, 0), g.C_in, 1, n0 > 0);
-    }
-    const int kk = g.kH * g.kW;
+    for (int b = 0; b < bins; ++b)  // padding entries: zero tiles through the inverse transforms
+      for (int e = GW.entries; e < GW.padded; ++e) GW.re[size_t(b) * GW.padded + e] = GW.im[size_t(b) * GW.padded + e] = 0.0f;
+    for (int v0 = 0; v0 < total; v0 += chunk) {
+      const int nv = std::min(chunk, total - v0);
+      transform_pairs(
+          f, work.get(), g.C_in * nv, 1.0f,
+          [&](int q, int lane) {
+            const long col = long(v0 + q % nv) * kLanes + lane;
+            return col < cols.count() ? cols.input(x, g.C_in, q / nv, col) : Window{};
+          },
+          [&](int q) { return X.group(q / nv, q % nv); });
+      transform_pairs(
+          f, work.get(), g.C_out * nv, 1.0f,
+          [&](int q, int lane) {
+            const long col = long(v0 + q % nv) * kLanes + lane;
+            return col < cols.count() ? cols.output(gy, q / nv, col) : Window{};
+          },
+          [&](int q) { return G.group(q / nv, q % nv); });
 #pragma omp for schedule(static)
-    for (int e = 0; e < g.C_out * g.C_in; ++e) {
-      from_spectrum(su.p, t, s, GW, e / g.C_in, e % g.C_in);
-      for (int kh = 0; kh < g.kH; ++kh)
-        for (int kw = 0; kw < g.kW; ++kw) gw[size_t(e) * kk + kh * g.kW + kw] = s.real[size_t(kh) * t.Tw + kw] * scale;
+      for (int b = 0; b < bins; ++b)  // GW[co][ci] += sum over tiles of conj(G[co]) X[ci]
+        detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.bin(b), G.vectors, 1, X.bin(b), X.vectors, 1,
+                                  GW.re.get() + b * GW.padded, GW.im.get() + b * GW.padded, g.C_in, 1, v0 > 0);
     }
+    inverse_pairs(
+        f, work.get(), GW.groups(), [&](int q) { return as_const(GW.group(q)); },
+        [&](int q, int part) {
+          for (int lane = 0; lane < kLanes; ++lane) {
+            const int e = q * kLanes + lane;
+            if (e >= GW.entries) break;
+            const float* src = work.get() + LaneFft::offset(f.row_floats(), 0, 0, part, lane);
+            for (int kh = 0; kh < g.kH; ++kh)
+              for (int kw = 0; kw < g.kW; ++kw)
+                gw[size_t(e) * kk + kh * g.kW + kw] = src[kh * f.row_floats() + kw * kBlockFloats] * scale;
+          }
+        });
     if (gbias) {
 #pragma omp for schedule(static)
       for (int co = 0; co < g.C_out; ++co) {

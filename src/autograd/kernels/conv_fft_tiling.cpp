@@ -1,4 +1,5 @@
 // Overlap-save tile geometry and the cost model that picks the FFT tile size (and FFT vs GEMM).
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -10,33 +11,20 @@ namespace grasp::kernels::fft {
 namespace detail {
 namespace {
 
-// Single-thread cost constants (ns), measured on the 2-core AVX-512 development machine with
-// bench/conv_bench (FFTW r2c/c2r, tile copies, and the complex block GEMM at 3x3 register tiles).
-constexpr double kFftNsPerNlogN = 0.12;  // one r2c or c2r of n samples ~ kFft * n * log2(n)
-constexpr double kCopyNsPerSample = 0.25;  // tile extraction / scatter into spectral blocks / crop
-constexpr double kMacNs = 0.085;           // one complex multiply-add of the per-bin channel product
+// Single-thread cost constants (ns), fitted to conv1 / conv6 timings on the 2-core AVX-512
+// development machine at several tile sizes (the tile term covers the lane FFT, split / merge and
+// the strided tile loads and crops; it grows faster than n log n once tiles leave L1/L2).
+constexpr double kTileNsPerNlogN = 0.09;   // per tile of n samples: kTile * n * log2(n) ...
+constexpr double kTileNsPerSample = 0.35;  // ... + kSample * n
+constexpr double kMacNs = 0.06;            // one complex multiply-add of the per-bin channel product
 constexpr double kGemmFlopsPerNs = 85.0;   // im2col + Eigen GEMM, one thread, at typical conv shapes
+constexpr size_t kChunkBytes = size_t(64) << 20;  // spectra of one chunk (all channels)
 
-// Even transform sizes with prime factors 2, 3, 5, 7 (fast in FFTW), up to 1024.
-const std::vector<int>& smooth_sizes() {
-  static const std::vector<int> sizes = [] {
-    std::vector<int> out;
-    for (int n = 8; n <= 1024; n += 2) {
-      int m = n;
-      for (int p : {2, 3, 5, 7})
-        while (m % p == 0) m /= p;
-      if (m == 1) out.push_back(n);
-    }
-    return out;
-  }();
-  return sizes;
-}
-
-// Candidate transform sizes for one axis: at least k (one valid output per tile), at most the
-// smallest size that covers the whole padded axis in one tile.
+// Candidate transform sizes for one axis (powers of two, at least k and 2), up to the first that
+// covers the whole padded axis in one tile.
 std::vector<int> axis_candidates(int padded, int k) {
   std::vector<int> out;
-  for (int n : smooth_sizes()) {
+  for (int n = 2; n <= 1024; n *= 2) {
     if (n < k) continue;
     out.push_back(n);
     if (n >= padded) break;
@@ -46,14 +34,18 @@ std::vector<int> axis_candidates(int padded, int k) {
 
 double transform_ns(const Tiling& t) {
   const double n = double(t.Th) * t.Tw;
-  return kFftNsPerNlogN * n * std::log2(n) + kCopyNsPerSample * n;
+  const double cache = 1.0 + n / 16384.0;  // large tiles spill the work buffer out of L2
+  return (kTileNsPerNlogN * n * std::log2(std::max(n, 2.0)) + kTileNsPerSample * n) * cache;
 }
+
+double round_up(double v, double m) { return std::ceil(v / m) * m; }
 
 }  // namespace
 
 Tiling make_tiling(const ConvGeom& g, int Th, int Tw) {
-  GRASP_CHECK(Th >= g.kH && Tw >= g.kW, "fft conv: expected a tile at least the kernel ", g.kH, "x", g.kW,
-              ", got ", Th, "x", Tw);
+  GRASP_CHECK(Th >= g.kH && Tw >= g.kW && Tw >= 2 && (Th & (Th - 1)) == 0 && (Tw & (Tw - 1)) == 0,
+              "fft conv: expected power-of-two tile sizes at least the kernel ", g.kH, "x", g.kW, ", got ", Th, "x",
+              Tw);
   Tiling t;
   t.Th = Th, t.Tw = Tw, t.Vh = Th - g.kH + 1, t.Vw = Tw - g.kW + 1;
   t.tiles_h = (g.H_out() + t.Vh - 1) / t.Vh;
@@ -61,11 +53,21 @@ Tiling make_tiling(const ConvGeom& g, int Th, int Tw) {
   return t;
 }
 
+int chunk_vectors(const Tiling& t, int channels, int total, const Options& opt) {
+  if (opt.chunk_vectors > 0) return std::min(opt.chunk_vectors, total);
+  const size_t per_vector = size_t(t.bins()) * channels * kBlockFloats * sizeof(float);
+  return int(std::clamp<size_t>(kChunkBytes / std::max<size_t>(per_vector, 1), 1, size_t(total)));
+}
+
 double cost_ns(const ConvGeom& g, const Tiling& t) {
+  // Tiles go through the FFT 32 at a time, 16 per lane vector in the channel products; few lane
+  // vectors per chunk make those products pay more for loading weights and reducing lanes.
   const double cols = double(g.N) * t.tiles();
-  const double transforms = cols * (g.C_in + g.C_out) + double(g.C_in) * g.C_out;
-  const double macs = double(t.blocks()) * kLanes * g.C_in * g.C_out * cols;
-  return transforms * transform_ns(t) + macs * kMacNs;
+  const double tiles = round_up(cols, 32) * (g.C_in + g.C_out) + round_up(double(g.C_in) * g.C_out, 32);
+  const int total = int(round_up(cols, kLanes) / kLanes);
+  const double per_chunk = std::min(chunk_vectors(t, g.C_in + g.C_out, total, {}), total);
+  const double macs = double(t.bins()) * g.C_in * g.C_out * round_up(cols, kLanes) * (1.0 + 2.0 / per_chunk);
+  return tiles * transform_ns(t) + macs * kMacNs;
 }
 
 Tiling pick_tiling(const ConvGeom& g, const Options& opt) {
