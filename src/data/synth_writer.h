@@ -1,0 +1,24 @@
+// Writing synthetic samples in the Cornell file layout, and a preview image with the rectangles.
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "data/synth_scene.h"
+
+namespace grasp::data {
+
+// Writes <dir>/pcd<id>r.png, pcd<id>d.tiff (float32 metres), pcd<id>cpos.txt, pcd<id>cneg.txt, where
+// <id> is `id` with 4 digits. Rectangle files: one corner "x y" (column row) per line, 4 lines each.
+void write_cornell_sample(const std::filesystem::path& dir, int id, const SynthSample& sample);
+
+// Cornell rectangle file text for `rects` (what write_cornell_sample writes).
+std::string format_cornell_rects(const std::vector<GraspRect>& rects);
+
+// The RGB image with positive (opening edges green, jaw edges blue) and negative (red) rectangles.
+cv::Mat draw_grasp_preview(const cv::Mat& bgr, const std::vector<GraspRect>& positive,
+                           const std::vector<GraspRect>& negative);
+
+}  // namespace grasp::data
