@@ -111,6 +111,11 @@ std::vector<double> solve_spd(const std::vector<double>& slots, const std::vecto
   Ap[n] = static_cast<int>(pos);
   cholmod_dense* b = cholmod_allocate_dense(n, 1, n, CHOLMOD_REAL, &cm.c);
   std::copy(rhs.begin(), rhs.end(), static_cast<double*>(b->x));
+  // AMD ordering and a simplicial factor: with the reference BLAS of this system the supernodal
+  // factor was 2-4x slower on 125k-unknown systems (docs/depth_fill.md), and METIS cost more to order.
+  cm.c.nmethods = 1;
+  cm.c.method[0].ordering = CHOLMOD_AMD;
+  cm.c.supernodal = CHOLMOD_SIMPLICIAL;
   cholmod_factor* L = cholmod_analyze(A, &cm.c);
   GRASP_CHECK(L, "fill_depth_colorization: cholmod_analyze failed (status ", cm.c.status, ")");
   cholmod_factorize(A, L, &cm.c);

@@ -13,6 +13,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "data/cornell.h"
 #include "data/synth_writer.h"
 
 namespace fs = std::filesystem;
@@ -154,5 +155,11 @@ TEST(Synth, CommandWritesTheCornellLayoutDeterministically) {
     }
     for (const auto& r : neg) EXPECT_TRUE(inside(r, 640, 480));
   }
+  // The project's Cornell loader reads the synthetic tree like the real one.
+  const CornellDataset dataset(root / "a");
+  ASSERT_EQ(dataset.size(), 3u);
+  EXPECT_EQ(dataset.total_rects(), parse_rects(root / "a" / "01" / "pcd0100cpos.txt").size() +
+                                       parse_rects(root / "a" / "01" / "pcd0101cpos.txt").size() +
+                                       parse_rects(root / "a" / "01" / "pcd0102cpos.txt").size());
   fs::remove_all(root);
 }
