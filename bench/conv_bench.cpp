@@ -137,7 +137,8 @@ void bm_layer(benchmark::State& state, Layer l, int batch, bool train, ConvAlgo 
     benchmark::ClobberMemory();
   }
   set_gflops(state, flops, cpu);
-  state.SetLabel(std::string(kn::choose_conv_algo(l.g) == ConvAlgo::Fft ? "fft" : "gemm"));
+  const ConvAlgo used = kn::choose_conv_algo(l.g);
+  state.SetLabel(used == ConvAlgo::Fft ? "fft" : used == ConvAlgo::Direct ? "direct" : "gemm");
   kn::set_conv_algo(ConvAlgo::Auto);
 }
 

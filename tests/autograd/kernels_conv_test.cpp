@@ -63,6 +63,13 @@ Kernels kernels_for(ConvAlgo algo, const fft::Options& opt = {}) {
               [opt](const ConvGeom& g, const float* x, const float* gy, float* gw, float* gb) {
                 fft::conv2d_backward_weight(g, x, gy, gw, gb, opt);
               }};
+    case ConvAlgo::Direct:
+      return {&direct::conv2d_forward, &direct::conv2d_backward_input,
+              [](const ConvGeom& g, const float* x, const float* gy, float* gw, float* gb) {
+                // Shapes without a register-resident weight gradient go through the dispatcher.
+                if (direct::supports_weight_grad(g)) direct::conv2d_backward_weight(g, x, gy, gw, gb);
+                else conv2d_backward_weight(g, x, gy, gw, gb);
+              }};
     default:
       return {&conv2d_forward, &conv2d_backward_input, &conv2d_backward_weight};
   }
@@ -250,6 +257,33 @@ TEST(ConvKernelsFft, RejectsStridedGeometry) {
   const ConvGeom g = geom(1, 1, 8, 8, 1, 3, 2, 0);
   std::vector<float> x(64), w(9), y(size_t(g.H_out()) * g.W_out());
   EXPECT_THROW(fft::conv2d_forward(g, x.data(), w.data(), nullptr, y.data()), grasp::Error);
+}
+
+
+TEST(ConvKernelsDirect, MatchesReferenceOnRandomGeometries) {
+  // Stride 1, output channels 1..7, kernels 1..9 (the weight gradient of most shapes falls back).
+  unsigned seed = 800;
+  for (const ConvGeom& g : random_geometries(80, true, 17)) expect_matches_reference(g, ConvAlgo::Direct, kTol, seed++);
+}
+
+TEST(ConvKernelsDirect, MatchesReferenceOnRegisterResidentWeightGradShapes) {
+  unsigned seed = 900;
+  for (int co = 1; co <= 8; ++co) {
+    expect_matches_reference(geom(2, 9, 13, 37, co, 1, 1, 0), ConvAlgo::Direct, kTol, seed++);
+    if (co <= 4) expect_matches_reference(geom(2, 5, 11, 21, co, 2, 1, co % 2), ConvAlgo::Direct, kTol, seed++);
+  }
+  expect_matches_reference(geom(3, 4, 17, 19, 1, 3, 1, 1), ConvAlgo::Direct, kTol, seed++);
+  // GI-NNet heads (32 -> 1, k2, 225 -> 224) and the inception 1x1 128 -> 8, reduced input channels.
+  expect_matches_reference(geom(2, 6, 225, 225, 1, 2, 1, 0), ConvAlgo::Direct, kTol, seed++);
+  expect_matches_reference(geom(2, 24, 56, 56, 8, 1, 1, 0), ConvAlgo::Direct, kTol, seed++);
+}
+
+TEST(ConvKernelsDirect, AutoPicksDirectForFewOutputChannels) {
+  EXPECT_EQ(choose_conv_algo(geom(8, 32, 225, 225, 1, 2, 1, 0)), ConvAlgo::Direct);
+  EXPECT_EQ(choose_conv_algo(geom(8, 32, 225, 225, 4, 2, 1, 0)), ConvAlgo::Direct);  // the four heads fused
+  EXPECT_EQ(choose_conv_algo(geom(8, 128, 56, 56, 8, 1, 1, 0)), ConvAlgo::Gemm);
+  EXPECT_EQ(choose_conv_algo(geom(8, 128, 56, 56, 36, 1, 1, 0)), ConvAlgo::Gemm);
+  EXPECT_EQ(choose_conv_algo(geom(8, 16, 56, 56, 8, 3, 2, 1)), ConvAlgo::Gemm);  // strided
 }
 
 }  // namespace

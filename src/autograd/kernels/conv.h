@@ -33,9 +33,11 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
 
 // Algorithm behind the three kernels above. Auto picks per geometry (choose_conv_algo); the
 // explicit namespaces below run one algorithm regardless (tests and benchmarks use them).
-enum class ConvAlgo { Auto, Gemm, Fft };
+enum class ConvAlgo { Auto, Gemm, Fft, Direct };
 
-// What Auto runs for g: Fft for stride-1 convolutions with large kernels (cost model), else Gemm.
+// What Auto runs for g: Fft for stride-1 convolutions with large kernels (cost model), Direct for
+// stride-1 non-1x1 convolutions with at most 4 output channels, else Gemm. A forced algorithm that cannot run g
+// falls back to Gemm.
 ConvAlgo choose_conv_algo(const ConvGeom& g);
 // Forces the algorithm used by the three kernels above (Auto restores the cost model). Global,
 // meant for benchmarks and experiments; not thread-safe against concurrent kernel calls.
@@ -49,6 +51,19 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
 }  // namespace gemm
+
+// Direct stride-1 convolution for at most kMaxOutChannels output channels (register-blocked over
+// 4 channels x 64 columns; the input gradient runs as a correlation with the rotated kernels).
+// The weight gradient keeps all C_out x kH x kW sums in registers: 1x1 up to 8 channels, 2x2 up
+// to 4, 3x3 for 1 (supports_weight_grad); other shapes use gemm::conv2d_backward_weight.
+namespace direct {
+constexpr int kMaxOutChannels = 8;
+bool supports(const ConvGeom& g);
+bool supports_weight_grad(const ConvGeom& g);
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+}  // namespace direct
 
 // Overlap-save FFT convolution, stride 1 only. The input is cut into tiles of tile_h x tile_w
 // samples (the transform size, powers of two) overlapping by k - 1; 2-D FFTs run 32 tiles at a

@@ -1,4 +1,4 @@
-// Picks the convolution algorithm per geometry (cost model) and forwards the public kernels to it.
+// Picks the convolution algorithm per geometry (cost model, measured rules) and forwards the kernels to it.
 #include <algorithm>
 #include <atomic>
 
@@ -12,6 +12,9 @@ std::atomic<ConvAlgo> g_forced{ConvAlgo::Auto};
 // FFT only for kernels of at least this size, and only when the model says it is clearly cheaper.
 constexpr int kFftMinKernel = 5;
 constexpr double kFftMargin = 0.7;
+// Auto uses the direct path up to this many output channels (measured: 2x2 32 -> 1 heads 2-4x
+// faster than GEMM, 1x1 128 -> 8 about 2x slower).
+constexpr int kDirectMaxOutChannels = 4;
 
 }  // namespace
 
@@ -21,27 +24,44 @@ void set_conv_algo(ConvAlgo algo) { g_forced.store(algo); }
 
 ConvAlgo choose_conv_algo(const ConvGeom& g) {
   const ConvAlgo forced = g_forced.load();
-  if (forced == ConvAlgo::Gemm) return ConvAlgo::Gemm;
-  if (!fft_supports(g)) return ConvAlgo::Gemm;
-  if (forced == ConvAlgo::Fft) return ConvAlgo::Fft;
-  if (std::max(g.kH, g.kW) < kFftMinKernel) return ConvAlgo::Gemm;
-  const double fft_ns = fft::estimated_ns(g, fft::choose_tile(g));
-  return fft_ns < kFftMargin * fft::estimated_gemm_ns(g) ? ConvAlgo::Fft : ConvAlgo::Gemm;
+  switch (forced) {
+    case ConvAlgo::Gemm: return ConvAlgo::Gemm;
+    case ConvAlgo::Fft: return fft_supports(g) ? ConvAlgo::Fft : ConvAlgo::Gemm;
+    case ConvAlgo::Direct: return direct::supports(g) ? ConvAlgo::Direct : ConvAlgo::Gemm;
+    case ConvAlgo::Auto: break;
+  }
+  if (fft_supports(g) && std::max(g.kH, g.kW) >= kFftMinKernel &&
+      fft::estimated_ns(g, fft::choose_tile(g)) < kFftMargin * fft::estimated_gemm_ns(g))
+    return ConvAlgo::Fft;
+  // Direct beats im2col + a 1..4-row GEMM (the heads); 1x1 convs read x as the GEMM operand directly.
+  const bool pointwise = g.kH == 1 && g.kW == 1 && g.pad_h == 0 && g.pad_w == 0;
+  return direct::supports(g) && g.C_out <= kDirectMaxOutChannels && !pointwise ? ConvAlgo::Direct : ConvAlgo::Gemm;
 }
 
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y) {
-  if (choose_conv_algo(g) == ConvAlgo::Fft) fft::conv2d_forward(g, x, w, bias, y);
-  else gemm::conv2d_forward(g, x, w, bias, y);
+  switch (choose_conv_algo(g)) {
+    case ConvAlgo::Fft: return fft::conv2d_forward(g, x, w, bias, y);
+    case ConvAlgo::Direct: return direct::conv2d_forward(g, x, w, bias, y);
+    default: return gemm::conv2d_forward(g, x, w, bias, y);
+  }
 }
 
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx) {
-  if (choose_conv_algo(g) == ConvAlgo::Fft) fft::conv2d_backward_input(g, gy, w, gx);
-  else gemm::conv2d_backward_input(g, gy, w, gx);
+  switch (choose_conv_algo(g)) {
+    case ConvAlgo::Fft: return fft::conv2d_backward_input(g, gy, w, gx);
+    case ConvAlgo::Direct: return direct::conv2d_backward_input(g, gy, w, gx);
+    default: return gemm::conv2d_backward_input(g, gy, w, gx);
+  }
 }
 
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias) {
-  if (choose_conv_algo(g) == ConvAlgo::Fft) fft::conv2d_backward_weight(g, x, gy, gw, gbias);
-  else gemm::conv2d_backward_weight(g, x, gy, gw, gbias);
+  switch (choose_conv_algo(g)) {
+    case ConvAlgo::Fft: return fft::conv2d_backward_weight(g, x, gy, gw, gbias);
+    case ConvAlgo::Direct:
+      if (direct::supports_weight_grad(g)) return direct::conv2d_backward_weight(g, x, gy, gw, gbias);
+      return gemm::conv2d_backward_weight(g, x, gy, gw, gbias);
+    default: return gemm::conv2d_backward_weight(g, x, gy, gw, gbias);
+  }
 }
 
 }  // namespace grasp::kernels
