@@ -196,14 +196,15 @@ std::vector<Candidate> positive_candidates(const SynthObject& o, int id, Rng& rn
   };
   const Vector2d ex = dir(o.yaw), ey = perp(ex);
   auto jitter = [&] { return rng.uniform(-8, 8) * M_PI / 180; };
+  // Stratified positions in [-extent, extent]: grasps spread over the whole graspable length.
+  auto spread = [&](int k, int n, double extent) { return extent * (-1 + 2 * (k + rng.uniform(0.15, 0.85)) / n); };
   switch (o.shape) {
     case SynthShape::kBox: {
       const auto part = grid_in_rect(o.center, o.yaw, o.half_length, o.half_width, 29, 15);
       const double tip = o.height - std::min(0.02, 0.7 * o.height);
       const int n = rng.uniform_int(3, 5);
       for (int k = 0; k < n; ++k) {  // across the short side, along the long one
-        const double s = o.half_length * rng.uniform(-0.75, 0.75);
-        add(o.center + s * ex, o.yaw + M_PI / 2 + jitter(), o.height, tip, part);
+        add(o.center + spread(k, n, 0.8 * o.half_length) * ex, o.yaw + M_PI / 2 + jitter(), o.height, tip, part);
       }
       for (int k = 0; k < 2; ++k) {  // across the long side (kept only if it fits the gripper)
         const double s = o.half_width * rng.uniform(-0.5, 0.5);
@@ -224,8 +225,8 @@ std::vector<Candidate> positive_candidates(const SynthObject& o, int id, Rng& rn
       const auto part = grid_in_rect(o.center, o.yaw, o.half_length, o.radius, 37, 9);
       const int n = rng.uniform_int(3, 5);
       for (int k = 0; k < n; ++k) {
-        const double s = o.half_length * rng.uniform(-0.8, 0.8);
-        add(o.center + s * ex, o.yaw + M_PI / 2 + jitter(), 2 * o.radius, 0.9 * o.radius, part);
+        add(o.center + spread(k, n, 0.85 * o.half_length) * ex, o.yaw + M_PI / 2 + jitter(), 2 * o.radius,
+            0.9 * o.radius, part);
       }
       add(o.center, o.yaw + jitter(), 2 * o.radius, 0.9 * o.radius, part);  // end to end: usually too long
       break;

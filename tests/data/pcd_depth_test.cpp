@@ -154,5 +154,12 @@ TEST(PcdDepth, ConvertPcdCommandWritesFilledFloatTiff) {
   const std::string color = std::string(GRASP_BINARY) + " convert-pcd " + dir.string() +
                             " --filler colorization --overwrite 2>/dev/null >/dev/null";
   EXPECT_NE(std::system(color.c_str()), 0);
+  cv::Mat guide(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  ASSERT_TRUE(cv::imwrite((dir / "01" / "pcd0100r.png").string(), guide));
+  ASSERT_EQ(std::system(color.c_str()), 0);
+  const cv::Mat colorized = cv::imread((dir / "01" / "pcd0100d.tiff").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(colorized.type(), CV_32FC1);
+  EXPECT_EQ(cv::countNonZero(missing_depth_mask(colorized)), 0);
+  EXPECT_EQ(cv::countNonZero((colorized != raw) & (raw != 0)), 0);
   fs::remove_all(dir);
 }
