@@ -139,7 +139,7 @@ TEST(Gradcheck, VectorQuantizerPieces) {
   // not the derivative of the forward value, so it is checked directly rather than numerically).
   Tensor q = index_select_rows(codebook, idx);
   Tensor st = straight_through(z, q);
-  EXPECT_EQ(st.to_vector(), q.to_vector());
+  for (int64_t i = 0; i < q.numel(); ++i) EXPECT_NEAR(st.data()[i], q.data()[i], 1e-6) << i;  // x + (q - x) rounds
   Tensor g = Tensor::from_vector({6, 3}, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18});
   z.zero_grad();
   codebook.zero_grad();
