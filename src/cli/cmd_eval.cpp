@@ -1,0 +1,187 @@
+// `grasp eval`: accuracy of one or more checkpoints on a dataset split (Markdown table, JSON, CSV, figures).
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <set>
+
+#include "cli/command.h"
+#include "common/check.h"
+#include "data/cornell.h"
+#include "data/jacquard.h"
+#include "data/split.h"
+#include "eval/eval_run.h"
+#include "eval/visualize.h"
+#include "nn/checkpoint.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace grasp;
+
+struct EvalArgs {
+  std::vector<std::string> checkpoints, archs;
+  std::vector<int> channel_sizes, input_channels;
+  std::string data, dataset = "auto", split = "all", json, csv, vis;
+  int top_k = 1, min_distance = 20, batch_size = 8;
+  double iou = 0.25, threshold = 0.2;
+  bool iou_sweep = false, smooth_angle = false;
+};
+
+// Opens --data as the named dataset, or guesses it from the layout ("auto").
+std::unique_ptr<data::Dataset> open_dataset(const fs::path& root, const std::string& kind) {
+  GRASP_CHECK(fs::is_directory(root), "--data: expected a dataset folder, got '", root.string(), "'");
+  std::string k = kind;
+  if (k == "auto") k = data::find_cornell_label_files(root).empty() ? "jacquard" : "cornell";
+  std::unique_ptr<data::Dataset> ds;
+  if (k == "cornell") {
+    data::CornellOptions o;
+    o.cache_bytes = size_t(1) << 30;
+    ds = std::make_unique<data::CornellDataset>(root, o);
+  } else if (k == "jacquard") {
+    data::JacquardOptions o;
+    o.cache_bytes = size_t(1) << 30;
+    ds = std::make_unique<data::JacquardDataset>(root, o);
+  } else {
+    GRASP_FAIL("--dataset: expected cornell, jacquard or auto, got '", kind, "'");
+  }
+  GRASP_CHECK(ds->size() > 0, "--data: expected ", k, " images under '", root.string(),
+              "' (Cornell: DIR/*/pcd*cpos.txt, Jacquard: DIR/*/*_grasps.txt), found none");
+  return ds;
+}
+
+// The value of a per-checkpoint option for checkpoint m: none given, one for all, or one each.
+template <typename T>
+std::optional<T> per_checkpoint(const std::vector<T>& values, size_t m, size_t checkpoints, const char* flag) {
+  GRASP_CHECK(values.size() <= 1 || values.size() == checkpoints, flag, ": expected once (for every checkpoint) or ",
+              checkpoints, " times (one per --checkpoint), got ", values.size());
+  if (values.empty()) return std::nullopt;
+  return values.size() == 1 ? values.front() : values[m];
+}
+
+// Row labels: the weights file stems, or the paths as given when two stems coincide.
+std::vector<std::string> row_labels(const std::vector<std::string>& checkpoints) {
+  std::vector<std::string> labels;
+  std::set<std::string> seen;
+  bool clash = false;
+  for (const auto& c : checkpoints) clash |= !seen.insert(fs::path(c).stem().string()).second;
+  for (const auto& c : checkpoints) labels.push_back(clash ? c : fs::path(c).stem().string());
+  return labels;
+}
+
+// "bad/name" -> "bad_name": a label as a folder name.
+std::string folder_name(std::string s) {
+  for (char& ch : s)
+    if (ch == '/' || ch == '\\' || ch == ':') ch = '_';
+  return s;
+}
+
+int run_eval(const EvalArgs& a) {
+  GRASP_CHECK(!a.checkpoints.empty(), "--checkpoint: expected at least one weights file, got none");
+  for (const auto& c : a.checkpoints)
+    GRASP_CHECK(fs::is_regular_file(c), "--checkpoint: expected an existing weights file, got '", c, "'");
+  GRASP_CHECK(a.top_k >= 1, "--top-k: expected at least 1, got ", a.top_k);
+  GRASP_CHECK(a.iou > 0 && a.iou < 1, "--iou: expected a threshold in (0, 1), got ", a.iou);
+  GRASP_CHECK(a.batch_size >= 1, "--batch-size: expected at least 1, got ", a.batch_size);
+  GRASP_CHECK(a.min_distance >= 1, "--min-distance: expected at least 1 pixel, got ", a.min_distance);
+
+  // Every model loads before the first image, so a wrong file or architecture fails at once.
+  std::vector<std::shared_ptr<nn::GraspModel>> models;
+  const size_t n = a.checkpoints.size();
+  for (size_t m = 0; m < n; ++m) {
+    nn::ModelOverrides o;
+    o.arch = per_checkpoint(a.archs, m, n, "--arch");
+    o.channel_size = per_checkpoint(a.channel_sizes, m, n, "--channel-size");
+    o.input_channels = per_checkpoint(a.input_channels, m, n, "--input-channels");
+    models.push_back(eval::load_grasp_model(a.checkpoints[m], o));
+  }
+
+  const auto dataset = open_dataset(a.data, a.dataset);
+  const data::Split split = data::make_split(dataset->ids(), a.split);
+  GRASP_CHECK(!split.test.empty(), "--split ", a.split, ": expected at least one test image among ", dataset->size(),
+              ", got none");
+
+  eval::EvalRunOptions run;
+  run.split = a.split;
+  run.batch_size = a.batch_size;
+  run.eval.detect.peaks.num_peaks = a.top_k;
+  run.eval.detect.peaks.min_distance = a.min_distance;
+  run.eval.detect.peaks.threshold_abs = a.threshold;
+  run.eval.metric.iou_threshold = a.iou;
+  run.eval.post.smooth_cos_sin = a.smooth_angle;
+
+  const std::vector<std::string> labels = row_labels(a.checkpoints);
+  const bool tty = ::isatty(STDERR_FILENO);
+  std::vector<eval::EvalResult> results;
+  for (size_t m = 0; m < models.size(); ++m) {
+    run.label = labels[m];
+    fs::path vis_dir;
+    if (!a.vis.empty()) {
+      vis_dir = models.size() == 1 ? fs::path(a.vis) : fs::path(a.vis) / folder_name(labels[m]);
+      fs::create_directories(vis_dir);
+    }
+    std::fprintf(stderr, "eval: %s (%s, %d input channels) on %s %s: %zu images, batch %d (forward ms = batch time / size)\n",
+                 labels[m].c_str(), models[m]->config.arch.c_str(), models[m]->config.input_channels,
+                 dataset->name().c_str(), a.split.c_str(), split.test.size(), a.batch_size);
+    auto on_image = [&](const eval::EvalImageEvent& e) {
+      std::fprintf(stderr, "%s  image %zu/%zu %-12s %-7s IoU %.3f  correct %d/%zu (%.1f %%)%s", tty ? "\r" : "",
+                   e.position, e.total, e.sample.id.c_str(), e.result.success ? "success" : "miss", e.result.max_iou,
+                   e.correct_so_far, e.position, 100.0 * e.correct_so_far / double(e.position),
+                   tty && e.position < e.total ? "" : "\n");
+      std::fflush(stderr);
+      if (!vis_dir.empty()) {
+        eval::PanelOptions panel;
+        char title[160];
+        std::snprintf(title, sizeof title, "%s  %s  IoU %.2f  %s", e.sample.id.c_str(),
+                      e.result.success ? "success" : "miss", e.result.max_iou, labels[m].c_str());
+        panel.title = title;
+        eval::write_panel_png(vis_dir / (e.sample.id + ".png"), e.sample.rgb, e.sample.gt, e.result.grasps, e.maps,
+                              panel);
+      }
+    };
+    results.push_back(eval::evaluate_model(*models[m], *dataset, split.test, run, on_image));
+  }
+
+  const std::vector<double> sweep = a.iou_sweep ? eval::default_iou_sweep() : std::vector<double>{};
+  std::fputs(eval::markdown_table(results, sweep).c_str(), stdout);
+  std::fflush(stdout);
+  if (!a.json.empty()) eval::write_json(a.json, results);
+  if (!a.csv.empty()) eval::write_csv(a.csv, results);
+  if (!a.vis.empty()) std::fprintf(stderr, "eval: figures in %s\n", a.vis.c_str());
+  return 0;
+}
+
+const bool registered = grasp::cli::register_command(
+    {"eval", "Accuracy of checkpoints on a dataset split: Markdown table (stdout), per-image JSON/CSV, figures",
+     [](CLI::App& sub) {
+       auto a = std::make_shared<EvalArgs>();
+       sub.add_option("--checkpoint", a->checkpoints, "Model weights (safetensors); repeat for one table row each")
+           ->required();
+       sub.add_option("--arch", a->archs,
+                      "Architecture (ginnet, grconvnet, ggcnn, rginnet); default: the file's metadata, else its "
+                      "parameter names. Once for all checkpoints or once per --checkpoint");
+       sub.add_option("--channel-size", a->channel_sizes, "Channel size (default: from the weights); once or per checkpoint");
+       sub.add_option("--input-channels", a->input_channels,
+                      "Input channels 1/3/4 (default: from the weights); once or per checkpoint");
+       sub.add_option("--data", a->data, "Dataset root folder")->required();
+       sub.add_option("--dataset", a->dataset, "cornell, jacquard or auto (from the folder layout)")->capture_default_str();
+       sub.add_option("--split", a->split, "Test images: all, seq:F, shuffle:F:SEED, fold:K/N, ids:FILE")
+           ->capture_default_str();
+       sub.add_option("--top-k", a->top_k, "Grasps per image; success if any one matches")->capture_default_str();
+       sub.add_option("--iou", a->iou, "IoU threshold (success when IoU > T)")->capture_default_str();
+       sub.add_flag("--iou-sweep", a->iou_sweep, "Add accuracy columns at IoU 0.25/0.30/0.35/0.40");
+       sub.add_option("--min-distance", a->min_distance, "Peak search window half-size and border (px)")
+           ->capture_default_str();
+       sub.add_option("--threshold", a->threshold, "Quality peak threshold (strict)")->capture_default_str();
+       sub.add_flag("--smooth-angle", a->smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");
+       sub.add_option("--batch-size", a->batch_size, "Images per forward pass (forward ms are per image)")
+           ->capture_default_str();
+       sub.add_option("--json", a->json, "Write results with per-image decisions as JSON");
+       sub.add_option("--csv", a->csv, "Write per-image results as CSV");
+       sub.add_option("--vis", a->vis, "Write one PNG per image (crop, GT and predicted grasps, maps) here");
+       return [a] { return run_eval(*a); };
+     }});
+
+}  // namespace

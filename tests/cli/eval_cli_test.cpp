@@ -1,0 +1,202 @@
+// `grasp eval` end to end: reference accuracy and per-image decisions on real Cornell images, one
+// table for several checkpoints, IoU sweep, CSV, figures, Jacquard, and one-line errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "support/shared.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A fresh scratch folder for one test, removed on destruction.
+struct Scratch {
+  fs::path dir;
+  explicit Scratch(const std::string& tag) {
+    dir = fs::temp_directory_path() / ("grasp_eval_cli_" + tag + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+CliRun run_grasp(const Scratch& s, const std::string& args) {
+  const fs::path out = s.dir / "stdout.txt", err = s.dir / "stderr.txt";
+  const std::string cmd = std::string(GRASP_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+size_t count_lines(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
+
+// Table rows (lines starting with "| " that are not the header or the rule).
+std::vector<std::string> table_rows(const std::string& table) {
+  std::vector<std::string> rows;
+  std::istringstream in(table);
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("| ", 0) == 0 && line.find("checkpoint") == std::string::npos) rows.push_back(line);
+  return rows;
+}
+
+// How many images get the same success decision as the reference JSON (matched by id).
+int matching_decisions(const nlohmann::json& mine, const nlohmann::json& ref) {
+  std::map<std::string, bool> want;
+  for (const auto& r : ref["per_image"]) want[r["id"]] = r["success"];
+  int same = 0;
+  for (const auto& r : mine["per_image"]) {
+    auto it = want.find(r["id"]);
+    if (it != want.end() && it->second == r["success"].get<bool>()) ++same;
+  }
+  return same;
+}
+
+void expect_one_line_error(const CliRun& r, const std::string& must_contain) {
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(count_lines(r.err), 1u) << r.err;
+  EXPECT_EQ(r.err.rfind("grasp: error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(must_contain), std::string::npos) << r.err;
+}
+
+}  // namespace
+
+// The acceptance run: both released checkpoints on the 75 real images, one table, one JSON array;
+// the architectures come from the weights' parameter names.
+TEST(EvalCli, CornellReferenceAccuracyAndPerImageDecisions) {
+  GRASP_SHARED_FILE(data, "data/cornell");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  GRASP_SHARED_FILE(grconv, "weights/grconvnet3_ch16_epoch30.safetensors");
+  GRASP_SHARED_FILE(ref_ginnet, "golden/reference_eval_ginnet_authors_epoch06.json");
+  GRASP_SHARED_FILE(ref_grconv, "golden/reference_eval_grconvnet3_ch16_epoch30.json");
+  Scratch s("reference");
+  const fs::path json = s.dir / "eval.json";
+  const CliRun r = run_grasp(s, "eval --checkpoint " + ginnet.string() + " --checkpoint " + grconv.string() +
+                                    " --data " + data.string() + " --split all --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto rows = table_rows(r.out);
+  ASSERT_EQ(rows.size(), 2u) << r.out;
+  EXPECT_NE(rows[0].find("| ginnet_authors_epoch06 | cornell | all | 75 | 50 | 66.67 % |"), std::string::npos) << r.out;
+  EXPECT_NE(rows[1].find("| grconvnet3_ch16_epoch30 | cornell | all | 75 | 62 | 82.67 % |"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("image 75/75"), std::string::npos) << r.err;
+
+  const nlohmann::json j = nlohmann::json::parse(slurp(json));
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), 2u);
+  const std::vector<fs::path> refs = {ref_ginnet, ref_grconv};
+  for (size_t m = 0; m < 2; ++m) {
+    const nlohmann::json ref = nlohmann::json::parse(slurp(refs[m]));
+    EXPECT_EQ(j[m]["images"], 75);
+    EXPECT_EQ(j[m]["correct"], ref["correct"]);
+    EXPECT_NEAR(j[m]["accuracy"].get<double>(), ref["correct"].get<double>() / 75.0, 1e-12);
+    EXPECT_GT(j[m]["timing"]["mean_forward_ms"].get<double>(), 0);
+    EXPECT_GE(j[m]["timing"]["mean_total_ms"].get<double>(), j[m]["timing"]["mean_forward_ms"].get<double>());
+    ASSERT_EQ(j[m]["per_image"].size(), 75u);
+    const auto& first = j[m]["per_image"][0];
+    EXPECT_EQ(first["id"], "pcd0100");
+    for (const char* key : {"id", "success", "max_iou", "grasp"}) EXPECT_TRUE(first.contains(key)) << key;
+    for (const char* key : {"center_rc", "angle", "length", "width"}) EXPECT_TRUE(first["grasp"].contains(key)) << key;
+    EXPECT_GE(matching_decisions(j[m], ref), 74) << refs[m];
+  }
+}
+
+// A few images by ids file: IoU sweep columns, CSV rows, one PNG per image, the JSON object form.
+TEST(EvalCli, IouSweepCsvJsonAndFigures) {
+  GRASP_SHARED_FILE(data, "data/cornell");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("sweep");
+  const fs::path ids = s.dir / "ids.txt", csv = s.dir / "eval.csv", json = s.dir / "eval.json", vis = s.dir / "vis";
+  std::ofstream(ids) << "# three test images\ntest pcd0100\ntest pcd0101\ntest pcd0137\n";
+  const CliRun r = run_grasp(s, "eval --checkpoint " + ginnet.string() + " --arch ginnet --data " + data.string() +
+                                    " --dataset cornell --split ids:" + ids.string() + " --top-k 2 --iou-sweep --csv " +
+                                    csv.string() + " --json " + json.string() + " --vis " + vis.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("acc@0.25 | acc@0.30 | acc@0.35 | acc@0.40 |"), std::string::npos) << r.out;
+  const auto rows = table_rows(r.out);
+  ASSERT_EQ(rows.size(), 1u) << r.out;
+  EXPECT_EQ(std::count(rows[0].begin(), rows[0].end(), '|'), 13) << rows[0];  // 8 columns + 4 sweep columns
+
+  const std::string text = slurp(csv);
+  EXPECT_EQ(count_lines(text), 4u) << text;
+  EXPECT_EQ(text.rfind("checkpoint,id,success,max_iou,", 0), 0u) << text;
+  EXPECT_NE(text.find("ginnet_authors_epoch06,pcd0137,"), std::string::npos) << text;
+
+  const nlohmann::json j = nlohmann::json::parse(slurp(json));
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["images"], 3);
+  EXPECT_EQ(j["split"], "ids:" + ids.string());
+  int correct = 0;
+  for (const auto& p : j["per_image"]) correct += p["success"].get<bool>();
+  EXPECT_EQ(j["correct"], correct);
+
+  for (const std::string id : {"pcd0100", "pcd0101", "pcd0137"}) {
+    const cv::Mat png = cv::imread((vis / (id + ".png")).string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(png.empty()) << id;
+    EXPECT_GE(png.cols, 4 * 224);  // four tiles side by side
+    EXPECT_GE(png.rows, 224);
+  }
+}
+
+TEST(EvalCli, JacquardProducesATable) {
+  GRASP_SHARED_FILE(data, "data/jacquard");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  size_t views = 0;
+  for (const auto& e : fs::recursive_directory_iterator(data))
+    views += e.path().filename().string().find("_grasps.txt") != std::string::npos;
+  ASSERT_GT(views, 0u);
+  Scratch s("jacquard");
+  const CliRun r = run_grasp(s, "eval --checkpoint " + ginnet.string() + " --data " + data.string() +
+                                    " --dataset jacquard --split all");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto rows = table_rows(r.out);
+  ASSERT_EQ(rows.size(), 1u) << r.out;
+  EXPECT_NE(rows[0].find("| jacquard | all | " + std::to_string(views) + " |"), std::string::npos) << rows[0];
+}
+
+TEST(EvalCli, BadInputsGiveOneLineAndExitOne) {
+  GRASP_SHARED_FILE(data, "data/cornell");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("bad");
+  const std::string ok_ckpt = " --checkpoint " + ginnet.string();
+  expect_one_line_error(run_grasp(s, "eval --checkpoint " + (s.dir / "missing.safetensors").string() + " --data " +
+                                         data.string()),
+                        "missing.safetensors");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --arch grconvnet --data " + data.string()),
+                        "does not fit architecture 'grconvnet'");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --arch nosuchnet --data " + data.string()), "nosuchnet");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + (s.dir / "nodata").string()), "nodata");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + s.dir.string()), "found none");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + data.string() + " --split half"), "half");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + data.string() + " --dataset coco"), "coco");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + data.string() + " --top-k 0"), "--top-k");
+  expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + data.string() + " --batch-size 0"), "--batch-size");
+  expect_one_line_error(
+      run_grasp(s, "eval" + ok_ckpt + " --arch ginnet --arch ginnet --data " + data.string()), "--arch");
+}

@@ -1,0 +1,229 @@
+// `grasp predict` end to end on a real Cornell image: grasps in full-image pixels (JSON, table,
+// figure), agreement with eval when cropped at the GT centre, the arm plan, and one-line errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "support/shared.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct Scratch {
+  fs::path dir;
+  explicit Scratch(const std::string& tag) {
+    dir = fs::temp_directory_path() / ("grasp_predict_cli_" + tag + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+CliRun run_grasp(const Scratch& s, const std::string& args) {
+  const fs::path out = s.dir / "stdout.txt", err = s.dir / "stderr.txt";
+  const std::string cmd = std::string(GRASP_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+size_t count_lines(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
+
+// Corners (row, col) of the parsable rectangles of a cpos file ("x y" per line, NaN lines skipped).
+struct Box {
+  double r0 = 1e9, c0 = 1e9, r1 = -1e9, c1 = -1e9;
+  double sum_r = 0, sum_c = 0;
+  int n = 0;
+};
+Box gt_box(const fs::path& cpos) {
+  std::ifstream in(cpos);
+  std::vector<std::pair<double, double>> pts;
+  Box b;
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);)
+    if (line.find_first_not_of(" \t\r") != std::string::npos) lines.push_back(line);
+  for (size_t i = 0; i + 3 < lines.size(); i += 4) {
+    std::vector<std::pair<double, double>> rect;
+    for (size_t k = 0; k < 4; ++k) {
+      std::istringstream ls(lines[i + k]);
+      double x = NAN, y = NAN;
+      ls >> x >> y;
+      rect.emplace_back(std::nearbyint(y), std::nearbyint(x));
+    }
+    if (std::all_of(rect.begin(), rect.end(), [](auto& p) { return std::isfinite(p.first) && std::isfinite(p.second); }))
+      for (auto [r, c] : rect) {
+        b.r0 = std::min(b.r0, r), b.r1 = std::max(b.r1, r), b.c0 = std::min(b.c0, c), b.c1 = std::max(b.c1, c);
+        b.sum_r += r, b.sum_c += c, ++b.n;
+      }
+  }
+  return b;
+}
+
+nlohmann::json reference_grasp(const fs::path& golden, const std::string& id) {
+  const auto ref = nlohmann::json::parse(slurp(golden));
+  for (const auto& r : ref["per_image"])
+    if (r["id"] == id) return r["grasp"];
+  ADD_FAILURE() << "no reference entry for " << id;
+  return {};
+}
+
+void expect_one_line_error(const CliRun& r, const std::string& must_contain) {
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(count_lines(r.err), 1u) << r.err;
+  EXPECT_EQ(r.err.rfind("grasp: error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(must_contain), std::string::npos) << r.err;
+}
+
+}  // namespace
+
+// Centre crop of pcd0100: the grasps lie inside the image and on the object (the GT rectangles'
+// bounding box), strongest first; the table, the JSON and the figure agree.
+TEST(PredictCli, Pcd0100CentreCropGivesFullImageGraspsOnTheObject) {
+  GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0100r.png");
+  GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0100d.tiff");
+  GRASP_SHARED_FILE(cpos, "data/cornell/01/pcd0100cpos.txt");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("centre");
+  const fs::path json = s.dir / "p.json", vis = s.dir / "p.png";
+  const CliRun r = run_grasp(s, "predict --checkpoint " + ginnet.string() + " --rgb " + rgb.string() + " --depth " +
+                                    depth.string() + " --top-k 3 --json " + json.string() + " --vis " + vis.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(json));
+  EXPECT_EQ(j["arch"], "ginnet");
+  EXPECT_EQ(j["image_size"]["rows"], 480);
+  EXPECT_EQ(j["image_size"]["cols"], 640);
+  EXPECT_EQ(j["crop"]["top"], 240 - 112);
+  EXPECT_EQ(j["crop"]["left"], 320 - 112);
+  ASSERT_GE(j["grasps"].size(), 1u);
+  ASSERT_LE(j["grasps"].size(), 3u);
+  const Box box = gt_box(cpos);
+  ASSERT_GT(box.n, 0);
+  const auto& best = j["grasps"][0];
+  const double x = best["center_xy"][0], y = best["center_xy"][1];
+  EXPECT_EQ(best["center_rc"][0].get<double>(), y);
+  EXPECT_EQ(best["center_rc"][1].get<double>(), x);
+  EXPECT_TRUE(x >= 0 && x < 640 && y >= 0 && y < 480) << x << "," << y;
+  EXPECT_TRUE(y >= box.r0 && y <= box.r1 && x >= box.c0 && x <= box.c1)
+      << "grasp (" << x << ", " << y << ") outside the GT box rows " << box.r0 << ".." << box.r1 << " cols " << box.c0
+      << ".." << box.c1;
+  EXPECT_GT(best["opening_px"].get<double>(), 0);
+  EXPECT_NEAR(best["jaw_px"].get<double>(), best["opening_px"].get<double>() / 2, 1e-9);
+  EXPECT_GT(best["quality"].get<double>(), 0.2);
+  EXPECT_EQ(best["corners_rc"].size(), 4u);
+  for (size_t k = 1; k < j["grasps"].size(); ++k)
+    EXPECT_LE(j["grasps"][k]["quality"].get<double>(), j["grasps"][k - 1]["quality"].get<double>());
+  char row[64];
+  std::snprintf(row, sizeof row, "| 1 | %.0f | %.0f |", x, y);
+  EXPECT_NE(r.out.find(row), std::string::npos) << r.out;
+  const cv::Mat png = cv::imread(vis.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(png.empty());
+  EXPECT_GE(png.cols, 4 * 224);
+}
+
+// Cropped at the GT centre (as the dataset does), predict finds eval's top-1 grasp plus the crop origin.
+TEST(PredictCli, CropAtTheGtCentreReproducesTheReferenceGrasp) {
+  GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0101r.png");
+  GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0101d.tiff");
+  GRASP_SHARED_FILE(cpos, "data/cornell/01/pcd0101cpos.txt");
+  GRASP_SHARED_FILE(weights, "weights/grconvnet3_ch16_epoch30.safetensors");
+  GRASP_SHARED_FILE(golden, "golden/reference_eval_grconvnet3_ch16_epoch30.json");
+  const Box box = gt_box(cpos);
+  const long cr = long(std::trunc(box.sum_r / box.n)), cc = long(std::trunc(box.sum_c / box.n));
+  const long top = std::max(0L, std::min(cr - 112, 480L - 224)), left = std::max(0L, std::min(cc - 112, 640L - 224));
+  Scratch s("gtcentre");
+  const fs::path json = s.dir / "p.json";
+  const CliRun r = run_grasp(s, "predict --checkpoint " + weights.string() + " --arch grconvnet --rgb " + rgb.string() +
+                                    " --depth " + depth.string() + " --crop " + std::to_string(cc) + "," +
+                                    std::to_string(cr) + " --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(json));
+  EXPECT_EQ(j["crop"]["top"], top);
+  EXPECT_EQ(j["crop"]["left"], left);
+  ASSERT_EQ(j["grasps"].size(), 1u);
+  const auto want = reference_grasp(golden, "pcd0101");
+  EXPECT_EQ(j["grasps"][0]["center_rc"][0].get<double>(), want["center_rc"][0].get<double>() + top);
+  EXPECT_EQ(j["grasps"][0]["center_rc"][1].get<double>(), want["center_rc"][1].get<double>() + left);
+  EXPECT_NEAR(j["grasps"][0]["angle"].get<double>(), want["angle"].get<double>(), 1e-4);
+  EXPECT_NEAR(j["grasps"][0]["opening_px"].get<double>(), want["length"].get<double>(), 1e-2);
+}
+
+// With --camera/--robot the best grasp is planned: "plan" in the JSON; exit 0 when reachable, else
+// 2 with a one-line reason on stderr.
+TEST(PredictCli, CameraAndRobotAddThePlan) {
+  GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0100r.png");
+  GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0100d.tiff");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  const fs::path camera = fs::path(GRASP_SOURCE_DIR) / "configs/cameras/realsense_d435_640x480_metres.yaml";
+  const fs::path robot = fs::path(GRASP_SOURCE_DIR) / "configs/robots/baxter_left.yaml";
+  if (!fs::exists(camera) || !fs::exists(robot)) GTEST_SKIP() << "no camera/robot configs in " << GRASP_SOURCE_DIR;
+  Scratch s("plan");
+  const fs::path json = s.dir / "p.json";
+  const CliRun r = run_grasp(s, "predict --checkpoint " + ginnet.string() + " --rgb " + rgb.string() + " --depth " +
+                                    depth.string() + " --camera " + camera.string() + " --robot " + robot.string() +
+                                    " --json " + json.string());
+  const auto j = nlohmann::json::parse(slurp(json));
+  ASSERT_TRUE(j.contains("plan")) << j.dump();
+  ASSERT_TRUE(j["plan"].is_object()) << j.dump();
+  EXPECT_TRUE(j["plan"].contains("status"));
+  EXPECT_NE(r.out.find("plan: "), std::string::npos) << r.out;
+  if (j["plan"]["success"].get<bool>()) {
+    EXPECT_EQ(r.code, 0) << r.err;
+  } else {
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(count_lines(r.err), 1u) << r.err;
+    EXPECT_NE(r.err.find("plan failed"), std::string::npos) << r.err;
+  }
+  const auto& g = j["grasps"][0];
+  EXPECT_NEAR(j["plan"]["image_grasp"]["x"].get<double>(), g["center_xy"][0].get<double>(), 1e-9) << j["plan"].dump();
+}
+
+TEST(PredictCli, BadInputsGiveOneLineAndExitOne) {
+  GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0100r.png");
+  GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0100d.tiff");
+  GRASP_SHARED_FILE(jacquard, "data/jacquard");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("bad");
+  const std::string w = " --checkpoint " + ginnet.string();
+  const std::string images = " --rgb " + rgb.string() + " --depth " + depth.string();
+  expect_one_line_error(run_grasp(s, "predict" + w + " --rgb " + (s.dir / "none.png").string() + " --depth " +
+                                         depth.string()),
+                        "none.png");
+  expect_one_line_error(run_grasp(s, "predict" + w + " --arch grconvnet" + images), "does not fit architecture");
+  expect_one_line_error(run_grasp(s, "predict" + w + images + " --crop left"), "--crop");
+  expect_one_line_error(run_grasp(s, "predict" + w + images + " --crop 700,10"), "--crop");
+  expect_one_line_error(run_grasp(s, "predict" + w + images + " --camera x.yaml"), "--robot");
+  fs::path other_depth;
+  for (const auto& e : fs::recursive_directory_iterator(jacquard))
+    if (e.path().string().find("_perfect_depth.tiff") != std::string::npos) other_depth = e.path();
+  ASSERT_FALSE(other_depth.empty());
+  expect_one_line_error(run_grasp(s, "predict" + w + " --rgb " + rgb.string() + " --depth " + other_depth.string()),
+                        "same size");
+}
