@@ -45,7 +45,7 @@ void set_conv_algo(ConvAlgo algo);
 // True when the FFT path can run g (stride 1 in both directions).
 bool fft_supports(const ConvGeom& g);
 
-// im2col / col2im + Eigen GEMM, parallel over (image, output-row tile) with OpenMP.
+// im2col / col2im + SGEMM (sgemm.h), parallel over (image, output-row tile) with OpenMP.
 namespace gemm {
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);

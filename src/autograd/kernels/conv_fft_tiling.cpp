@@ -17,7 +17,7 @@ namespace {
 constexpr double kTileNsPerNlogN = 0.09;   // per tile of n samples: kTile * n * log2(n) ...
 constexpr double kTileNsPerSample = 0.35;  // ... + kSample * n
 constexpr double kMacNs = 0.06;            // one complex multiply-add of the per-bin channel product
-constexpr double kGemmFlopsPerNs = 85.0;   // im2col + Eigen GEMM, one thread, at typical conv shapes
+constexpr double kGemmFlopsPerNs = 105.0;  // im2col + sgemm, one thread, at typical conv shapes
 constexpr size_t kChunkBytes = size_t(64) << 20;  // spectra of one chunk (all channels)
 
 // Candidate transform sizes for one axis (powers of two, at least k and 2), up to the first that

@@ -1,22 +1,16 @@
-// im2col / col2im + Eigen GEMM convolution kernels, tiled over output rows, parallel with OpenMP.
+// im2col / col2im + register-blocked SGEMM convolution kernels, tiled over output rows, parallel with OpenMP.
 #include <omp.h>
 
-#include <Eigen/Core>
 #include <algorithm>
 #include <cstring>
 #include <vector>
 
 #include "autograd/kernels/conv.h"
 #include "autograd/kernels/scratch.h"
+#include "autograd/kernels/sgemm.h"
 
 namespace grasp::kernels::gemm {
 namespace {
-
-using MatR = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using CMapR = Eigen::Map<const MatR>;
-using MapR = Eigen::Map<MatR>;
-using StridedMapR = Eigen::Map<MatR, 0, Eigen::OuterStride<>>;
-using CStridedMapR = Eigen::Map<const MatR, 0, Eigen::OuterStride<>>;
 
 // Column buffer budget per thread (floats): 2 MB keeps a tile in L2/L3 next to the GEMM panels.
 constexpr size_t kColBudgetFloats = size_t(1) << 19;
@@ -107,6 +101,18 @@ void col2im_add(const ConvGeom& g, const float* col, int r0, int nr, float* gxn)
 // Uninitialized per-thread scratch from the pool.
 ScratchBuffer scratch(size_t n) { return ScratchBuffer(n); }
 
+// dst[cols, rows] = src[rows, cols] (row stride lds), blocked so both sides stay in L1.
+void transpose_tile(const float* src, ptrdiff_t lds, int rows, int cols, float* dst) {
+  constexpr int kB = 64;
+  for (int c0 = 0; c0 < cols; c0 += kB) {
+    const int c1 = std::min(cols, c0 + kB);
+    for (int r = 0; r < rows; ++r) {
+      const float* s = src + r * lds;
+      for (int c = c0; c < c1; ++c) dst[ptrdiff_t(c) * rows + r] = s[c];
+    }
+  }
+}
+
 }  // namespace
 
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y) {
@@ -115,7 +121,6 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
   const int K = g.C_in * g.kH * g.kW;
   const RowTiling t = row_tiling(g, 1);
   const bool direct = is_pointwise(g);
-  const CMapR Wm(w, g.C_out, K);
   const int items = g.N * t.tiles;
 #pragma omp parallel
   {
@@ -125,15 +130,18 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
       const int n = it / t.tiles, r0 = (it % t.tiles) * t.rows, nr = std::min(t.rows, Ho - r0);
       const int cols = nr * Wo;
       const float* xn = x + size_t(n) * g.C_in * HW;
-      StridedMapR Y(y + size_t(n) * g.C_out * HWo + size_t(r0) * Wo, g.C_out, cols, Eigen::OuterStride<>(HWo));
+      float* yt = y + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;  // [C_out, cols], row stride HWo
       if (direct) {
-        Y.noalias() = Wm * CStridedMapR(xn + size_t(r0) * Wo, K, cols, Eigen::OuterStride<>(HW));
+        sgemm(g.C_out, cols, K, w, K, 1, xn + size_t(r0) * Wo, ptrdiff_t(HW), yt, ptrdiff_t(HWo), false);
       } else {
         im2col(g, xn, r0, nr, col.get());
-        Y.noalias() = Wm * CMapR(col.get(), K, cols);
+        sgemm(g.C_out, cols, K, w, K, 1, col.get(), cols, yt, ptrdiff_t(HWo), false);
       }
       if (bias)
-        for (int co = 0; co < g.C_out; ++co) Y.row(co).array() += bias[co];
+        for (int co = 0; co < g.C_out; ++co) {
+          float* row = yt + co * HWo;
+          for (int i = 0; i < cols; ++i) row[i] += bias[co];
+        }
     }
   }
 }
@@ -145,7 +153,6 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
   // Tiles two apart never touch the same input rows, so even and odd tiles run in two phases.
   const RowTiling t = row_tiling(g, ceil_div(g.kH, g.stride_h));
   const bool direct = is_pointwise(g);
-  const CMapR Wm(w, g.C_out, K);
   const size_t planes = size_t(g.N) * g.C_in;
 #pragma omp parallel
   {
@@ -161,13 +168,13 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
       for (int it = 0; it < items; ++it) {
         const int n = it / per_image, tile = 2 * (it % per_image) + phase;
         const int r0 = tile * t.rows, nr = std::min(t.rows, Ho - r0), cols = nr * Wo;
-        const CStridedMapR Gy(gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo, g.C_out, cols,
-                              Eigen::OuterStride<>(HWo));
+        const float* gyt = gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;  // [C_out, cols], stride HWo
         float* gxn = gx + size_t(n) * g.C_in * HW;
+        // col[K, cols] = W^T gy: A(k, co) = w[co * K + k].
         if (direct) {
-          StridedMapR(gxn + size_t(r0) * Wo, K, cols, Eigen::OuterStride<>(HW)).noalias() = Wm.transpose() * Gy;
+          sgemm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), gxn + size_t(r0) * Wo, ptrdiff_t(HW), false);
         } else {
-          MapR(col.get(), K, cols).noalias() = Wm.transpose() * Gy;
+          sgemm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), col.get(), cols, false);
           col2im_add(g, col.get(), r0, nr, gxn);
         }
       }
@@ -183,33 +190,46 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
   const bool direct = is_pointwise(g);
   const int items = g.N * t.tiles;
   const int threads = omp_get_max_threads();
-  // Per-thread partial sums [C_out, K] and [C_out], reduced in a fixed order (deterministic).
-  std::vector<MatR> part_w(threads, MatR::Zero(g.C_out, K));
-  std::vector<Eigen::VectorXd> part_b(threads, Eigen::VectorXd::Zero(g.C_out));
+  // Per-thread partial sums gw^T [K, C_out] and [C_out], reduced in a fixed order (deterministic).
+  std::vector<ScratchBuffer> part_w;
+  for (int i = 0; i < threads; ++i) part_w.emplace_back(size_t(K) * g.C_out);
+  std::vector<std::vector<double>> part_b(threads, std::vector<double>(g.C_out, 0.0));
 #pragma omp parallel num_threads(threads)
   {
     const int tid = omp_get_thread_num();
+    float* gwt = part_w[tid].get();
+    std::fill(gwt, gwt + size_t(K) * g.C_out, 0.0f);
     auto col = scratch(direct ? 0 : size_t(K) * t.rows * Wo);
+    auto gyt = scratch(size_t(g.C_out) * t.rows * Wo);
 #pragma omp for schedule(static)
     for (int it = 0; it < items; ++it) {
       const int n = it / t.tiles, r0 = (it % t.tiles) * t.rows, nr = std::min(t.rows, Ho - r0);
       const int cols = nr * Wo;
       const float* xn = x + size_t(n) * g.C_in * HW;
-      const CStridedMapR Gy(gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo, g.C_out, cols,
-                            Eigen::OuterStride<>(HWo));
+      const float* gy_tile = gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;
+      transpose_tile(gy_tile, ptrdiff_t(HWo), g.C_out, cols, gyt.get());  // [cols, C_out]
+      // gw^T[K, C_out] += col[K, cols] gy^T[cols, C_out].
       if (direct) {
-        part_w[tid].noalias() += Gy * CStridedMapR(xn + size_t(r0) * Wo, K, cols, Eigen::OuterStride<>(HW)).transpose();
+        sgemm(K, g.C_out, cols, xn + size_t(r0) * Wo, ptrdiff_t(HW), 1, gyt.get(), g.C_out, gwt, g.C_out, true);
       } else {
         im2col(g, xn, r0, nr, col.get());
-        part_w[tid].noalias() += Gy * CMapR(col.get(), K, cols).transpose();
+        sgemm(K, g.C_out, cols, col.get(), cols, 1, gyt.get(), g.C_out, gwt, g.C_out, true);
       }
       if (gbias)
-        for (int co = 0; co < g.C_out; ++co) part_b[tid][co] += double(Gy.row(co).sum());
+        for (int co = 0; co < g.C_out; ++co) {
+          double s = 0.0;
+          const float* row = gy_tile + co * HWo;
+          for (int i = 0; i < cols; ++i) s += row[i];
+          part_b[tid][co] += s;
+        }
     }
   }
-  MapR Gw(gw, g.C_out, K);
-  Gw = part_w[0];
-  for (int i = 1; i < threads; ++i) Gw += part_w[i];
+  for (int co = 0; co < g.C_out; ++co)
+    for (int k = 0; k < K; ++k) {
+      float s = 0.0f;
+      for (int i = 0; i < threads; ++i) s += part_w[i][size_t(k) * g.C_out + co];
+      gw[size_t(co) * K + k] = s;
+    }
   if (gbias) {
     for (int co = 0; co < g.C_out; ++co) {
       double s = 0.0;

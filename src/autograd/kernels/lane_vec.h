@@ -11,7 +11,18 @@ using vec = float __attribute__((vector_size(64), aligned(64)));
 // Aligned load/store of 16 floats (every block and lane vector is 64-byte aligned).
 inline vec load(const float* p) { return *reinterpret_cast<const vec*>(p); }
 inline void store(float* p, vec v) { *reinterpret_cast<vec*>(p) = v; }
+#if defined(__AVX512F__)
+inline vec splat(float s) { return _mm512_set1_ps(s); }  // one vbroadcastss (vec{} + s adds a vaddss)
+#else
 inline vec splat(float s) { return vec{} + s; }
+#endif
+// Unaligned load/store of 16 floats.
+inline vec loadu(const float* p) {
+  vec v;
+  __builtin_memcpy(&v, p, sizeof(v));
+  return v;
+}
+inline void storeu(float* p, vec v) { __builtin_memcpy(p, &v, sizeof(v)); }
 
 #if defined(__AVX512F__)
 inline vec fmadd(vec a, vec b, vec c) { return _mm512_fmadd_ps(a, b, c); }   // a * b + c

@@ -13,7 +13,7 @@ namespace grasp::kernels {
 namespace {
 
 // Idle buffers beyond this total are freed (largest last kept, oldest freed first).
-constexpr size_t kMaxIdleBytes = size_t(256) << 20;
+constexpr size_t kMaxIdleBytes = size_t(128) << 20;
 
 struct Pool {
   std::mutex mu;
