@@ -1,5 +1,8 @@
 // im2col / col2im + register-blocked SGEMM convolution kernels, tiled over output rows, parallel with OpenMP.
 #include <omp.h>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include <algorithm>
 #include <cstring>
@@ -47,6 +50,36 @@ void valid_cols(int W, int Wo, int s, int p, int k, int& lo, int& hi) {
   if (hi < lo) hi = lo;
 }
 
+// d[ow] = src[2 * ow] for ow in [lo, hi); src[i] may be read for i <= last only.
+void gather_even(const float* src, int lo, int hi, int last, float* d) {
+  int ow = lo;
+#if defined(__AVX512F__)
+  const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+  for (; ow + 16 <= hi && 2 * ow + 31 <= last; ow += 16) {
+    const __m512 a = _mm512_loadu_ps(src + 2 * ow), b = _mm512_loadu_ps(src + 2 * ow + 16);
+    _mm512_storeu_ps(d + ow, _mm512_permutex2var_ps(a, even, b));
+  }
+#endif
+  for (; ow < hi; ++ow) d[ow] = src[2 * ow];
+}
+
+// d[2 * ow] += s[ow] for ow in [lo, hi); d[i] may be touched for i <= last only.
+void scatter_add_even(const float* s, int lo, int hi, int last, float* d) {
+  int ow = lo;
+#if defined(__AVX512F__)
+  const __m512i spread_lo = _mm512_setr_epi32(0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7);
+  const __m512i spread_hi = _mm512_setr_epi32(8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13, 13, 14, 14, 15, 15);
+  const __mmask16 even = 0x5555;
+  for (; ow + 16 <= hi && 2 * ow + 31 <= last; ow += 16) {
+    const __m512 v = _mm512_loadu_ps(s + ow);
+    float* p = d + 2 * ow;
+    _mm512_storeu_ps(p, _mm512_add_ps(_mm512_loadu_ps(p), _mm512_maskz_permutexvar_ps(even, spread_lo, v)));
+    _mm512_storeu_ps(p + 16, _mm512_add_ps(_mm512_loadu_ps(p + 16), _mm512_maskz_permutexvar_ps(even, spread_hi, v)));
+  }
+#endif
+  for (; ow < hi; ++ow) d[2 * ow] += s[ow];
+}
+
 // col[K = C_in*kH*kW, nr*Wo] from image xn [C_in, H, W] for output rows [r0, r0 + nr).
 void im2col(const ConvGeom& g, const float* xn, int r0, int nr, float* col) {
   const int Wo = g.W_out(), cols = nr * Wo, sh = g.stride_h, sw = g.stride_w;
@@ -65,11 +98,10 @@ void im2col(const ConvGeom& g, const float* xn, int r0, int nr, float* col) {
           }
           const float* src = xn + (size_t(ci) * g.H + ih) * g.W - g.pad_w + kw;
           std::fill(d, d + lo, 0.0f);
-          if (sw == 1) {
-            std::memcpy(d + lo, src + lo, sizeof(float) * (hi - lo));
-          } else {
+          if (sw == 1) std::memcpy(d + lo, src + lo, sizeof(float) * (hi - lo));
+          else if (sw == 2) gather_even(src, lo, hi, g.W - 1 + g.pad_w - kw, d);
+          else
             for (int ow = lo; ow < hi; ++ow) d[ow] = src[ow * sw];
-          }
           std::fill(d + hi, d + Wo, 0.0f);
         }
       }
@@ -91,6 +123,8 @@ void col2im_add(const ConvGeom& g, const float* col, int r0, int nr, float* gxn)
           float* d = gxn + (size_t(ci) * g.H + ih) * g.W - g.pad_w + kw;
           if (sw == 1) {
             for (int ow = lo; ow < hi; ++ow) d[ow] += s[ow];
+          } else if (sw == 2) {
+            scatter_add_even(s, lo, hi, g.W - 1 + g.pad_w - kw, d);
           } else {
             for (int ow = lo; ow < hi; ++ow) d[ow * sw] += s[ow];
           }

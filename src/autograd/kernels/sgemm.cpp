@@ -18,7 +18,6 @@ using fft::detail::vec;
 
 constexpr int kMR = 8;       // rows of C per microkernel
 constexpr int kNV = 3;       // vectors of 16 columns per microkernel
-constexpr int kNR = 16 * kNV;
 constexpr int kKC = 128;     // depth per pass: a 128 x 48 strip of B is 24 KB (L1)
 
 // MR x (NV * 16) block of C. Full: all NV vectors are whole; otherwise the last vector holds
@@ -85,13 +84,17 @@ void sgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, co
   for (int p0 = 0; p0 < P; p0 += kKC) {
     const int kc = std::min(kKC, P - p0);
     const bool acc = accumulate || p0 > 0;
-    for (int j0 = 0; j0 < N; j0 += kNR) {
-      const int nj = std::min(kNR, N - j0), nv = (nj + 15) / 16, tail = nj - 16 * (nv - 1);
+    // Column strips of at most kNV vectors, balanced (64 columns: 2 + 2 vectors, not 3 + 1).
+    const int vectors = (N + 15) / 16, strips = (vectors + kNV - 1) / kNV;
+    for (int s = 0, j0 = 0; s < strips; ++s) {
+      const int nv = vectors / strips + (s < vectors % strips ? 1 : 0);
+      const int nj = std::min(16 * nv, N - j0), tail = nj - 16 * (nv - 1);
       for (int i0 = 0; i0 < M; i0 += kMR) {
         const int mr = std::min(kMR, M - i0);
         const MicroFn fn = tail == 16 ? micro_fn<true>(mr, nv) : micro_fn<false>(mr, nv);
         fn(kc, a + i0 * a_i + p0 * a_p, a_i, a_p, b + p0 * ldb + j0, ldb, c + i0 * ldc + j0, ldc, acc, tail);
       }
+      j0 += nj;
     }
   }
 }
