@@ -239,11 +239,14 @@ TEST(ConvKernelsFft, MatchesReferenceOnGinnet9x9Geometries) {
   expect_matches_reference(conv6, ConvAlgo::Fft, kFftTol, 92);
 }
 
-TEST(ConvKernelsFft, AutoUsesFftForThe9x9LayersOnly) {
+TEST(ConvKernelsFft, AutoUsesFftForStrideOneLayersWithKernelsOf3AndMore) {
   ConvGeom conv1 = geom(8, 4, 224, 224, 32, 9, 1, 4), conv6 = transposed_geom(8, 32, 32, 225, 9, 1, 4, 0);
   EXPECT_EQ(choose_conv_algo(conv1), ConvAlgo::Fft);
   EXPECT_EQ(choose_conv_algo(conv6), ConvAlgo::Fft);
-  EXPECT_EQ(choose_conv_algo(geom(8, 32, 56, 56, 68, 3, 1, 1)), ConvAlgo::Gemm);
+  EXPECT_EQ(choose_conv_algo(geom(1, 4, 224, 224, 32, 9, 1, 4)), ConvAlgo::Fft);  // inference, batch 1
+  EXPECT_EQ(choose_conv_algo(geom(8, 32, 56, 56, 68, 3, 1, 1)), ConvAlgo::Fft);   // inception 3x3
+  EXPECT_EQ(choose_conv_algo(geom(8, 128, 56, 56, 128, 3, 1, 1)), ConvAlgo::Fft); // residual 3x3
+  EXPECT_EQ(choose_conv_algo(geom(8, 128, 56, 56, 36, 1, 1, 0)), ConvAlgo::Gemm); // 1x1
   EXPECT_EQ(choose_conv_algo(geom(8, 32, 224, 224, 64, 4, 2, 1)), ConvAlgo::Gemm);
   set_conv_algo(ConvAlgo::Gemm);
   EXPECT_EQ(choose_conv_algo(conv6), ConvAlgo::Gemm);

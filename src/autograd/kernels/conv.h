@@ -35,7 +35,7 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
 // explicit namespaces below run one algorithm regardless (tests and benchmarks use them).
 enum class ConvAlgo { Auto, Gemm, Fft, Direct };
 
-// What Auto runs for g: Fft for stride-1 convolutions with large kernels (cost model), Direct for
+// What Auto runs for g: Fft for stride-1 convolutions with kernels >= 3 (cost model), Direct for
 // stride-1 non-1x1 convolutions with at most 4 output channels, else Gemm. A forced algorithm that cannot run g
 // falls back to Gemm.
 ConvAlgo choose_conv_algo(const ConvGeom& g);

@@ -9,9 +9,11 @@ namespace {
 
 std::atomic<ConvAlgo> g_forced{ConvAlgo::Auto};
 
-// FFT only for kernels of at least this size, and only when the model says it is clearly cheaper.
-constexpr int kFftMinKernel = 5;
-constexpr double kFftMargin = 0.7;
+// FFT only for kernels of at least this size, and only when the model says it is cheaper with a
+// margin (measured at batch 8: 3x3 32 -> 68 and 128 -> 128 at 56x56, 5x5 8 -> 16 and both 9x9
+// layers run 1.5-7x faster with FFT; 1x1 and 2x2 never win).
+constexpr int kFftMinKernel = 3;
+constexpr double kFftMargin = 0.9;
 // Auto uses the direct path up to this many output channels (measured: 2x2 32 -> 1 heads 2-4x
 // faster than GEMM, 1x1 128 -> 8 about 2x slower).
 constexpr int kDirectMaxOutChannels = 4;

@@ -14,10 +14,11 @@ namespace {
 // Single-thread cost constants (ns), fitted to conv1 / conv6 timings on the 2-core AVX-512
 // development machine at several tile sizes (the tile term covers the lane FFT, split / merge and
 // the strided tile loads and crops; it grows faster than n log n once tiles leave L1/L2).
-constexpr double kTileNsPerNlogN = 0.09;   // per tile of n samples: kTile * n * log2(n) ...
-constexpr double kTileNsPerSample = 0.35;  // ... + kSample * n
+constexpr double kTileNsPerNlogN = 0.075;  // per tile of n samples: kTile * n * log2(n) ...
+constexpr double kTileNsPerSample = 0.3;   // ... + kSample * n
 constexpr double kMacNs = 0.06;            // one complex multiply-add of the per-bin channel product
-constexpr double kGemmFlopsPerNs = 105.0;  // im2col + sgemm, one thread, at typical conv shapes
+constexpr double kGemmFlopsPerNs = 140.0;  // sgemm, one thread, at typical conv shapes
+constexpr double kIm2colNsPerElement = 0.15;  // writing and re-reading one column-buffer element
 constexpr size_t kChunkBytes = size_t(64) << 20;  // spectra of one chunk (all channels)
 
 // Candidate transform sizes for one axis (powers of two, at least k and 2), up to the first that
@@ -60,10 +61,10 @@ int chunk_vectors(const Tiling& t, int channels, int total, const Options& opt) 
 }
 
 double cost_ns(const ConvGeom& g, const Tiling& t) {
-  // Tiles go through the FFT 32 at a time, 16 per lane vector in the channel products; few lane
-  // vectors per chunk make those products pay more for loading weights and reducing lanes.
+  // Tiles go through the FFT in lane vectors of 16 (two per transform); few lane vectors per
+  // chunk make the channel products pay more for loading weights and reducing lanes.
   const double cols = double(g.N) * t.tiles();
-  const double tiles = round_up(cols, 32) * (g.C_in + g.C_out) + round_up(double(g.C_in) * g.C_out, 32);
+  const double tiles = round_up(cols, kLanes) * (g.C_in + g.C_out) + round_up(double(g.C_in) * g.C_out, 32);
   const int total = int(round_up(cols, kLanes) / kLanes);
   const double per_chunk = std::min(chunk_vectors(t, g.C_in + g.C_out, total, {}), total);
   const double macs = double(t.bins()) * g.C_in * g.C_out * round_up(cols, kLanes) * (1.0 + 2.0 / per_chunk);
@@ -94,6 +95,10 @@ Options choose_tile(const ConvGeom& g) {
 
 double estimated_ns(const ConvGeom& g, const Options& tile) { return detail::cost_ns(g, detail::pick_tiling(g, tile)); }
 
-double estimated_gemm_ns(const ConvGeom& g) { return g.flops() / detail::kGemmFlopsPerNs; }
+double estimated_gemm_ns(const ConvGeom& g) {
+  const bool pointwise = g.kH == 1 && g.kW == 1 && g.stride_h == 1 && g.stride_w == 1 && g.pad_h == 0 && g.pad_w == 0;
+  const double col = pointwise ? 0.0 : double(g.N) * g.C_in * g.kH * g.kW * g.H_out() * g.W_out();
+  return g.flops() / detail::kGemmFlopsPerNs + col * detail::kIm2colNsPerElement;
+}
 
 }  // namespace grasp::kernels::fft
