@@ -4,6 +4,9 @@
 #include <immintrin.h>
 #endif
 
+// Without AVX-512 GCC notes that 64-byte vector arguments change the ABI; these helpers are inline.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 namespace grasp::kernels::fft::detail {
 
 using vec = float __attribute__((vector_size(64), aligned(64)));
