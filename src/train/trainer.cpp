@@ -16,6 +16,7 @@
 #include "data/jacquard.h"
 #include "data/loader.h"
 #include "data/split.h"
+#include "eval/eval_run.h"
 #include "eval/evaluator.h"
 #include "nn/checkpoint.h"
 #include "nn/info.h"
@@ -62,34 +63,15 @@ void carve_validation(std::vector<size_t>& train, std::vector<size_t>& val, doub
 eval::EvalResult evaluate(nn::GraspModel& model, const data::Dataset& dataset, const std::vector<size_t>& indices,
                           const data::SampleOptions& sample_options, const EvalConfig& ec, const std::string& label,
                           const std::string& split) {
-  eval::EvalOptions opts;
-  opts.detect.peaks.num_peaks = ec.top_k;
-  opts.metric.iou_threshold = ec.iou_threshold;
-  eval::EvalResult result;
-  result.checkpoint = label;
-  result.dataset = dataset.name();
-  result.split = split;
-  result.iou_threshold = ec.iou_threshold;
-  const bool was_training = model.is_training();
-  model.eval();
-  ag::NoGradGuard no_grad;
-  for (size_t i : indices) {
-    eval::Stopwatch total;
-    const data::Sample s = data::make_sample(dataset, i, {}, sample_options);
-    ag::Tensor x = ag::Tensor::from_vector({1, s.channels, s.size, s.size}, s.input);
-    eval::Stopwatch fwd;
-    const nn::GraspOutput out = model.forward(x);
-    const double forward_ms = fwd.ms();
-    const int h = static_cast<int>(out.pos.size(2)), w = static_cast<int>(out.pos.size(3));
-    eval::RawOutputs raw{eval::Map::from(out.pos.data(), h, w), eval::Map::from(out.cos.data(), h, w),
-                         eval::Map::from(out.sin.data(), h, w), eval::Map::from(out.width.data(), h, w)};
-    eval::ImageResult r = eval::evaluate_image(s.id, raw, s.gt, opts);
-    r.forward_ms = forward_ms;
-    r.total_ms = total.ms();
-    result.add(std::move(r));
-  }
-  model.train(was_training);
-  return result;
+  eval::EvalRunOptions o;
+  o.eval.detect.peaks.num_peaks = ec.top_k;
+  o.eval.metric.iou_threshold = ec.iou_threshold;
+  o.output_size = sample_options.output_size;
+  o.batch_size = 8;
+  o.channels = sample_options.channels;
+  o.label = label;
+  o.split = split;
+  return eval::evaluate_model(model, dataset, indices, o);
 }
 
 std::string metrics_csv(const std::vector<EpochMetrics>& history) {
