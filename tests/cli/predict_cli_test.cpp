@@ -13,47 +13,17 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "support/cli_run.h"
 #include "support/shared.h"
 
 namespace {
 
 namespace fs = std::filesystem;
+using grasp::testing::CliRun;
+using grasp::testing::run_grasp;
+using grasp::testing::Scratch;
+using grasp::testing::slurp;
 
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-struct Scratch {
-  fs::path dir;
-  explicit Scratch(const std::string& tag) {
-    dir = fs::temp_directory_path() / ("grasp_predict_cli_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
-
-CliRun run_grasp(const Scratch& s, const std::string& args) {
-  const fs::path out = s.dir / "stdout.txt", err = s.dir / "stderr.txt";
-  const std::string cmd = std::string(GRASP_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
-}
 
 size_t count_lines(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
 

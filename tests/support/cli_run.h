@@ -1,0 +1,52 @@
+// Test helpers for running the `grasp` binary: scratch folders and captured stdout/stderr/exit code.
+#pragma once
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace grasp::testing {
+
+struct CliRun {
+  int code = -1;  // exit status (-1 when the process did not exit normally)
+  std::string out, err;
+};
+
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A fresh scratch folder for one test, removed on destruction.
+struct Scratch {
+  std::filesystem::path dir;
+  explicit Scratch(const std::string& tag) {
+    dir = std::filesystem::temp_directory_path() / ("grasp_test_" + tag + "_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+};
+
+// Runs `grasp ARGS` (the binary of this build) with stdout and stderr captured in `s`.
+inline CliRun run_grasp(const Scratch& s, const std::string& args) {
+  const auto out = s.dir / "stdout.txt", err = s.dir / "stderr.txt";
+  const std::string cmd = std::string(GRASP_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+}  // namespace grasp::testing
