@@ -95,7 +95,7 @@ int run_eval(const EvalArgs& a) {
     o.arch = per_checkpoint(a.archs, m, n, "--arch");
     o.channel_size = per_checkpoint(a.channel_sizes, m, n, "--channel-size");
     o.input_channels = per_checkpoint(a.input_channels, m, n, "--input-channels");
-    models.push_back(eval::load_grasp_model(a.checkpoints[m], o));
+    models.push_back(nn::load_model(a.checkpoints[m], o));
   }
 
   const auto dataset = open_dataset(a.data, a.dataset);

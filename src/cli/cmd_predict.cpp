@@ -71,7 +71,7 @@ int run_predict(const PredictArgs& a) {
   if (!a.arch.empty()) overrides.arch = a.arch;
   if (a.channel_size > 0) overrides.channel_size = a.channel_size;
   if (a.input_channels > 0) overrides.input_channels = a.input_channels;
-  const auto model = eval::load_grasp_model(a.checkpoint, overrides);
+  const auto model = nn::load_model(a.checkpoint, overrides);
   // Robot files are read before the network runs, so a bad YAML fails at once.
   std::optional<robot::RobotModel> robot_model;
   std::optional<robot::Camera> camera;

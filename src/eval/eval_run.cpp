@@ -22,32 +22,6 @@ data::InputChannels input_channels_for(const nn::ModelConfig& config) {
              config.input_channels);
 }
 
-std::string architecture_from_keys(const std::vector<std::string>& keys) {
-  auto any_prefix = [&](const std::string& prefix) {
-    for (const auto& k : keys)
-      if (k.rfind(prefix, 0) == 0) return true;
-    return false;
-  };
-  if (any_prefix("ginnet.")) return "rginnet";
-  if (any_prefix("inception1.")) return "ginnet";
-  if (any_prefix("res1.")) return "grconvnet";
-  if (any_prefix("convt1.")) return "ggcnn";
-  return "";
-}
-
-std::shared_ptr<nn::GraspModel> load_grasp_model(const std::filesystem::path& path, nn::ModelOverrides overrides) {
-  if (!overrides.arch) {
-    const SafeTensorsFile file = read_safetensors(path);
-    if (!nn::read_checkpoint_meta(file)) {
-      std::vector<std::string> keys;
-      for (const auto& [name, t] : file.tensors) keys.push_back(name);
-      const std::string arch = architecture_from_keys(keys);
-      if (!arch.empty()) overrides.arch = arch;
-    }
-  }
-  return nn::load_model(path, overrides);
-}
-
 namespace {
 
 // Puts a model in eval mode for a scope and restores its previous mode.

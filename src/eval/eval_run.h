@@ -20,13 +20,6 @@ namespace grasp::eval {
 // Throws grasp::Error for any other count.
 data::InputChannels input_channels_for(const nn::ModelConfig& config);
 
-// nn::load_model, except that a file without checkpoint metadata (converted PyTorch weights) and no
-// overrides.arch gets its architecture from its parameter names: "ginnet.*" rginnet,
-// "inception1.*" ginnet, "res1.*" grconvnet, "convt1.*" ggcnn (load_model alone assumes ginnet).
-std::shared_ptr<nn::GraspModel> load_grasp_model(const std::filesystem::path& path, nn::ModelOverrides overrides = {});
-
-// The architecture a foreign state dict's parameter names point to; empty when none matches.
-std::string architecture_from_keys(const std::vector<std::string>& keys);
 
 struct EvalRunOptions {
   EvalOptions eval;        // post-processing, detection (detect.peaks.num_peaks = top-k), metric

@@ -74,6 +74,19 @@ std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file) 
   return m;
 }
 
+std::string architecture_from_keys(const std::vector<std::string>& keys) {
+  auto any_prefix = [&](const std::string& prefix) {
+    for (const auto& k : keys)
+      if (k.rfind(prefix, 0) == 0) return true;
+    return false;
+  };
+  if (any_prefix("ginnet.")) return "rginnet";
+  if (any_prefix("inception1.")) return "ginnet";
+  if (any_prefix("res1.")) return "grconvnet";
+  if (any_prefix("convt1.")) return "ggcnn";
+  return "";
+}
+
 std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const ModelOverrides& o,
                                        CheckpointMeta* meta_out) {
   const SafeTensorsFile file = read_safetensors(path);
@@ -83,7 +96,12 @@ std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const 
     if (meta_out) *meta_out = *meta;
   } else {
     // A foreign state dict: take what the weights tell (RGI-NNet keeps GI-NNet under "ginnet.").
-    const std::string conv1 = file.contains("conv1.weight") ? "conv1.weight" : "";
+    std::vector<std::string> keys;
+    for (const auto& [name, t] : file.tensors) keys.push_back(name);
+    if (const std::string arch = architecture_from_keys(keys); !arch.empty()) c.arch = arch;
+    const std::string conv1 = file.contains("conv1.weight")          ? "conv1.weight"
+                              : file.contains("ginnet.conv1.weight") ? "ginnet.conv1.weight"
+                                                                     : "";
     if (!conv1.empty() && file.at(conv1).shape.size() == 4) {
       c.channel_size = static_cast<int>(file.at(conv1).shape[0]);
       c.input_channels = static_cast<int>(file.at(conv1).shape[1]);

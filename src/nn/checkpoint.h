@@ -27,12 +27,17 @@ void save_checkpoint(const std::filesystem::path& path, const GraspModel& model,
 std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file);
 
 // Options the user gave on the command line; unset fields come from the file's metadata, else
-// from the weights themselves (input channels and channel size from conv1.weight), else defaults.
+// from the weights themselves (architecture from the key names, input channels and channel size
+// from conv1.weight), else defaults.
 struct ModelOverrides {
   std::optional<std::string> arch;
   std::optional<int> channel_size;
   std::optional<int> input_channels;
 };
+
+// The architecture a foreign state dict's parameter names point to ("ginnet.*" rginnet,
+// "inception1.*" ginnet, "res1.*" grconvnet, "convt1.*" ggcnn); empty when none matches.
+std::string architecture_from_keys(const std::vector<std::string>& keys);
 
 // Builds the model described by a checkpoint (or by the overrides) and loads its weights strictly.
 std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const ModelOverrides& overrides = {},

@@ -40,6 +40,11 @@ TEST(CliForward, GRConvNetCh16) {
                   "--arch grconvnet --channel-size 16");
 }
 
+TEST(CliForward, ForeignWeightsNeedNoArchitectureFlags) {
+  // architecture from the key names (res1.* -> grconvnet), channel size 16 from conv1.weight
+  forward_matches("grconvnet3_ch16_epoch30.safetensors", "grconvnet3_ch16_forward.safetensors", "");
+}
+
 TEST(CliForward, BadInputGivesOneLineErrorAndNonZeroExit) {
   GRASP_SHARED_FILE(w, "weights/ginnet_authors_epoch06.safetensors");
   const std::string cmd = std::string(GRASP_BINARY) + " forward --checkpoint " + w.string() + " --arch grconvnet --input " +
