@@ -6,6 +6,12 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Keep our symbols out of the dynamic symbol table. We build Eigen with -march=native (64-byte
+# alignment, hand-made aligned malloc) while liborocos-kdl was built with 16-byte alignment; an
+# exported out-of-line copy of Eigen::internal::aligned_free in `grasp` would interpose on the
+# library's own and free its buffers the wrong way ("double free or corruption" in KDL's LMA solver).
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -80,7 +86,8 @@ if(GRASP_BUILD_TESTS)
       target_compile_definitions(test_${area} PRIVATE GRASP_BINARY="$<TARGET_FILE:grasp>"
                                  GRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       add_dependencies(test_${area} grasp)
-      gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+      # GRASP_POISON_UNINIT: every new tensor starts as NaN, so a read of an unwritten value fails a test.
+      gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "GRASP_POISON_UNINIT=1")
     endif()
   endforeach()
 endif()

@@ -24,12 +24,12 @@ static std::shared_ptr<TensorImpl> make_impl(const Shape& shape) {
   for (int64_t d : shape) GRASP_CHECK(d >= 0, "tensor: negative dimension in shape ", shape);
   auto impl = std::make_shared<TensorImpl>();
   impl->shape = shape;
-  impl->storage = std::make_shared<std::vector<float>>(static_cast<size_t>(numel_of(shape)));
+  impl->storage = std::make_shared<Storage>(static_cast<size_t>(numel_of(shape)));
   return impl;
 }
 
 Tensor Tensor::empty(const Shape& shape) { return Tensor(make_impl(shape)); }
-Tensor Tensor::zeros(const Shape& shape) { return Tensor(make_impl(shape)); }
+Tensor Tensor::zeros(const Shape& shape) { return full(shape, 0.f); }
 Tensor Tensor::ones(const Shape& shape) { return full(shape, 1.f); }
 Tensor Tensor::full(const Shape& shape, float value) {
   Tensor t = empty(shape);
@@ -41,23 +41,22 @@ Tensor Tensor::scalar(float value) { return full({}, value); }
 Tensor Tensor::from_vector(const Shape& shape, std::vector<float> values) {
   GRASP_CHECK(static_cast<int64_t>(values.size()) == numel_of(shape), "from_vector: shape ", shape, " needs ",
               numel_of(shape), " values, got ", values.size());
-  auto impl = std::make_shared<TensorImpl>();
-  impl->shape = shape;
-  impl->storage = std::make_shared<std::vector<float>>(std::move(values));
-  return Tensor(impl);
+  Tensor t = empty(shape);
+  std::copy(values.begin(), values.end(), t.data());
+  return t;
 }
 
 Tensor Tensor::randn(const Shape& shape, std::mt19937_64& gen, float mean, float std) {
   Tensor t = empty(shape);
   std::normal_distribution<float> dist(mean, std);
-  for (float& v : *t.impl_->storage) v = dist(gen);
+  for (float *p = t.data(), *end = p + t.numel(); p != end; ++p) *p = dist(gen);
   return t;
 }
 
 Tensor Tensor::uniform(const Shape& shape, std::mt19937_64& gen, float low, float high) {
   Tensor t = empty(shape);
   std::uniform_real_distribution<float> dist(low, high);
-  for (float& v : *t.impl_->storage) v = dist(gen);
+  for (float *p = t.data(), *end = p + t.numel(); p != end; ++p) *p = dist(gen);
   return t;
 }
 
@@ -132,10 +131,9 @@ Tensor Tensor::detach() const {
 }
 
 Tensor Tensor::clone() const {
-  auto impl = std::make_shared<TensorImpl>();
-  impl->shape = shape();
-  impl->storage = std::make_shared<std::vector<float>>(*impl_->storage);
-  return Tensor(impl);
+  Tensor t = empty(shape());
+  std::copy(data(), data() + numel(), t.data());
+  return t;
 }
 
 void Tensor::copy_(const Tensor& src) {

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "autograd/storage.h"
+
 namespace grasp::ag {
 
 using Shape = std::vector<int64_t>;
@@ -76,7 +78,7 @@ class Tensor {
 
 struct TensorImpl {
   Shape shape;
-  std::shared_ptr<std::vector<float>> storage;  // numel(shape) floats; shared by reshape views
+  std::shared_ptr<Storage> storage;  // numel(shape) floats; shared by reshape views and detach()
   bool requires_grad = false;
   Tensor grad;
   std::shared_ptr<Node> grad_fn;            // the op that produced it (null for leaves)

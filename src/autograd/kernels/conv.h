@@ -42,6 +42,10 @@ ConvAlgo choose_conv_algo(const ConvGeom& g);
 // Forces the algorithm used by the three kernels above (Auto restores the cost model). Global,
 // meant for benchmarks and experiments; not thread-safe against concurrent kernel calls.
 void set_conv_algo(ConvAlgo algo);
+// Direct-convolution FLOPs (ConvGeom::flops) of every call of the three kernels above since the
+// process started, whatever algorithm ran them: benchmarks read it before and after a step, so a
+// faster algorithm shows as a higher FLOP rate.
+double conv_flops_dispatched();
 // True when the FFT path can run g (stride 1 in both directions).
 bool fft_supports(const ConvGeom& g);
 

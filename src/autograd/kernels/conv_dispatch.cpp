@@ -8,6 +8,9 @@ namespace grasp::kernels {
 namespace {
 
 std::atomic<ConvAlgo> g_forced{ConvAlgo::Auto};
+std::atomic<double> g_flops{0.0};
+
+void count(const ConvGeom& g) { g_flops.fetch_add(g.flops(), std::memory_order_relaxed); }
 
 // FFT only for kernels of at least this size, and only when the model says it is cheaper with a
 // margin (measured at batch 8: 3x3 32 -> 68 and 128 -> 128 at 56x56, 5x5 8 -> 16 and both 9x9
@@ -23,6 +26,8 @@ constexpr int kDirectMaxOutChannels = 4;
 bool fft_supports(const ConvGeom& g) { return g.stride_h == 1 && g.stride_w == 1; }
 
 void set_conv_algo(ConvAlgo algo) { g_forced.store(algo); }
+
+double conv_flops_dispatched() { return g_flops.load(std::memory_order_relaxed); }
 
 ConvAlgo choose_conv_algo(const ConvGeom& g) {
   const ConvAlgo forced = g_forced.load();
@@ -41,6 +46,7 @@ ConvAlgo choose_conv_algo(const ConvGeom& g) {
 }
 
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y) {
+  count(g);
   switch (choose_conv_algo(g)) {
     case ConvAlgo::Fft: return fft::conv2d_forward(g, x, w, bias, y);
     case ConvAlgo::Direct: return direct::conv2d_forward(g, x, w, bias, y);
@@ -49,6 +55,7 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
 }
 
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx) {
+  count(g);
   switch (choose_conv_algo(g)) {
     case ConvAlgo::Fft: return fft::conv2d_backward_input(g, gy, w, gx);
     case ConvAlgo::Direct: return direct::conv2d_backward_input(g, gy, w, gx);
@@ -57,6 +64,7 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
 }
 
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias) {
+  count(g);
   switch (choose_conv_algo(g)) {
     case ConvAlgo::Fft: return fft::conv2d_backward_weight(g, x, gy, gw, gbias);
     case ConvAlgo::Direct:

@@ -72,8 +72,12 @@ Tensor binary_forward(const char* op, const Tensor& a, const Tensor& b, F f) {
   return out;
 }
 
-// y = f(x) elementwise; backward g * df(x, y).
-template <typename F, typename DF>
+// What a unary op's backward reads: its input x, or only its output y (then x can be freed as soon
+// as the forward pass has no other use for it; relu after a conv or BN keeps one tensor instead of two).
+enum class Keeps { Input, Output };
+
+// y = f(x) elementwise; backward g * df(v), v = x or y as `keeps` says.
+template <Keeps keeps, typename F, typename DF>
 Tensor unary(const char* op, const Tensor& x, F f, DF df) {
   Tensor y = Tensor::empty(x.shape());
   const float* px = x.data();
@@ -82,15 +86,15 @@ Tensor unary(const char* op, const Tensor& x, F f, DF df) {
 #pragma omp parallel for if (n > kParallelMin) schedule(static)
   for (int64_t i = 0; i < n; ++i) py[i] = f(px[i]);
   if (!needs_grad({x})) return y;
-  return record(op, y, {x}, {x, y.detach()}, [df](Node& node, const Tensor& g) -> std::vector<Tensor> {
-    const Tensor& xs = node.saved[0];
-    const Tensor& ys = node.saved[1];
-    Tensor gx = Tensor::empty(xs.shape());
-    const float *pxs = xs.data(), *pys = ys.data(), *pg = g.data();
+  const Tensor kept = keeps == Keeps::Input ? x.detach() : y.detach();
+  return record(op, y, {x}, {kept}, [df](Node& node, const Tensor& g) -> std::vector<Tensor> {
+    const Tensor& v = node.saved[0];
+    Tensor gx = Tensor::empty(v.shape());
+    const float *pv = v.data(), *pg = g.data();
     float* pgx = gx.data();
-    const int64_t m = xs.numel();
+    const int64_t m = v.numel();
 #pragma omp parallel for if (m > kParallelMin) schedule(static)
-    for (int64_t i = 0; i < m; ++i) pgx[i] = pg[i] * df(pxs[i], pys[i]);
+    for (int64_t i = 0; i < m; ++i) pgx[i] = pg[i] * df(pv[i]);
     return {gx};
   });
 }
@@ -194,30 +198,32 @@ Tensor add(const Tensor& a, float b) { return add(a, Tensor::scalar(b)); }
 Tensor mul(const Tensor& a, float b) { return mul(a, Tensor::scalar(b)); }
 
 Tensor neg(const Tensor& x) {
-  return unary("neg", x, [](float v) { return -v; }, [](float, float) { return -1.f; });
+  return unary<Keeps::Output>("neg", x, [](float v) { return -v; }, [](float) { return -1.f; });
 }
 Tensor exp(const Tensor& x) {
-  return unary("exp", x, [](float v) { return std::exp(v); }, [](float, float y) { return y; });
+  return unary<Keeps::Output>("exp", x, [](float v) { return std::exp(v); }, [](float y) { return y; });
 }
 Tensor log(const Tensor& x) {
-  return unary("log", x, [](float v) { return std::log(v); }, [](float v, float) { return 1.f / v; });
+  return unary<Keeps::Input>("log", x, [](float v) { return std::log(v); }, [](float v) { return 1.f / v; });
 }
 Tensor pow(const Tensor& x, float p) {
-  return unary("pow", x, [p](float v) { return std::pow(v, p); },
-               [p](float v, float) { return p * std::pow(v, p - 1.f); });
+  return unary<Keeps::Input>("pow", x, [p](float v) { return std::pow(v, p); },
+                             [p](float v) { return p * std::pow(v, p - 1.f); });
 }
 Tensor sqrt(const Tensor& x) {
-  return unary("sqrt", x, [](float v) { return std::sqrt(v); }, [](float, float y) { return 0.5f / y; });
+  return unary<Keeps::Output>("sqrt", x, [](float v) { return std::sqrt(v); }, [](float y) { return 0.5f / y; });
 }
+// relu'(x) = [x > 0] = [y > 0] (0 at x = 0, as PyTorch's threshold_backward on the output).
 Tensor relu(const Tensor& x) {
-  return unary("relu", x, [](float v) { return v > 0.f ? v : 0.f; }, [](float v, float) { return v > 0.f ? 1.f : 0.f; });
+  return unary<Keeps::Output>("relu", x, [](float v) { return v > 0.f ? v : 0.f; },
+                              [](float y) { return y > 0.f ? 1.f : 0.f; });
 }
 Tensor sigmoid(const Tensor& x) {
-  return unary("sigmoid", x, [](float v) { return 1.f / (1.f + std::exp(-v)); },
-               [](float, float y) { return y * (1.f - y); });
+  return unary<Keeps::Output>("sigmoid", x, [](float v) { return 1.f / (1.f + std::exp(-v)); },
+                              [](float y) { return y * (1.f - y); });
 }
 Tensor tanh(const Tensor& x) {
-  return unary("tanh", x, [](float v) { return std::tanh(v); }, [](float, float y) { return 1.f - y * y; });
+  return unary<Keeps::Output>("tanh", x, [](float v) { return std::tanh(v); }, [](float y) { return 1.f - y * y; });
 }
 
 }  // namespace grasp::ag

@@ -1,0 +1,48 @@
+// `grasp bench`: times the GI-NNet / GR-ConvNet / VQ-VAE training steps, GI-NNet inference and an Eigen SGEMM.
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "cli/command.h"
+#include "common/check.h"
+#include "train/speed_bench.h"
+
+namespace {
+
+struct Args {
+  grasp::train::SpeedBenchOptions options;
+  std::string json_path;
+  bool quick = false;
+};
+
+const bool registered = grasp::cli::register_command(
+    {"bench", "Time training steps, inference and a same-run SGEMM; print a table (and JSON)", [](CLI::App& sub) {
+       auto a = std::make_shared<Args>();
+       auto& o = a->options;
+       sub.add_option("--batch", o.batch, "Training-step batch size")->capture_default_str();
+       sub.add_option("--size", o.size, "Input side (multiple of 4)")->capture_default_str();
+       sub.add_option("--warmup", o.warmup, "Untimed runs before each case")->capture_default_str();
+       sub.add_option("--repeats", o.repeats, "Timed runs per case (median reported)")->capture_default_str();
+       sub.add_option("--gemm-size", o.gemm_size, "Side n of the n x n x n reference SGEMM")->capture_default_str();
+       sub.add_option("--only", o.only, "Cases to run: gemm ginnet_train ginnet_infer grconvnet_train vqvae_train")
+           ->delimiter(',');
+       sub.add_option("--json", a->json_path, "Also write the results as JSON to this file");
+       sub.add_flag("--quick", a->quick, "Smoke run: no warm-up, 1 repeat, 512^3 SGEMM (numbers not meaningful)");
+       return [a] {
+         grasp::train::SpeedBenchOptions opt = a->options;
+         if (a->quick) opt.warmup = 0, opt.repeats = 1, opt.gemm_size = 512;
+         const grasp::train::SpeedBenchResult r = grasp::train::run_speed_bench(opt);
+         std::fputs(grasp::train::format_bench_table(r).c_str(), stdout);
+         if (!a->json_path.empty()) {
+           std::ofstream out(a->json_path);
+           GRASP_CHECK(static_cast<bool>(out), "bench: cannot write ", a->json_path);
+           out << grasp::train::format_bench_json(r) << "\n";
+           GRASP_CHECK(static_cast<bool>(out), "bench: writing ", a->json_path, " failed");
+           std::fprintf(stderr, "bench: wrote %s\n", a->json_path.c_str());
+         }
+         return 0;
+       };
+     }});
+
+}  // namespace

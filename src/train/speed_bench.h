@@ -1,0 +1,47 @@
+// `grasp bench`: training-step, inference and GEMM speed of the models on this machine, in one run.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace grasp::train {
+
+struct SpeedBenchOptions {
+  int batch = 8;         // training-step batch (inference always runs at batch 1)
+  int size = 224;        // input side S: inputs are [N, C, S, S]
+  int warmup = 1;        // untimed runs before each case
+  int repeats = 5;       // timed runs per case; the median is reported
+  int gemm_size = 2048;  // Eigen SGEMM n x n x n, measured in the same run as the reference rate
+  // Cases to run (empty: all): gemm, ginnet_train, ginnet_infer, grconvnet_train, vqvae_train.
+  std::vector<std::string> only;
+};
+
+// One timed case: the median and spread of `repeats` runs, and the direct-convolution FLOPs of one run.
+struct BenchCase {
+  std::string name;
+  std::vector<double> seconds;  // every timed run
+  double median_s = 0, min_s = 0, max_s = 0;
+  double flops = 0;             // conv FLOPs (direct-convolution count) of one run; GEMM: 2 n^3
+  double gflops() const { return median_s > 0 ? flops / median_s * 1e-9 : 0; }
+  double peak_rss_mb = 0;       // process peak resident set during this case (0 if not measured)
+  double peak_tensor_mb = 0;    // most tensor storage live at once during this case
+};
+
+struct SpeedBenchResult {
+  std::vector<BenchCase> cases;
+  int threads = 0;
+  std::string cpu;
+  SpeedBenchOptions options;
+  const BenchCase* find(const std::string& name) const;  // nullptr when not run
+};
+
+// Runs the cases; progress lines go to stderr. Throws grasp::Error for bad options.
+SpeedBenchResult run_speed_bench(const SpeedBenchOptions& options);
+
+// Markdown table: case, median s, min-max, GFLOP/s, ratio to the same-run GEMM, peak RSS and tensors.
+std::string format_bench_table(const SpeedBenchResult& r);
+// The flat keys of the issue (gemm_gflops, ginnet_train_step_s, ginnet_train_gflops, ginnet_infer_ms,
+// ginnet_train_peak_rss_mb, grconvnet_train_step_s, vqvae_train_step_s, threads, cpu) plus every
+// case in full under "cases".
+std::string format_bench_json(const SpeedBenchResult& r);
+
+}  // namespace grasp::train
