@@ -15,6 +15,7 @@
 #include "autograd/grad_mode.h"
 #include "autograd/kernels/conv.h"
 #include "autograd/storage.h"
+#include "autograd/kernels/block_cache.h"
 #include "common/check.h"
 #include "nn/info.h"
 #include "nn/loss.h"
@@ -66,7 +67,7 @@ BenchCase time_case(const std::string& name, const SpeedBenchOptions& o, const s
   BenchCase c;
   c.name = name;
   std::fprintf(stderr, "bench: %s (%d warm-up + %d timed)", name.c_str(), o.warmup, o.repeats);
-  ag::release_storage_cache();  // each case starts without the buffers cached by the one before
+  kernels::release_block_cache();  // each case starts without the buffers cached by the one before
   ag::reset_storage_peak();
   const bool rss = track_rss && reset_peak_rss();
   for (int i = 0; i < o.warmup; ++i) once();

@@ -136,6 +136,49 @@ TEST(Engine, DropoutIsSeededInvertedAndOffInEval) {
   EXPECT_EQ(dropout(x, 0.3f, false, g3).to_vector(), x.to_vector());
 }
 
+TEST(Engine, DropoutBackwardUsesTheForwardMaskAndKeepsOneMinusP) {
+  const int64_t n = 1 << 20;
+  Tensor x = Tensor::ones({n}).set_requires_grad(true);
+  std::mt19937_64 gen(11);
+  Tensor y = dropout(x, 0.3f, true, gen);
+  Tensor z = dropout(x, 0.3f, true, gen);  // the next call draws a different mask
+  y.backward(Tensor::full({n}, 2.f));
+  const float* py = y.data();
+  const float* pz = z.data();
+  const float* pg = x.grad().data();
+  int64_t kept = 0, same_as_next = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    kept += py[i] != 0.f;
+    same_as_next += (py[i] != 0.f) == (pz[i] != 0.f);
+    ASSERT_FLOAT_EQ(pg[i], 2.f * py[i]) << "element " << i;  // gradient = upstream * mask * scale
+  }
+  EXPECT_NEAR(static_cast<double>(kept) / n, 0.7, 0.002);  // binomial std 0.00045
+  // independent masks agree on 0.7^2 + 0.3^2 = 58 % of the elements
+  EXPECT_NEAR(static_cast<double>(same_as_next) / n, 0.58, 0.003);
+}
+
+TEST(Engine, DropoutConv2dEqualsDropoutThenConv2d) {
+  std::mt19937_64 init(3);
+  Tensor x = Tensor::randn({2, 4, 9, 8}, init).set_requires_grad(true);
+  Tensor w = Tensor::randn({3, 4, 2, 2}, init).set_requires_grad(true);
+  Tensor b = Tensor::randn({3}, init).set_requires_grad(true);
+  Tensor gy = Tensor::randn({2, 3, 8, 7}, init);
+  std::mt19937_64 g1(21), g2(21);
+  Tensor fused = dropout_conv2d(x, 0.25f, true, g1, w, b);
+  fused.backward(gy);
+  const std::vector<float> fx = x.grad().to_vector(), fw = w.grad().to_vector(), fb = b.grad().to_vector();
+  x.zero_grad(), w.zero_grad(), b.zero_grad();
+  Tensor plain = conv2d(dropout(x, 0.25f, true, g2), w, b);
+  plain.backward(gy);
+  EXPECT_EQ(fused.to_vector(), plain.to_vector());
+  EXPECT_EQ(fx, x.grad().to_vector());
+  EXPECT_EQ(fw, w.grad().to_vector());
+  EXPECT_EQ(fb, b.grad().to_vector());
+  EXPECT_EQ(g1(), g2());  // the same generator draws
+  std::mt19937_64 g3(21);
+  EXPECT_EQ(dropout_conv2d(x, 0.25f, false, g3, w, b).to_vector(), conv2d(x, w, b).to_vector());  // eval: no dropout
+}
+
 TEST(Engine, NearestCodesPicksTheClosestRow) {
   Tensor codebook = Tensor::from_vector({3, 2}, {0, 0, 10, 0, 0, 10});
   Tensor z = Tensor::from_vector({4, 2}, {1, 1, 9, 1, 1, 8, 5, 0});

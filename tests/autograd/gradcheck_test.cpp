@@ -119,6 +119,16 @@ TEST(Gradcheck, Dropout) {
       {x});
 }
 
+TEST(Gradcheck, DropoutConv2d) {
+  Tensor x = param({2, 3, 6, 5}, 31), w = param({2, 3, 2, 2}, 32, 0.3f), b = param({2}, 33);
+  EXPECT_GRADCHECK(
+      [](const V& v) {
+        std::mt19937_64 gen(7);
+        return dropout_conv2d(v[0], 0.3f, true, gen, v[1], v[2]);
+      },
+      {x, w, b});
+}
+
 TEST(Gradcheck, Losses) {
   Tensor p = param({3, 5}, 29), t = param({3, 5}, 30);
   // keep |p - t| away from beta = 1 (the Huber kink)

@@ -1,11 +1,12 @@
-// Reusable 64-byte aligned scratch buffers for the conv kernels (large buffers survive between calls).
+// Reusable 64-byte aligned scratch buffers for the conv kernels (from the block cache, block_cache.h).
 #pragma once
+#include <algorithm>
 #include <cstddef>
 
 namespace grasp::kernels {
 
-// A float buffer borrowed from a process-wide pool and returned on destruction. Contents are
-// uninitialized. Reusing buffers avoids page-faulting tens of MB of fresh memory on every call.
+// A float buffer borrowed from the process-wide block cache and returned on destruction. Contents
+// are uninitialized.
 class ScratchBuffer {
  public:
   explicit ScratchBuffer(size_t floats);
@@ -21,8 +22,5 @@ class ScratchBuffer {
   float* data_ = nullptr;
   size_t bytes_ = 0;
 };
-
-// Bytes currently held idle by the pool (for tests and memory reports).
-size_t scratch_pool_idle_bytes();
 
 }  // namespace grasp::kernels

@@ -2,6 +2,7 @@
 #include "autograd/kernels/conv.h"
 
 #include "autograd/node.h"
+#include "autograd/ops/dropout_mask.h"
 #include "autograd/ops.h"
 #include "common/check.h"
 
@@ -40,9 +41,9 @@ Tensor channel_sum(const Tensor& g) {
   }
   return gb;
 }
-}  // namespace
 
-Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
+// Checks the operands of conv2d and returns its kernel geometry.
+kernels::ConvGeom conv2d_geometry(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
   GRASP_CHECK(x.dim() == 4, "conv2d: input should be [N, C, H, W], got ", x.shape());
   GRASP_CHECK(weight.dim() == 4, "conv2d: weight should be [C_out, C_in, kH, kW], got ", weight.shape());
   GRASP_CHECK(x.size(1) == weight.size(1), "conv2d: input ", x.shape(), " has ", x.size(1), " channels, weight ",
@@ -62,6 +63,12 @@ Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dO
   g.pad_h = g.pad_w = o.padding;
   GRASP_CHECK(g.H + 2 * g.pad_h >= g.kH && g.W + 2 * g.pad_w >= g.kW, "conv2d: kernel ", weight.shape(),
               " larger than the padded input ", x.shape(), " (padding ", o.padding, ")");
+  return g;
+}
+}  // namespace
+
+Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
+  const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);
   Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
   kernels::conv2d_forward(g, x.data(), weight.data(), bias.defined() ? bias.data() : nullptr, y.data());
   if (!needs_grad({x, weight, bias})) return y;
@@ -79,6 +86,44 @@ Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dO
                     Tensor w_grad = Tensor::empty(ws.shape());
                     Tensor b_grad = Tensor::empty({g.C_out});
                     kernels::conv2d_backward_weight(g, xs.data(), gy.data(), w_grad.data(), b_grad.data());
+                    if (gw) dw = w_grad;
+                    if (gb) db = b_grad;
+                  }
+                  return {dx, dw, db};
+                });
+}
+
+Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& gen, const Tensor& weight,
+                      const Tensor& bias, Conv2dOptions o) {
+  GRASP_CHECK(p >= 0.f && p < 1.f, "dropout_conv2d: probability must be in [0, 1), got ", p);
+  if (!training || p == 0.f) return conv2d(x, weight, bias, o);
+  const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);
+  const DropoutMask mask = DropoutMask::draw(p, gen);
+  const int64_t n = x.numel();
+  Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
+  {
+    Tensor xd = Tensor::empty(x.shape());  // [N, C_in, H, W] dropped-out copy, freed after the forward
+    mask.apply(x.data(), xd.data(), n);
+    kernels::conv2d_forward(g, xd.data(), weight.data(), bias.defined() ? bias.data() : nullptr, y.data());
+  }
+  if (!needs_grad({x, weight, bias})) return y;
+  const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
+  return record("dropout_conv2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
+                [g, gx, gw, gb, mask, n](Node& node, const Tensor& gy) -> std::vector<Tensor> {
+                  const Tensor& xs = node.saved[0];
+                  const Tensor& ws = node.saved[1];
+                  Tensor dx, dw, db;
+                  if (gx) {
+                    dx = Tensor::empty(xs.shape());
+                    kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data());
+                    mask.apply(dx.data(), dx.data(), n);  // through the dropout: same mask, same scale
+                  }
+                  if (gw || gb) {
+                    Tensor xd = Tensor::empty(xs.shape());
+                    mask.apply(xs.data(), xd.data(), n);
+                    Tensor w_grad = Tensor::empty(ws.shape());
+                    Tensor b_grad = Tensor::empty({g.C_out});
+                    kernels::conv2d_backward_weight(g, xd.data(), gy.data(), w_grad.data(), b_grad.data());
                     if (gw) dw = w_grad;
                     if (gb) db = b_grad;
                   }

@@ -41,11 +41,18 @@ GraspOutput EncoderDecoderNet::forward(const Tensor& x) {
   h = ag::relu((*bn4)((*conv4)(h)));  // [N, 2cs, H/2+1, W/2+1]
   h = ag::relu((*bn5)((*conv5)(h)));  // [N, cs, H+1, W+1]
   h = (*conv6)(h);                    // [N, cs, H+1, W+1]
+  // Each head: its own dropout, then a 2x2 conv. In training the two run fused (the same values and
+  // generator draws) so that h is stored once, not four dropped-out copies of it (4 x 52 MB at batch 8).
+  auto head = [&](Dropout& drop, Conv2d& conv) {
+    if (!drop.is_training() || drop.p == 0.f) return conv(drop(h));
+    return ag::dropout_conv2d(h, drop.p, true, generator(), conv.weight, conv.bias,
+                              {conv.config.stride, conv.config.padding});
+  };
   GraspOutput out;
-  out.pos = (*pos_output)((*dropout_pos)(h));  // [N, 1, H, W]
-  out.cos = (*cos_output)((*dropout_cos)(h));
-  out.sin = (*sin_output)((*dropout_sin)(h));
-  out.width = (*width_output)((*dropout_wid)(h));
+  out.pos = head(*dropout_pos, *pos_output);  // [N, 1, H, W]
+  out.cos = head(*dropout_cos, *cos_output);
+  out.sin = head(*dropout_sin, *sin_output);
+  out.width = head(*dropout_wid, *width_output);
   if (bounded_heads_) {
     out.pos = ag::sigmoid(out.pos);
     out.cos = ag::tanh(out.cos);
