@@ -99,5 +99,12 @@ if(GRASP_BUILD_BENCH)
     get_filename_component(bname ${src} NAME_WE)
     add_executable(${bname} ${src})
     target_link_libraries(${bname} PRIVATE grasp_train grasp_eval grasp_robot benchmark::benchmark)
+    if(GRASP_BUILD_TESTS)
+      # Smoke run in CTest: every case at least once, so a benchmark that breaks or crashes shows up
+      # in CI (no timing thresholds: speed is read from the benchmark output, not asserted).
+      add_test(NAME BenchSmoke.${bname} COMMAND ${bname} --benchmark_min_time=0.001
+               WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(BenchSmoke.${bname} PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_WAIT_POLICY=passive")
+    endif()
   endforeach()
 endif()

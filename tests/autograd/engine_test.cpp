@@ -1,6 +1,9 @@
 // Tests of the engine itself: accumulation, long chains, grad mode, graph lifetime, error messages.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include "autograd/autograd.h"
 #include "common/check.h"
 
@@ -177,6 +180,48 @@ TEST(Engine, DropoutConv2dEqualsDropoutThenConv2d) {
   EXPECT_EQ(g1(), g2());  // the same generator draws
   std::mt19937_64 g3(21);
   EXPECT_EQ(dropout_conv2d(x, 0.25f, false, g3, w, b).to_vector(), conv2d(x, w, b).to_vector());  // eval: no dropout
+}
+
+// max_pool2d against plain loops: first maximum wins, NaN propagates, -inf windows, padding, strides.
+TEST(Engine, MaxPool2dMatchesNaiveLoopsWithTiesNanAndInfinity) {
+  struct Case { int k, s, p; };
+  for (const Case c : {Case{3, 1, 1}, Case{2, 2, 0}, Case{3, 2, 1}, Case{5, 3, 2}, Case{1, 1, 0}}) {
+    const int64_t n = 2, ch = 3, h = 11, w = 13;
+    std::mt19937_64 gen(c.k * 100 + c.s * 10 + c.p);
+    std::uniform_int_distribution<int> level(0, 5);  // few levels: many ties
+    std::vector<float> v(n * ch * h * w);
+    for (auto& e : v) e = static_cast<float>(level(gen));
+    v[7] = std::numeric_limits<float>::quiet_NaN();
+    v[40] = -std::numeric_limits<float>::infinity();
+    for (int64_t i = 0; i < w; ++i) v[(n * ch - 1) * h * w + i] = -std::numeric_limits<float>::infinity();
+    Tensor x = Tensor::from_vector({n, ch, h, w}, v).set_requires_grad(true);
+    Tensor y = max_pool2d(x, c.k, c.s, c.p);
+    const int64_t ho = (h + 2 * c.p - c.k) / c.s + 1, wo = (w + 2 * c.p - c.k) / c.s + 1;
+    ASSERT_EQ(y.shape(), (Shape{n, ch, ho, wo}));
+    std::vector<float> expect_grad(v.size(), 0.f);
+    const std::vector<float> got = y.to_vector();
+    for (int64_t pl = 0; pl < n * ch; ++pl)
+      for (int64_t oy = 0; oy < ho; ++oy)
+        for (int64_t ox = 0; ox < wo; ++ox) {
+          float best = 0;
+          int64_t at = -1;
+          for (int ky = 0; ky < c.k; ++ky)
+            for (int kx = 0; kx < c.k; ++kx) {
+              const int64_t iy = oy * c.s - c.p + ky, ix = ox * c.s - c.p + kx;
+              if (iy < 0 || iy >= h || ix < 0 || ix >= w) continue;
+              const float e = v[(pl * h + iy) * w + ix];
+              if (at < 0 || e > best || std::isnan(e)) best = e, at = (pl * h + iy) * w + ix;
+            }
+          const float g = got[(pl * ho + oy) * wo + ox];
+          if (std::isnan(best)) EXPECT_TRUE(std::isnan(g));
+          else EXPECT_EQ(g, best) << "k" << c.k << " s" << c.s << " p" << c.p << " at " << pl << "," << oy << "," << ox;
+          expect_grad[at] += 1.f + static_cast<float>(ox);  // distinct upstream values per output
+        }
+    std::vector<float> gy(got.size());
+    for (size_t i = 0; i < gy.size(); ++i) gy[i] = 1.f + static_cast<float>(i % wo);
+    y.backward(Tensor::from_vector(y.shape(), gy));
+    EXPECT_EQ(x.grad().to_vector(), expect_grad) << "k" << c.k << " s" << c.s << " p" << c.p;
+  }
 }
 
 TEST(Engine, NearestCodesPicksTheClosestRow) {

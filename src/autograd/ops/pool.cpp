@@ -6,6 +6,7 @@
 #include <vector>
 #include <cstdint>
 
+#include "autograd/kernels/scratch.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
 #include "common/check.h"
@@ -19,35 +20,61 @@ struct PoolGeom {
   int kernel, stride, padding;
 };
 
-// Max of one window of plane xp and its offset ky * kernel + kx in the window; the first max
-// wins, NaN propagates (as PyTorch). Window bounds are clipped once, not per element.
-inline float window_max(const float* xp, const PoolGeom& g, int64_t oy, int64_t ox, uint8_t* where) {
-  const int64_t y0 = oy * g.stride - g.padding, x0 = ox * g.stride - g.padding;
-  const int64_t ky0 = std::max<int64_t>(0, -y0), ky1 = std::min<int64_t>(g.kernel, g.h - y0);
-  const int64_t kx0 = std::max<int64_t>(0, -x0), kx1 = std::min<int64_t>(g.kernel, g.w - x0);
-  float best = xp[(y0 + ky0) * g.w + x0 + kx0];
-  int64_t best_k = ky0 * g.kernel + kx0;
-  for (int64_t ky = ky0; ky < ky1; ++ky) {
-    const float* row = xp + (y0 + ky) * g.w + x0;
-    for (int64_t kx = kx0; kx < kx1; ++kx) {
-      const float v = row[kx];
-      if (v > best || std::isnan(v)) {
-        best = v;
-        best_k = ky * g.kernel + kx;
+// Max of every window of one plane and the window offset ky * kernel + kx of that max: the first
+// valid element is taken, then a later one replaces it when strictly larger or NaN (NaN
+// propagates, as in PyTorch). Loops run over output columns for one (ky, kx) at a time, on float
+// row buffers (offset -1 = unset) so the compare-and-blend vectorises; the valid output range of
+// each kx is computed, not tested.
+// ap (the offsets) may be null when no gradient is needed.
+void pool_plane(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>& buf) {
+  buf.resize(2 * static_cast<size_t>(g.wo));
+  float* __restrict best = buf.data();
+  float* __restrict where = buf.data() + g.wo;
+  for (int64_t oy = 0; oy < g.ho; ++oy) {
+    for (int64_t ox = 0; ox < g.wo; ++ox) best[ox] = -std::numeric_limits<float>::infinity(), where[ox] = -1.f;
+    for (int64_t ky = 0; ky < g.kernel; ++ky) {
+      const int64_t iy = oy * g.stride - g.padding + ky;
+      if (iy < 0 || iy >= g.h) continue;
+      const float* row = xp + iy * g.w;
+      for (int64_t kx = 0; kx < g.kernel; ++kx) {
+        const int64_t shift = kx - g.padding;  // ix = ox * stride + shift
+        const int64_t lo = std::max<int64_t>(0, (-shift + g.stride - 1) / g.stride);
+        const int64_t hi = std::min<int64_t>(g.wo, shift >= g.w ? 0 : (g.w - 1 - shift) / g.stride + 1);
+        const float k = static_cast<float>(ky * g.kernel + kx);
+        if (g.stride == 1) {
+          const float* __restrict r = row + shift;
+          for (int64_t ox = lo; ox < hi; ++ox) {
+            const float v = r[ox];
+            const bool take = v > best[ox] || v != v || where[ox] < 0.f;
+            best[ox] = take ? v : best[ox];
+            where[ox] = take ? k : where[ox];
+          }
+        } else {
+          for (int64_t ox = lo; ox < hi; ++ox) {
+            const float v = row[ox * g.stride + shift];
+            const bool take = v > best[ox] || v != v || where[ox] < 0.f;
+            best[ox] = take ? v : best[ox];
+            where[ox] = take ? k : where[ox];
+          }
+        }
       }
     }
+    float* yrow = yp + oy * g.wo;
+    for (int64_t ox = 0; ox < g.wo; ++ox) yrow[ox] = best[ox];
+    if (!ap) continue;
+    uint8_t* arow = ap + oy * g.wo;
+    for (int64_t ox = 0; ox < g.wo; ++ox) arow[ox] = static_cast<uint8_t>(where[ox]);
   }
-  *where = static_cast<uint8_t>(best_k);
-  return best;
 }
 
 }  // namespace
 
-// The window offset of each max is saved as one byte (kernel <= 16), a quarter of an int32 index.
+// The window offset of each max is saved as one byte (kernel <= 15, offsets < 225), a quarter of an
+// int32 index.
 Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
   GRASP_CHECK(x.dim() == 4, "max_pool2d: input should be [N, C, H, W], got ", x.shape());
-  GRASP_CHECK(kernel >= 1 && kernel <= 16 && stride >= 1 && padding >= 0 && 2 * padding <= kernel,
-              "max_pool2d: need 1 <= kernel <= 16, stride >= 1, 0 <= padding <= kernel/2, got kernel ", kernel,
+  GRASP_CHECK(kernel >= 1 && kernel <= 15 && stride >= 1 && padding >= 0 && 2 * padding <= kernel,
+              "max_pool2d: need 1 <= kernel <= 15, stride >= 1, 0 <= padding <= kernel/2, got kernel ", kernel,
               ", stride ", stride, ", padding ", padding);
   PoolGeom g{x.size(0), x.size(1), x.size(2), x.size(3), 0, 0, kernel, stride, padding};
   g.ho = (g.h + 2 * padding - kernel) / stride + 1;
@@ -55,21 +82,20 @@ Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
   GRASP_CHECK(g.ho > 0 && g.wo > 0, "max_pool2d: kernel ", kernel, " larger than the padded input ", x.shape());
   Tensor y = Tensor::empty({g.n, g.c, g.ho, g.wo});
   const bool grad = needs_grad({x});
+  // [N, C, Ho, Wo] window offsets of the maxima, one byte each, kept for backward; only when a
+  // gradient is needed (from the block cache: no page faults in repeated steps)
   const int64_t outputs = g.n * g.c * g.ho * g.wo;
-  auto argmax = std::make_shared<std::vector<uint8_t>>(grad ? static_cast<size_t>(outputs) : 0);
+  auto argmax = grad ? std::make_shared<kernels::ScratchBuffer>(static_cast<size_t>(outputs + 3) / 4) : nullptr;
+  uint8_t* argmax_base = grad ? reinterpret_cast<uint8_t*>(argmax->get()) : nullptr;
   const float* px = x.data();
   float* py = y.data();
-#pragma omp parallel for schedule(static)
-  for (int64_t plane = 0; plane < g.n * g.c; ++plane) {
-    const float* xp = px + plane * g.h * g.w;
-    float* yp = py + plane * g.ho * g.wo;
-    uint8_t scratch = 0;
-    uint8_t* ap = grad ? argmax->data() + plane * g.ho * g.wo : nullptr;
-    for (int64_t oy = 0; oy < g.ho; ++oy)
-      for (int64_t ox = 0; ox < g.wo; ++ox) {
-        const int64_t o = oy * g.wo + ox;
-        yp[o] = window_max(xp, g, oy, ox, ap ? ap + o : &scratch);
-      }
+#pragma omp parallel
+  {
+    std::vector<float> row_buffers;
+#pragma omp for schedule(static)
+    for (int64_t plane = 0; plane < g.n * g.c; ++plane)
+      pool_plane(px + plane * g.h * g.w, g, py + plane * g.ho * g.wo,
+                 argmax_base ? argmax_base + plane * g.ho * g.wo : nullptr, row_buffers);
   }
   if (!grad) return y;
   return record("max_pool2d", y, {x}, {}, [g, argmax](Node&, const Tensor& gy) -> std::vector<Tensor> {
@@ -78,7 +104,7 @@ Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
     float* pgx = gx.data();
 #pragma omp parallel for schedule(static)
     for (int64_t plane = 0; plane < g.n * g.c; ++plane) {
-      const uint8_t* ap = argmax->data() + plane * g.ho * g.wo;
+      const uint8_t* ap = reinterpret_cast<const uint8_t*>(argmax->get()) + plane * g.ho * g.wo;
       const float* gp = pg + plane * g.ho * g.wo;
       float* gxp = pgx + plane * g.h * g.w;
       for (int64_t oy = 0; oy < g.ho; ++oy)

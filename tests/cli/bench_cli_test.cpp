@@ -1,0 +1,73 @@
+// Runs `grasp bench --quick`: the JSON keys of the issue, FLOP counts against the layer table, bad options.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "support/cli_run.h"
+
+namespace {
+
+using grasp::testing::CliRun;
+using grasp::testing::Scratch;
+
+// Direct-convolution FLOPs of one GI-NNet forward (RGB-D, cs 32) on a 224 x 224 image, from the
+// layer table of REFERENCE.md 1.1: 2 * C_out * H_out * W_out * C_in * k^2 per conv; a transposed
+// conv counts as the conv whose input gradient it is (2 * C_in * H_in * W_in * C_out * k^2).
+double ginnet_forward_flops() {
+  auto conv = [](double cin, double cout, double k, double hout) { return 2 * cout * hout * hout * cin * k * k; };
+  double f = conv(4, 32, 9, 224) + conv(32, 64, 4, 112) + conv(64, 128, 4, 56);
+  const double inception = conv(128, 36, 1, 56) + conv(128, 32, 1, 56) + conv(32, 68, 3, 56) + 2 * conv(128, 8, 1, 56) +
+                           conv(8, 16, 5, 56);
+  f += 5 * inception;
+  f += conv(128, 64, 4, 56);   // conv4: ConvT 128 -> 64 on 56 x 56 inputs
+  f += conv(64, 32, 4, 113);   // conv5: ConvT 64 -> 32 on 113 x 113
+  f += conv(32, 32, 9, 225);   // conv6: ConvT 32 -> 32 k9 on 225 x 225
+  f += 4 * conv(32, 1, 2, 224);  // heads
+  return f;
+}
+
+TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
+  Scratch s("bench");
+  const auto json_path = s.dir / "bench.json";
+  const CliRun r = grasp::testing::run_grasp(s, "bench --quick --json " + json_path.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* name : {"gemm", "ginnet_train", "ginnet_infer", "grconvnet_train", "vqvae_train"})
+    EXPECT_NE(r.out.find("| " + std::string(name) + " |"), std::string::npos) << name << " missing from\n" << r.out;
+  const nlohmann::json j = nlohmann::json::parse(grasp::testing::slurp(json_path));
+  for (const char* key : {"gemm_gflops", "ginnet_train_step_s", "ginnet_train_gflops", "ginnet_infer_ms",
+                          "ginnet_train_peak_rss_mb", "grconvnet_train_step_s", "vqvae_train_step_s"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+    const double v = j[key];
+    EXPECT_TRUE(std::isfinite(v) && v > 0) << key << " = " << v;
+  }
+  EXPECT_GE(j["threads"].get<int>(), 1);
+  EXPECT_FALSE(j["cpu"].get<std::string>().empty());
+
+  const double fwd = ginnet_forward_flops();
+  double infer_flops = 0, train_flops = 0;
+  for (const auto& c : j["cases"]) {
+    if (c["name"] == "ginnet_infer") infer_flops = c["flops"];
+    if (c["name"] == "ginnet_train") train_flops = c["flops"];
+  }
+  EXPECT_NEAR(infer_flops / fwd, 1.0, 1e-9);
+  // training at batch 8: forward, input and weight gradients (3 passes), but no input gradient
+  // for conv1 (its input is the image)
+  const double conv1 = 2.0 * 32 * 224 * 224 * 4 * 81;
+  EXPECT_NEAR(train_flops / (8 * (3 * fwd - conv1)), 1.0, 1e-9);
+  EXPECT_NEAR(j["ginnet_train_gflops"].get<double>(), train_flops / j["ginnet_train_step_s"].get<double>() * 1e-9, 1e-6);
+}
+
+TEST(BenchCli, BadOptionsGiveOneLineAndExitOne) {
+  Scratch s("bench_bad");
+  CliRun r = grasp::testing::run_grasp(s, "bench --only ginnet_train,nosuch");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("unknown case 'nosuch'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ginnet_infer"), std::string::npos) << r.err;  // lists the known ones
+  r = grasp::testing::run_grasp(s, "bench --batch 0");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("--batch must be >= 1, got 0"), std::string::npos) << r.err;
+}
+
+}  // namespace
