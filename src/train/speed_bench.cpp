@@ -190,15 +190,15 @@ std::string format_bench_table(const SpeedBenchResult& r) {
   std::snprintf(line, sizeof line, "CPU: %s, %d threads; training batch %d, inference batch 1, input %dx%d; median of %d\n\n",
                 r.cpu.c_str(), r.threads, r.options.batch, r.options.size, r.options.size, r.options.repeats);
   s << line;
-  s << "| case | median | min - max | GFLOP/s | / GEMM | peak RSS | peak tensors |\n|---|---|---|---|---|---|---|\n";
+  s << "| case | median | min - max | GFLOP/s | / GEMM | peak RSS (MiB) | peak tensors (MiB) |\n|---|---|---|---|---|---|---|\n";
   for (const auto& c : r.cases) {
     const bool ms = c.median_s < 1.0;
     const double f = ms ? 1e3 : 1.0;
     const char* unit = ms ? "ms" : "s";
     std::string ratio = gemm && gemm->gflops() > 0 ? std::to_string(c.gflops() / gemm->gflops()) : "-";
     if (ratio != "-") ratio = ratio.substr(0, ratio.find('.') + 3);
-    std::string rss = c.peak_rss_mb > 0 ? std::to_string(static_cast<long>(c.peak_rss_mb + 0.5)) + " MB" : "-";
-    std::snprintf(line, sizeof line, "| %s | %.3g %s | %.3g - %.3g %s | %.1f | %s | %s | %.0f MB |\n", c.name.c_str(),
+    std::string rss = c.peak_rss_mb > 0 ? std::to_string(static_cast<long>(c.peak_rss_mb + 0.5)) : "-";
+    std::snprintf(line, sizeof line, "| %s | %.3g %s | %.3g - %.3g %s | %.1f | %s | %s | %.0f |\n", c.name.c_str(),
                   c.median_s * f, unit, c.min_s * f, c.max_s * f, unit, c.gflops(), ratio.c_str(), rss.c_str(),
                   c.peak_tensor_mb);
     s << line;
