@@ -36,34 +36,39 @@ class Inception(nn.Module):
 
 
 class GINNet(nn.Module):
+    """GI-NNet with the authors' parameter names (so their state dict loads)."""
+
     def __init__(self, c_in=4, cs=32, prob=0.1):
         super().__init__()
         self.conv1, self.bn1 = nn.Conv2d(c_in, cs, 9, 1, 4), nn.BatchNorm2d(cs)
         self.conv2, self.bn2 = nn.Conv2d(cs, 2 * cs, 4, 2, 1), nn.BatchNorm2d(2 * cs)
         self.conv3, self.bn3 = nn.Conv2d(2 * cs, 4 * cs, 4, 2, 1), nn.BatchNorm2d(4 * cs)
-        self.inc = nn.ModuleList([Inception(4 * cs) for _ in range(5)])
-        self.bni = nn.ModuleList([nn.BatchNorm2d(4 * cs) for _ in range(5)])
-        self.drop = nn.ModuleList([nn.Dropout(0.3), nn.Dropout(0.3), nn.Dropout(0.5)])
+        for i in range(1, 6):
+            setattr(self, f"inception{i}", Inception(4 * cs))
+            setattr(self, f"bni{i}", nn.BatchNorm2d(4 * cs))
+        self.drop1, self.drop2, self.drop3 = nn.Dropout(0.3), nn.Dropout(0.3), nn.Dropout(0.5)
         self.conv4, self.bn4 = nn.ConvTranspose2d(4 * cs, 2 * cs, 4, 2, 1, 1), nn.BatchNorm2d(2 * cs)
         self.conv5, self.bn5 = nn.ConvTranspose2d(2 * cs, cs, 4, 2, 2, 1), nn.BatchNorm2d(cs)
         self.conv6 = nn.ConvTranspose2d(cs, cs, 9, 1, 4)
-        self.heads = nn.ModuleList([nn.Conv2d(cs, 1, 2) for _ in range(4)])
+        self.pos_output, self.cos_output = nn.Conv2d(cs, 1, 2), nn.Conv2d(cs, 1, 2)
+        self.sin_output, self.width_output = nn.Conv2d(cs, 1, 2), nn.Conv2d(cs, 1, 2)
         self.head_drop = nn.ModuleList([nn.Dropout(prob) for _ in range(4)])
 
     def forward(self, x):
         x = F.relu(self.bn1(self.conv1(x)))
         x = F.relu(self.bn2(self.conv2(x)))
         x = F.relu(self.bn3(self.conv3(x)))
-        x = self.drop[0](x)
-        for i in range(5):
-            x = self.bni[i](self.inc[i](x))
-            if i == 2:
-                x = self.drop[1](x)
-        x = self.drop[2](x)
+        x = self.drop1(x)
+        for i in range(1, 6):
+            x = getattr(self, f"bni{i}")(getattr(self, f"inception{i}")(x))
+            if i == 3:
+                x = self.drop2(x)
+        x = self.drop3(x)
         x = F.relu(self.bn4(self.conv4(x)))
         x = F.relu(self.bn5(self.conv5(x)))
         x = self.conv6(x)
-        pos, cos, sin, width = (h(d(x)) for h, d in zip(self.heads, self.head_drop))
+        heads = (self.pos_output, self.cos_output, self.sin_output, self.width_output)
+        pos, cos, sin, width = (h(d(x)) for h, d in zip(heads, self.head_drop))
         return torch.sigmoid(pos), torch.tanh(cos), torch.tanh(sin), width
 
 

@@ -60,18 +60,21 @@ TEST(Parity, GINNetTrainingStep) {
   EXPECT_LT(rel(loss.sin.item(), golden.at("loss_sin").to_f32()[0]), 1e-5);
   EXPECT_LT(rel(loss.width.item(), golden.at("loss_width").to_f32()[0]), 1e-5);
   loss.total.backward();
-  // Gradient tolerance: 1e-3 relative (norm of difference over norm) for every parameter, with
-  // two documented exceptions where float32 rounding, not semantics, decides the value:
+  // Gradient tolerance: 1e-3 relative (norm of difference over norm) against the golden file for
+  // every parameter, with two documented exceptions where float32 rounding, not semantics, decides:
   // - conv biases feeding a training-mode BatchNorm have a mathematically zero gradient (BN
   //   removes the mean); both engines produce rounding noise there, so we check it is negligible
   //   against the layer's weight gradient instead;
-  // - the stem (conv1, bn1, conv2, bn2) receives gradients through the zero-mean output of
-  //   BN3's backward, whose float rounding is amplified by cancellation; we measured 0.7e-3 to
-  //   2.1e-3 there (unchanged when every conv kernel is switched to double-accumulating
-  //   reference loops), so 3e-3. A weight perturbation of 1e-6 moves these gradients by < 1e-6,
-  //   i.e. the difference is rounding, not a different function.
+  // - the stem (conv1, bn1, conv2, bn2): the golden float32 gradients there are themselves off by
+  //   0.66e-3 to 2.05e-3 from the exact gradient. scripts/train_step_f64.py recomputes the golden
+  //   step in PyTorch in float64 (and float32: within 2.1e-5 of float64 on every tensor) and
+  //   measures golden vs float64: conv1.weight 1.537e-3, bn1.weight 1.773e-3, bn1.bias 0.664e-3,
+  //   conv2.weight 2.049e-3, bn2.bias 1.382e-3, bn2.weight 0.070e-3. So the stem is checked
+  //   against those float64 gradients (tests/fixtures/ginnet_train_step_f64_stem.safetensors,
+  //   written by that script) at 1e-4, and against the golden file only at 3e-3.
   const std::set<std::string> zero_grad_biases = {"conv1.bias", "conv2.bias", "conv3.bias", "conv4.bias", "conv5.bias"};
   const std::set<std::string> stem = {"conv1.weight", "bn1.weight", "bn1.bias", "conv2.weight", "bn2.weight", "bn2.bias"};
+  const auto exact = read_safetensors(std::string(GRASP_SOURCE_DIR) + "/tests/fixtures/ginnet_train_step_f64_stem.safetensors");
   std::map<std::string, ag::Tensor> golden_grads;
   int checked = 0;
   for (const auto& [name, p] : model->named_parameters()) {
@@ -93,6 +96,11 @@ TEST(Parity, GINNetTrainingStep) {
     const double r = rel_diff(p.grad(), g);
     if (std::getenv("GRASP_VERBOSE")) std::printf("grad.%s rel %.3g\n", name.c_str(), r);
     EXPECT_LT(r, stem.count(name) ? 3e-3 : 1e-3) << "grad." << name;
+    if (stem.count(name)) {
+      const double r64 = rel_diff(p.grad(), exact.at("grad64." + name).to_f32());
+      if (std::getenv("GRASP_VERBOSE")) std::printf("grad.%s rel to float64 %.3g\n", name.c_str(), r64);
+      EXPECT_LT(r64, 1e-4) << "grad." << name << " against the float64 reference";
+    }
   }
   EXPECT_EQ(checked, 100);  // 592,300 values in 100 parameter tensors
   // BatchNorm running statistics after the step: within 1e-5 absolute, or 1e-5 relative for the
