@@ -4,7 +4,9 @@
 # a tenth drawn from them validates). With 54 training images per fold the augmentation is
 # stronger than the reference's (90-degree rotations and zoom): also any rotation up to 15 degrees,
 # shifts, flips and brightness/contrast, all of which the rectangles follow. A cosine schedule over
-# 40 x 25 steps (about 1000 steps, 8000 augmented samples) with early stopping on validation.
+# 50 x 25 steps (1250 steps, 10,000 augmented samples); the best epoch is the one with the highest
+# validation accuracy, ties broken by the lower validation loss; early stopping after 15 epochs
+# without such an improvement.
 model:
   arch: ginnet
   input_channels: 4
@@ -24,11 +26,11 @@ augment:
   brightness: 0.1
   contrast: 0.1
 train:
-  epochs: 40
+  epochs: 50
   batch_size: 8
   steps_per_epoch: 25
   seed: 7
-  early_stopping_patience: 12
+  early_stopping_patience: 15
   select_on: val
 optim:
   name: adam

@@ -11,6 +11,7 @@ struct EpochMetrics {
   double lr = 0;
   double loss = 0, loss_pos = 0, loss_cos = 0, loss_sin = 0, loss_width = 0;  // mean over the epoch
   double val_accuracy = -1;  // -1 when not validated this epoch
+  double val_loss = -1;      // grasp loss on the validation images (eval mode, no augmentation)
   int val_images = 0;
   double images_per_s = 0;
   double seconds = 0;

@@ -10,11 +10,13 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 
+#include "autograd/grad_mode.h"
 #include "common/check.h"
 #include "common/safetensors.h"
 #include "data/cornell.h"
 #include "data/jacquard.h"
 #include "data/loader.h"
+#include "data/sample.h"
 #include "data/split.h"
 #include "eval/eval_run.h"
 #include "eval/evaluator.h"
@@ -74,14 +76,43 @@ eval::EvalResult evaluate(nn::GraspModel& model, const data::Dataset& dataset, c
   return eval::evaluate_model(model, dataset, indices, o);
 }
 
+// Mean grasp loss (cfg.loss) of the model in eval mode on the un-augmented validation samples: a
+// continuous companion to the validation accuracy, which moves in steps of 1/n on n images.
+double validation_loss(nn::GraspModel& model, const data::Dataset& dataset, const std::vector<size_t>& indices,
+                       const data::SampleOptions& sample_options, const LossConfig& lc) {
+  const bool was_training = model.is_training();
+  model.eval();
+  ag::NoGradGuard no_grad;
+  double sum = 0;
+  constexpr size_t kBatch = 8;
+  for (size_t start = 0; start < indices.size(); start += kBatch) {
+    const size_t n = std::min(kBatch, indices.size() - start);
+    std::vector<float> xs, ts;
+    int c = 0, size = 0;
+    for (size_t i = 0; i < n; ++i) {
+      data::Sample s = data::make_sample(dataset, indices[start + i], {}, sample_options);
+      c = s.channels, size = s.size;
+      xs.insert(xs.end(), s.input.begin(), s.input.end());
+      ts.insert(ts.end(), s.target.begin(), s.target.end());
+    }
+    const int64_t N = static_cast<int64_t>(n);
+    const ag::Tensor x = ag::Tensor::from_vector({N, c, size, size}, std::move(xs));  // [N, C, S, S]
+    const ag::Tensor t = ag::Tensor::from_vector({N, 4, size, size}, std::move(ts));  // [N, 4, S, S]
+    sum += nn::grasp_loss(model.forward(x), t, lc.kind, lc.beta).total.item() * static_cast<double>(n);
+  }
+  if (was_training) model.train();
+  return sum / static_cast<double>(std::max<size_t>(indices.size(), 1));
+}
+
 std::string metrics_csv(const std::vector<EpochMetrics>& history) {
-  std::string s = "epoch,step,lr,loss,loss_pos,loss_cos,loss_sin,loss_width,val_accuracy,val_images,images_per_s,seconds\n";
+  std::string s =
+      "epoch,step,lr,loss,loss_pos,loss_cos,loss_sin,loss_width,val_accuracy,val_loss,val_images,images_per_s,seconds\n";
   char line[512];
   for (const auto& m : history) {
-    std::snprintf(line, sizeof line, "%d,%ld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%s,%d,%.3f,%.2f\n", m.epoch + 1, m.step, m.lr,
-                  m.loss, m.loss_pos, m.loss_cos, m.loss_sin, m.loss_width,
-                  m.val_accuracy < 0 ? "" : std::to_string(m.val_accuracy).c_str(), m.val_images, m.images_per_s,
-                  m.seconds);
+    std::snprintf(line, sizeof line, "%d,%ld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%s,%s,%d,%.3f,%.2f\n", m.epoch + 1, m.step,
+                  m.lr, m.loss, m.loss_pos, m.loss_cos, m.loss_sin, m.loss_width,
+                  m.val_accuracy < 0 ? "" : std::to_string(m.val_accuracy).c_str(),
+                  m.val_loss < 0 ? "" : str_cat(m.val_loss).c_str(), m.val_images, m.images_per_s, m.seconds);
     s += line;
   }
   return s;
@@ -91,6 +122,7 @@ nlohmann::json to_json(const EpochMetrics& m) {
   return {{"epoch", m.epoch},          {"step", m.step},         {"lr", m.lr},
           {"loss", m.loss},            {"loss_pos", m.loss_pos}, {"loss_cos", m.loss_cos},
           {"loss_sin", m.loss_sin},    {"loss_width", m.loss_width}, {"val_accuracy", m.val_accuracy},
+          {"val_loss", m.val_loss},
           {"val_images", m.val_images}, {"images_per_s", m.images_per_s}, {"seconds", m.seconds}};
 }
 
@@ -105,6 +137,7 @@ EpochMetrics metrics_from_json(const nlohmann::json& j) {
   m.loss_sin = j.at("loss_sin");
   m.loss_width = j.at("loss_width");
   m.val_accuracy = j.at("val_accuracy");
+  m.val_loss = j.value("val_loss", -1.0);
   m.val_images = j.at("val_images");
   m.images_per_s = j.at("images_per_s");
   m.seconds = j.at("seconds");
@@ -120,13 +153,14 @@ struct LoopState {
   double seconds = 0;
   int best_epoch = -1;
   double best_val = -1;
+  double best_val_loss = 1e300;  // tie-break between epochs of equal validation accuracy
   int stale_epochs = 0;
   std::vector<EpochMetrics> history;
 
   std::string to_json_text() const {
     nlohmann::json j = {{"epoch", epoch},        {"batch", batch},           {"sums", sums},
                         {"images", images},      {"seconds", seconds},       {"best_epoch", best_epoch},
-                        {"best_val", best_val},  {"stale_epochs", stale_epochs}};
+                        {"best_val", best_val},  {"best_val_loss", best_val_loss}, {"stale_epochs", stale_epochs}};
     j["history"] = nlohmann::json::array();
     for (const auto& m : history) j["history"].push_back(to_json(m));
     return j.dump();
@@ -142,6 +176,7 @@ struct LoopState {
       s.seconds = j.at("seconds");
       s.best_epoch = j.at("best_epoch");
       s.best_val = j.at("best_val");
+      s.best_val_loss = j.value("best_val_loss", 1e300);
       s.stale_epochs = j.at("stale_epochs");
       for (const auto& m : j.at("history")) s.history.push_back(metrics_from_json(m));
       return s;
@@ -342,7 +377,10 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       const auto r = evaluate(*model, *dataset, val_idx, sample_options, cfg.eval, "val", "val");
       m.val_accuracy = r.accuracy();
       m.val_images = r.images();
-      improved = m.val_accuracy > st.best_val;
+      m.val_loss = validation_loss(*model, *dataset, val_idx, sample_options, cfg.loss);
+      // Better accuracy, or the same accuracy at a lower validation loss (on a few validation
+      // images the accuracy moves in large steps and ties are common).
+      improved = m.val_accuracy > st.best_val || (m.val_accuracy == st.best_val && m.val_loss < st.best_val_loss);
     } else if (val_idx.empty()) {
       improved = true;  // no validation images: keep the latest as best
     }
@@ -352,6 +390,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     st.seconds = 0;
     if (improved) {
       st.best_val = m.val_accuracy;
+      st.best_val_loss = m.val_loss;
       st.best_epoch = st.epoch;
       st.stale_epochs = 0;
     } else if (m.val_accuracy >= 0) {
@@ -362,9 +401,12 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     draw_curves(st.history, opt.run_dir / "curves.png");
     std::fprintf(stderr, "epoch %d/%d: loss %.4f (pos %.4f cos %.4f sin %.4f width %.4f) lr %.2g %s%.1f img/s%s\n",
                  st.epoch + 1, cfg.train.epochs, m.loss, m.loss_pos, m.loss_cos, m.loss_sin, m.loss_width, m.lr,
-                 m.val_accuracy >= 0 ? str_cat("val ", m.val_accuracy * 100, "% (", m.val_images, " images) ").c_str() : "",
+                 m.val_accuracy >= 0
+                     ? str_cat("val ", m.val_accuracy * 100, "% loss ", m.val_loss, " (", m.val_images, " images) ").c_str()
+                     : "",
                  m.images_per_s, improved ? " *best*" : "");
-    log.line("epoch ", st.epoch + 1, ": loss ", m.loss, " val ", m.val_accuracy, improved ? " best" : "");
+    log.line("epoch ", st.epoch + 1, ": loss ", m.loss, " val ", m.val_accuracy, " val_loss ", m.val_loss,
+             improved ? " best" : "");
     const bool stop_early = cfg.train.early_stopping_patience > 0 && st.stale_epochs >= cfg.train.early_stopping_patience;
     ++st.epoch;  // the checkpoint records the next epoch to run
     st.batch = 0;

@@ -2,10 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "support/shared.h"
 #include "train/config.h"
@@ -53,6 +55,26 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   for (const char* f : {"config.yaml", "split.txt", "val_ids.txt", "metrics.csv", "train.log", "curves.png",
                         "checkpoints/last.safetensors", "checkpoints/best.safetensors", "test_eval.md"})
     EXPECT_TRUE(std::filesystem::exists(full.run_dir / f)) << f;
+  {
+    // Model selection: the best epoch has the highest validation accuracy and, among those, the
+    // lowest validation loss (logged as val_loss in metrics.csv).
+    std::stringstream in(read(full.run_dir / "metrics.csv"));
+    std::string line;
+    std::getline(in, line);
+    ASSERT_EQ(line.substr(0, line.find(",val_images")), "epoch,step,lr,loss,loss_pos,loss_cos,loss_sin,loss_width,val_accuracy,val_loss");
+    int best_epoch = -1;
+    double best_acc = -1, best_loss = 1e300;
+    for (int e = 0; std::getline(in, line); ++e) {
+      std::vector<std::string> f;
+      std::stringstream row(line);
+      for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
+      ASSERT_GE(f.size(), 10u) << line;
+      const double acc = std::stod(f[8]), loss = std::stod(f[9]);
+      EXPECT_TRUE(loss > 0 && std::isfinite(loss)) << line;
+      if (acc > best_acc || (acc == best_acc && loss < best_loss)) best_acc = acc, best_loss = loss, best_epoch = e;
+    }
+    EXPECT_EQ(a.best_epoch, best_epoch);
+  }
 
   // 1) stop at an epoch boundary (epochs=1), then resume to 2 epochs
   RunOptions part;
