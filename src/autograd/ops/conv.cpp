@@ -1,6 +1,8 @@
 // conv2d and conv_transpose2d ops; both run on the shared kernels in kernels/conv.h.
 #include "autograd/kernels/conv.h"
 
+#include <optional>
+
 #include "autograd/node.h"
 #include "autograd/ops/dropout_mask.h"
 #include "autograd/ops.h"
@@ -67,48 +69,27 @@ kernels::ConvGeom conv2d_geometry(const Tensor& x, const Tensor& weight, const T
 }
 }  // namespace
 
-Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
+namespace {
+// conv2d of x, or, with a mask, of dropout(x) without storing the dropped-out copy: the forward
+// masks into a temporary, the backward masks the input gradient and re-masks x for the weight
+// gradient.
+Tensor conv2d_masked(const char* op, const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o,
+                     std::optional<DropoutMask> mask) {
   const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);
-  Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
-  kernels::conv2d_forward(g, x.data(), weight.data(), bias.defined() ? bias.data() : nullptr, y.data());
-  if (!needs_grad({x, weight, bias})) return y;
-  const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
-  return record("conv2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
-                [g, gx, gw, gb](Node& node, const Tensor& gy) -> std::vector<Tensor> {
-                  const Tensor& xs = node.saved[0];
-                  const Tensor& ws = node.saved[1];
-                  Tensor dx, dw, db;
-                  if (gx) {
-                    dx = Tensor::empty(xs.shape());
-                    kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data());
-                  }
-                  if (gw || gb) {
-                    Tensor w_grad = Tensor::empty(ws.shape());
-                    Tensor b_grad = Tensor::empty({g.C_out});
-                    kernels::conv2d_backward_weight(g, xs.data(), gy.data(), w_grad.data(), b_grad.data());
-                    if (gw) dw = w_grad;
-                    if (gb) db = b_grad;
-                  }
-                  return {dx, dw, db};
-                });
-}
-
-Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& gen, const Tensor& weight,
-                      const Tensor& bias, Conv2dOptions o) {
-  GRASP_CHECK(p >= 0.f && p < 1.f, "dropout_conv2d: probability must be in [0, 1), got ", p);
-  if (!training || p == 0.f) return conv2d(x, weight, bias, o);
-  const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);
-  const DropoutMask mask = DropoutMask::draw(p, gen);
   const int64_t n = x.numel();
   Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
   {
-    Tensor xd = Tensor::empty(x.shape());  // [N, C_in, H, W] dropped-out copy, freed after the forward
-    mask.apply(x.data(), xd.data(), n);
-    kernels::conv2d_forward(g, xd.data(), weight.data(), bias.defined() ? bias.data() : nullptr, y.data());
+    Tensor xd;  // [N, C_in, H, W] dropped-out copy, freed after the forward
+    if (mask) {
+      xd = Tensor::empty(x.shape());
+      mask->apply(x.data(), xd.data(), n);
+    }
+    kernels::conv2d_forward(g, mask ? xd.data() : x.data(), weight.data(), bias.defined() ? bias.data() : nullptr,
+                            y.data());
   }
   if (!needs_grad({x, weight, bias})) return y;
   const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
-  return record("dropout_conv2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
+  return record(op, y, {x, weight, bias}, {x.detach(), weight.detach()},
                 [g, gx, gw, gb, mask, n](Node& node, const Tensor& gy) -> std::vector<Tensor> {
                   const Tensor& xs = node.saved[0];
                   const Tensor& ws = node.saved[1];
@@ -116,11 +97,14 @@ Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& 
                   if (gx) {
                     dx = Tensor::empty(xs.shape());
                     kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data());
-                    mask.apply(dx.data(), dx.data(), n);  // through the dropout: same mask, same scale
+                    if (mask) mask->apply(dx.data(), dx.data(), n);  // through the dropout: same mask and scale
                   }
                   if (gw || gb) {
-                    Tensor xd = Tensor::empty(xs.shape());
-                    mask.apply(xs.data(), xd.data(), n);
+                    Tensor xd = xs;
+                    if (mask) {
+                      xd = Tensor::empty(xs.shape());
+                      mask->apply(xs.data(), xd.data(), n);
+                    }
                     Tensor w_grad = Tensor::empty(ws.shape());
                     Tensor b_grad = Tensor::empty({g.C_out});
                     kernels::conv2d_backward_weight(g, xd.data(), gy.data(), w_grad.data(), b_grad.data());
@@ -129,6 +113,19 @@ Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& 
                   }
                   return {dx, dw, db};
                 });
+}
+}  // namespace
+
+Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
+  return conv2d_masked("conv2d", x, weight, bias, o, std::nullopt);
+}
+
+Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& gen, const Tensor& weight,
+                      const Tensor& bias, Conv2dOptions o) {
+  GRASP_CHECK(p >= 0.f && p < 1.f, "dropout_conv2d: probability must be in [0, 1), got ", p);
+  if (!training || p == 0.f) return conv2d(x, weight, bias, o);
+  conv2d_geometry(x, weight, bias, o);  // check the operands before drawing from the generator
+  return conv2d_masked("dropout_conv2d", x, weight, bias, o, DropoutMask::draw(p, gen));
 }
 
 Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bias, ConvTranspose2dOptions o) {
