@@ -64,7 +64,8 @@ void plot(cv::Mat& canvas, cv::Rect area, const std::vector<Series>& series, con
 void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem::path& png) {
   cv::Mat canvas(360, 900, CV_8UC3, cv::Scalar(255, 255, 255));
   std::vector<Series> loss = {{"total", {40, 40, 40}, {}}, {"pos", {200, 80, 30}, {}}, {"cos", {40, 160, 40}, {}},
-                              {"sin", {30, 30, 200}, {}}, {"width", {160, 40, 160}, {}}};
+                              {"sin", {30, 30, 200}, {}}, {"width", {160, 40, 160}, {}},
+                              {"val loss", {150, 150, 0}, {}}};  // BGR teal
   Series acc{"val acc", {30, 120, 220}, {}};
   for (const auto& m : history) {
     const double x = m.epoch + 1;
@@ -74,8 +75,9 @@ void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem
     loss[3].points.emplace_back(x, m.loss_sin);
     loss[4].points.emplace_back(x, m.loss_width);
     if (m.val_accuracy >= 0) acc.points.emplace_back(x, m.val_accuracy);
+    if (m.val_loss > 0) loss[5].points.emplace_back(x, m.val_loss);
   }
-  plot(canvas, {70, 30, 360, 290}, loss, "training loss (log)", true, NAN, NAN);
+  plot(canvas, {70, 30, 360, 290}, loss, "loss (log): training terms, validation total", true, NAN, NAN);
   plot(canvas, {520, 30, 360, 290}, {acc}, "validation accuracy", false, 0.0, 1.0);
   GRASP_CHECK(cv::imwrite(png.string(), canvas), png.string(), ": cannot write the curves image");
 }

@@ -17,7 +17,7 @@ struct EpochMetrics {
   double seconds = 0;
 };
 
-// Two panels: training loss terms per epoch (log scale) and validation accuracy per epoch.
+// Two panels: training loss terms and the validation loss per epoch (log scale), and validation accuracy.
 void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem::path& png);
 
 }  // namespace grasp::train
