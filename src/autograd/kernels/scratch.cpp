@@ -1,6 +1,8 @@
 // Kernel scratch buffers, borrowed from the block cache shared with tensor storage.
 #include "autograd/kernels/scratch.h"
 
+#include <algorithm>
+
 #include "autograd/kernels/block_cache.h"
 
 namespace grasp::kernels {

@@ -1,6 +1,5 @@
 // Reusable 64-byte aligned scratch buffers for the conv kernels (from the block cache, block_cache.h).
 #pragma once
-#include <algorithm>
 #include <cstddef>
 
 namespace grasp::kernels {
