@@ -1,17 +1,14 @@
 // Runs the `grasp` binary: fk / ik / plan / ik-bench JSON output and one-line errors.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <sstream>
 
 #include "robot/camera.h"
 #include "robot/pose_math.h"
 #include "robot/robot_model.h"
+#include "support/cli_run.h"
 #include "test_paths.h"
 
 namespace grasp::robot {
@@ -19,39 +16,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using ::grasp::testing::CliRun;
+using ::grasp::testing::slurp;
 
 class GraspCli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("grasp_robot_cli_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  CliRun run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string(GRASP_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
+  CliRun run(const std::string& args) { return ::grasp::testing::run_grasp(scratch_, args); }
   std::string robot() const { return testing::baxter_left_yaml(); }
-  fs::path dir_;
+  ::grasp::testing::Scratch scratch_{std::string("robot_cli_") +
+                                     ::testing::UnitTest::GetInstance()->current_test_info()->name()};
+  const fs::path& dir_ = scratch_.dir;
 };
 
 TEST_F(GraspCli, FkJsonMatchesGolden) {
