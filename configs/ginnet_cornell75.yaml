@@ -1,12 +1,17 @@
 # GI-NNet (RGB-D) trained only on the 75 Cornell images in ../shared/data/cornell, for
 # models/ginnet_cornell75.safetensors and its cross-validation (scripts/cross_validate.sh sets
-# data.split=fold:K/5:1 per fold; the committed model uses data.split=all: every image trains,
-# a tenth drawn from them validates). With 54 training images per fold the augmentation is
-# stronger than the reference's (90-degree rotations and zoom): also any rotation up to 15 degrees,
-# shifts, flips and brightness/contrast, all of which the rectangles follow. A cosine schedule over
-# 50 x 25 steps (1250 steps, 10,000 augmented samples); the best epoch is the one with the highest
-# validation accuracy, ties broken by the lower validation loss; early stopping after 15 epochs
-# without such an improvement.
+# data.split=fold:K/N:1 per fold; the committed model uses data.split=all: every image trains,
+# a tenth drawn from them validates). With 45-68 training images the augmentation is stronger
+# than the reference's (90-degree rotations and zoom): also any rotation up to 15 degrees, shifts,
+# flips and brightness/contrast, all of which the rectangles follow.
+# Two departures from the reference's loss and targets make a few hundred steps enough to learn
+# grasps instead of the background (measured on an 8-image overfit probe, issue 6 notes):
+# cos/sin/width are learned only inside grasp regions (loss.angle_width_on_grasps), grasp pixels
+# weigh 5x in the quality term (loss.grasp_pixel_weight), and the width map is normalised by the
+# 150 px that post-processing multiplies by (the reference trains /112: REFERENCE.md bug 4).
+# A cosine schedule over 24 x 20 steps (480 steps, 3,840 augmented samples); the best epoch is
+# the one with the highest validation accuracy, ties broken by the lower validation loss; early
+# stopping after 8 epochs without such an improvement.
 model:
   arch: ginnet
   input_channels: 4
@@ -16,8 +21,10 @@ model:
 data:
   root: ../shared/data/cornell
   dataset: cornell
-  split: fold:1/5:1
+  split: fold:1/3:1
   val_fraction: 0.1
+  target_quality: box
+  target_width_scale: 150
 augment:
   preset: reference
   rotate_deg: 15
@@ -26,11 +33,11 @@ augment:
   brightness: 0.1
   contrast: 0.1
 train:
-  epochs: 50
+  epochs: 24
   batch_size: 8
-  steps_per_epoch: 25
+  steps_per_epoch: 20
   seed: 7
-  early_stopping_patience: 15
+  early_stopping_patience: 8
   select_on: val
 optim:
   name: adam
@@ -41,3 +48,5 @@ schedule:
 loss:
   kind: smooth_l1
   beta: 1.0
+  grasp_pixel_weight: 5
+  angle_width_on_grasps: true

@@ -88,9 +88,10 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
 // ---- dropout.cpp: inverted dropout (kept values scaled by 1/(1-p)); identity when not training.
 Tensor dropout(const Tensor& x, float p, bool training, std::mt19937_64& gen);
 
-// ---- loss.cpp: mean reductions -> [].
-Tensor smooth_l1_loss(const Tensor& pred, const Tensor& target, float beta = 1.f);
-Tensor mse_loss(const Tensor& pred, const Tensor& target);
+// ---- loss.cpp: mean reductions -> []. With a weight (a constant of pred's shape), the weighted
+// mean sum(w * loss) / sum(w); undefined weight = the plain mean.
+Tensor smooth_l1_loss(const Tensor& pred, const Tensor& target, float beta = 1.f, const Tensor& weight = Tensor());
+Tensor mse_loss(const Tensor& pred, const Tensor& target, const Tensor& weight = Tensor());
 
 // ---- quantize.cpp: vector quantisation helpers.
 // Index of the nearest codebook row (squared L2, ties -> lowest index) for each row of z.

@@ -45,8 +45,12 @@ int run_train(const TrainArgs& a) {
   o.stop = &stop_requested;
   const train::RunSummary s = train::run_training(cfg, o);
   if (s.interrupted) return 130;
-  std::printf("run: %s\nepochs: %d%s, best epoch %d (validation accuracy %.2f%%)\n", run_dir.c_str(), s.epochs_done,
-              s.early_stopped ? " (early stop)" : "", s.best_epoch + 1, 100.0 * s.best_val_accuracy);
+  char selection[96] = "no validation images: the last epoch is kept as best";
+  if (s.best_val_accuracy >= 0)
+    std::snprintf(selection, sizeof selection, "best epoch %d (validation accuracy %.2f%%)", s.best_epoch + 1,
+                  100.0 * s.best_val_accuracy);
+  std::printf("run: %s\nepochs: %d%s, %s\n", run_dir.c_str(), s.epochs_done, s.early_stopped ? " (early stop)" : "",
+              selection);
   if (!s.test_table.empty()) std::printf("\n%s", s.test_table.c_str());
   return 0;
 }

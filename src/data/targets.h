@@ -12,8 +12,17 @@ enum class TargetRegion {
   kReferenceBug,   // as shipped in GI-NNet: jaw width |p2-p1| along the axis x 30 px (parity studies only)
 };
 
+// What the quality map holds inside a region.
+enum class TargetQuality {
+  kBox,       // the reference: 1 everywhere in the region (later rectangles overwrite earlier ones)
+  kGaussian,  // a 2-D Gaussian centred on the rectangle (sigma = a quarter of the region's extent on
+              // each axis), so the map peaks at grasp centres; where regions overlap the larger
+              // value wins, with its rectangle's angle and width
+};
+
 struct TargetOptions {
   TargetRegion region = TargetRegion::kCompact;
+  TargetQuality quality = TargetQuality::kBox;
   double width_scale = 0;  // width map = clip(length, 0, scale) / scale; 0 = size / 2 (112 for 224)
 };
 

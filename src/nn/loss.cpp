@@ -5,18 +5,46 @@
 
 namespace grasp::nn {
 
-GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const std::string& kind, float beta) {
+GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspLossOptions& o) {
   GRASP_CHECK(target.dim() == 4 && target.size(1) == 4, "grasp_loss: target should be [N, 4, H, W], got ", target.shape());
-  GRASP_CHECK(kind == "smooth_l1" || kind == "mse", "grasp_loss: unknown loss '", kind, "' (expected smooth_l1 or mse)");
-  auto term = [&](const Tensor& p, int channel) {
+  GRASP_CHECK(o.kind == "smooth_l1" || o.kind == "mse", "grasp_loss: unknown loss '", o.kind,
+              "' (expected smooth_l1 or mse)");
+  GRASP_CHECK(o.grasp_pixel_weight > 0.f, "grasp_loss: grasp_pixel_weight must be positive, got ", o.grasp_pixel_weight);
+  const Tensor quality = ag::slice(target, 1, 0, 1).detach();  // [N, 1, H, W]
+  // Per-pixel weights [N, 1, H, W]: grasp pixels grasp_pixel_weight, others 1 (quality) and 1 or 0
+  // (angle, width); undefined = the plain mean.
+  Tensor w_quality, w_angle_width;
+  int64_t grasp_pixels = 0;
+  if (o.grasp_pixel_weight != 1.f || o.angle_width_on_grasps) {
+    w_quality = Tensor::empty(quality.shape());
+    w_angle_width = Tensor::empty(quality.shape());
+    const float* q = quality.data();
+    float* wq = w_quality.data();
+    float* wa = w_angle_width.data();
+    const float other = o.angle_width_on_grasps ? 0.f : 1.f;
+    for (int64_t i = 0; i < quality.numel(); ++i) {
+      const bool grasp = q[i] > 0.f;
+      grasp_pixels += grasp;
+      wq[i] = grasp ? o.grasp_pixel_weight : 1.f;
+      wa[i] = grasp ? o.grasp_pixel_weight : other;
+    }
+  }
+  auto term = [&](const Tensor& p, int channel, const Tensor& w) {
     Tensor t = ag::slice(target, 1, channel, channel + 1);  // [N, 1, H, W]
-    return kind == "mse" ? ag::mse_loss(p, t) : ag::smooth_l1_loss(p, t, beta);
+    return o.kind == "mse" ? ag::mse_loss(p, t, w) : ag::smooth_l1_loss(p, t, o.beta, w);
   };
   GraspLoss l;
-  l.pos = term(pred.pos, 0);
-  l.cos = term(pred.cos, 1);
-  l.sin = term(pred.sin, 2);
-  l.width = term(pred.width, 3);
+  l.pos = term(pred.pos, 0, w_quality);
+  if (o.angle_width_on_grasps && grasp_pixels == 0) {
+    // No grasp in the batch: nothing to learn for angle and width (zero loss, zero gradient).
+    l.cos = ag::mul(term(pred.cos, 1, Tensor()), 0.f);
+    l.sin = ag::mul(term(pred.sin, 2, Tensor()), 0.f);
+    l.width = ag::mul(term(pred.width, 3, Tensor()), 0.f);
+  } else {
+    l.cos = term(pred.cos, 1, w_angle_width);
+    l.sin = term(pred.sin, 2, w_angle_width);
+    l.width = term(pred.width, 3, w_angle_width);
+  }
   l.total = ag::add(ag::add(l.pos, l.cos), ag::add(l.sin, l.width));
   return l;
 }

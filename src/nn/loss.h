@@ -1,5 +1,7 @@
 // The grasp loss: sum of four smooth-L1 terms (quality, cos 2θ, sin 2θ, width), each returned for logging.
 #pragma once
+#include <string>
+
 #include "nn/models/grasp_model.h"
 
 namespace grasp::nn {
@@ -9,9 +11,21 @@ struct GraspLoss {
   Tensor pos, cos, sin, width;   // [] each
 };
 
+// The reference is kind smooth_l1, beta 1, grasp_pixel_weight 1, angle_width_on_grasps false: the
+// plain mean of each term over every pixel. A "grasp pixel" is one whose quality target is > 0.
+struct GraspLossOptions {
+  std::string kind = "smooth_l1";    // smooth_l1 (Huber, beta) | mse (GG-CNN's loss)
+  float beta = 1.f;
+  // Weight of the grasp pixels against 1 for the others in every term (a weighted mean): with ~3 %
+  // of the pixels inside a grasp rectangle the plain mean is dominated by the background.
+  float grasp_pixel_weight = 1.f;
+  // cos 2θ, sin 2θ and width are defined only where there is a grasp: learn them only there
+  // instead of pulling them towards the 0 the target holds elsewhere (which shrinks the width
+  // read at the quality peak).
+  bool angle_width_on_grasps = false;
+};
+
 // pred: network outputs [N, 1, H, W] each; target [N, 4, H, W] = [pos, cos, sin, width].
-// kind "smooth_l1" (beta) as the reference, or "mse" (GG-CNN's loss).
-GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const std::string& kind = "smooth_l1",
-                     float beta = 1.f);
+GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspLossOptions& options = {});
 
 }  // namespace grasp::nn

@@ -116,7 +116,14 @@ void validate(const TrainConfig& c) {
   check(c.schedule.name == "constant" || c.schedule.name == "step" || c.schedule.name == "cosine", c, "schedule.name",
         "constant, step or cosine");
   check(c.schedule.step_epochs >= 1, c, "schedule.step_epochs", "at least 1");
+  check(c.data.target_quality == "box" || c.data.target_quality == "gaussian", c, "data.target_quality",
+        "box or gaussian");
+  check(c.data.target_width_scale >= 0 && std::isfinite(c.data.target_width_scale), c, "data.target_width_scale",
+        "0 (output_size / 2, the reference) or a positive number of pixels");
   check(c.loss.kind == "smooth_l1" || c.loss.kind == "mse", c, "loss.kind", "smooth_l1 or mse");
+  check(c.loss.beta > 0 && std::isfinite(c.loss.beta), c, "loss.beta", "a positive number");
+  check(c.loss.grasp_pixel_weight > 0 && std::isfinite(c.loss.grasp_pixel_weight), c, "loss.grasp_pixel_weight",
+        "a positive number (1 = the reference)");
   check(c.eval.iou_threshold > 0 && c.eval.iou_threshold < 1, c, "eval.iou_threshold", "a value in (0, 1)");
   check(c.eval.top_k >= 1, c, "eval.top_k", "at least 1");
   c.augment.validate();
@@ -161,6 +168,8 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
     s.get("val_seed", c.data.val_seed);
     s.get("jacquard_depth", c.data.jacquard_depth);
     s.get("output_size", c.data.output_size);
+    s.get("target_quality", c.data.target_quality);
+    s.get("target_width_scale", c.data.target_width_scale);
     s.finish();
   }
   if (root["augment"]) {
@@ -207,6 +216,8 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
     Section s(root["loss"], "loss", source);
     s.get("kind", c.loss.kind);
     s.get("beta", c.loss.beta);
+    s.get("grasp_pixel_weight", c.loss.grasp_pixel_weight);
+    s.get("angle_width_on_grasps", c.loss.angle_width_on_grasps);
     s.finish();
   }
   {
@@ -239,7 +250,8 @@ std::string to_yaml(const TrainConfig& c) {
     << YAML::Key << "labels" << YAML::Value << c.data.labels << YAML::Key << "val_fraction" << YAML::Value
     << c.data.val_fraction << YAML::Key << "val_seed" << YAML::Value << c.data.val_seed << YAML::Key
     << "jacquard_depth" << YAML::Value << c.data.jacquard_depth << YAML::Key << "output_size" << YAML::Value
-    << c.data.output_size << YAML::EndMap;
+    << c.data.output_size << YAML::Key << "target_quality" << YAML::Value << c.data.target_quality << YAML::Key
+    << "target_width_scale" << YAML::Value << c.data.target_width_scale << YAML::EndMap;
   const auto& a = c.augment;
   e << YAML::Key << "augment" << YAML::Value << YAML::BeginMap << YAML::Key << "rotate90" << YAML::Value << a.rotate90
     << YAML::Key << "zoom_min" << YAML::Value << a.zoom_min << YAML::Key << "zoom_max" << YAML::Value << a.zoom_max
@@ -264,7 +276,9 @@ std::string to_yaml(const TrainConfig& c) {
     << YAML::Key << "min_lr" << YAML::Value << s.min_lr << YAML::Key << "warmup_epochs" << YAML::Value
     << s.warmup_epochs << YAML::EndMap;
   e << YAML::Key << "loss" << YAML::Value << YAML::BeginMap << YAML::Key << "kind" << YAML::Value << c.loss.kind
-    << YAML::Key << "beta" << YAML::Value << c.loss.beta << YAML::EndMap;
+    << YAML::Key << "beta" << YAML::Value << c.loss.beta << YAML::Key << "grasp_pixel_weight" << YAML::Value
+    << c.loss.grasp_pixel_weight << YAML::Key << "angle_width_on_grasps" << YAML::Value << c.loss.angle_width_on_grasps
+    << YAML::EndMap;
   e << YAML::Key << "eval" << YAML::Value << YAML::BeginMap << YAML::Key << "iou_threshold" << YAML::Value
     << c.eval.iou_threshold << YAML::Key << "top_k" << YAML::Value << c.eval.top_k << YAML::EndMap;
   e << YAML::EndMap;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "data/augment.h"
+#include "nn/loss.h"
 #include "nn/models/grasp_model.h"
 
 namespace grasp::train {
@@ -18,6 +19,11 @@ struct DataConfig {
   uint64_t val_seed = 7;
   std::string jacquard_depth = "perfect";  // perfect | stereo
   int output_size = 224;
+  // Training targets (data/targets.h): quality "box" (the reference) or "gaussian" (peaks at grasp
+  // centres); the width map divides by width_scale pixels, 0 = output_size / 2 as the reference
+  // (which post-processing then multiplies by 150: REFERENCE.md known bug 4), 150 = consistent.
+  std::string target_quality = "box";
+  double target_width_scale = 0;
 };
 
 struct TrainLoopConfig {
@@ -48,10 +54,8 @@ struct ScheduleConfig {
   int warmup_epochs = 0;          // linear warm-up (any schedule)
 };
 
-struct LossConfig {
-  std::string kind = "smooth_l1";  // smooth_l1 | mse
-  float beta = 1.f;
-};
+// loss.kind (smooth_l1 | mse), loss.beta, loss.grasp_pixel_weight, loss.angle_width_on_grasps.
+using LossConfig = nn::GraspLossOptions;
 
 struct EvalConfig {
   double iou_threshold = 0.25;

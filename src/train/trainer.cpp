@@ -98,7 +98,7 @@ double validation_loss(nn::GraspModel& model, const data::Dataset& dataset, cons
     const int64_t N = static_cast<int64_t>(n);
     const ag::Tensor x = ag::Tensor::from_vector({N, c, size, size}, std::move(xs));  // [N, C, S, S]
     const ag::Tensor t = ag::Tensor::from_vector({N, 4, size, size}, std::move(ts));  // [N, 4, S, S]
-    sum += nn::grasp_loss(model.forward(x), t, lc.kind, lc.beta).total.item() * static_cast<double>(n);
+    sum += nn::grasp_loss(model.forward(x), t, lc).total.item() * static_cast<double>(n);
   }
   if (was_training) model.train();
   return sum / static_cast<double>(std::max<size_t>(indices.size(), 1));
@@ -263,6 +263,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   data::SampleOptions sample_options;
   sample_options.output_size = cfg.data.output_size;
   sample_options.channels = channels_for(cfg.model.input_channels);
+  sample_options.target.quality =
+      cfg.data.target_quality == "gaussian" ? data::TargetQuality::kGaussian : data::TargetQuality::kBox;
+  sample_options.target.width_scale = cfg.data.target_width_scale;
   data::LoaderOptions lo;
   lo.batch_size = static_cast<size_t>(cfg.train.batch_size);
   lo.shuffle = true;
@@ -338,7 +341,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       }
       ag::Tensor x = ag::Tensor::from_vector(batch.input_shape(), std::move(batch.input));
       ag::Tensor t = ag::Tensor::from_vector(batch.target_shape(), std::move(batch.target));
-      nn::GraspLoss loss = nn::grasp_loss(model->forward(x), t, cfg.loss.kind, cfg.loss.beta);
+      nn::GraspLoss loss = nn::grasp_loss(model->forward(x), t, cfg.loss);
       GRASP_CHECK(std::isfinite(loss.total.item()), "train: the loss became ", loss.total.item(), " at epoch ",
                   st.epoch + 1, ", batch ", st.batch + 1, " (try a lower optim.lr)");
       optimizer->zero_grad();

@@ -236,3 +236,14 @@ TEST(Engine, SmoothL1MatchesDefinition) {
   EXPECT_NEAR(smooth_l1_loss(p, t).item(), (0 + 0.125f + 1.5f + 2.5f) / 4, 1e-6);
   EXPECT_NEAR(mse_loss(p, t).item(), (0 + 0.25f + 4 + 9) / 4, 1e-6);
 }
+
+TEST(Engine, WeightedLossesAreWeightedMeans) {
+  Tensor p = Tensor::from_vector({4}, {0.f, 0.5f, 2.f, -3.f}), t = Tensor::zeros({4});
+  Tensor w = Tensor::from_vector({4}, {5.f, 2.f, 1.f, 0.f});  // the last element does not count
+  EXPECT_NEAR(smooth_l1_loss(p, t, 1.f, w).item(), (0 + 2 * 0.125f + 1.5f) / 8, 1e-6);
+  EXPECT_NEAR(mse_loss(p, t, w).item(), (0 + 2 * 0.25f + 4) / 8, 1e-6);
+  // uniform weights give the plain mean
+  EXPECT_NEAR(smooth_l1_loss(p, t, 1.f, Tensor::full({4}, 3.f)).item(), smooth_l1_loss(p, t).item(), 1e-6);
+  EXPECT_THROW(mse_loss(p, t, Tensor::zeros({4})), grasp::Error);  // weights sum to 0
+  EXPECT_THROW(mse_loss(p, t, Tensor::zeros({2, 2})), grasp::Error);  // wrong shape
+}

@@ -139,6 +139,10 @@ TEST(Gradcheck, Losses) {
   EXPECT_GRADCHECK([](const V& v) { return smooth_l1_loss(v[0], v[1], 1.f); }, {p, t});
   EXPECT_GRADCHECK([](const V& v) { return smooth_l1_loss(v[0], v[1], 0.5f); }, {p, t});
   EXPECT_GRADCHECK([](const V& v) { return mse_loss(v[0], v[1]); }, {p, t});
+  // weighted means: a constant weight with zeros (elements that must not contribute)
+  Tensor w = Tensor::from_vector({3, 5}, {0, 1, 2, 0.5f, 3, 1, 0, 0, 4, 1, 2, 2, 0, 1, 0.25f});
+  EXPECT_GRADCHECK([w](const V& v) { return smooth_l1_loss(v[0], v[1], 1.f, w); }, {p, t});
+  EXPECT_GRADCHECK([w](const V& v) { return mse_loss(v[0], v[1], w); }, {p, t});
 }
 
 TEST(Gradcheck, VectorQuantizerPieces) {

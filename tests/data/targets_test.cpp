@@ -87,3 +87,52 @@ TEST(Targets, MapsHoldAngleAndClippedWidthAndLaterRectanglesOverwrite) {
   EXPECT_EQ(t[2 * plane], 0.0f);
   EXPECT_EQ(t[3 * plane], 0.0f);
 }
+
+TEST(Targets, GaussianQualityPeaksAtTheCentreOverTheSameRegion) {
+  // Compact region 20 x 20 (length 60 / 3 along the columns, jaw 20 along the rows), centre (50, 60).
+  const int size = 224;
+  const size_t plane = size * size;
+  const GraspRect r = axis_rect(40, 30, 60, 90);
+  TargetOptions o;
+  o.quality = TargetQuality::kGaussian;
+  o.width_scale = 150;
+  const auto t = draw_targets({r}, size, o);
+  const auto box = draw_targets({r}, size);
+  size_t nonzero = 0, box_nonzero = 0;
+  for (size_t i = 0; i < plane; ++i) {
+    nonzero += t[i] > 0;
+    box_nonzero += box[i] > 0;
+    ASSERT_LE(t[i], 1.f);
+  }
+  EXPECT_EQ(nonzero, box_nonzero);  // the same region: angle and width are painted where the box is
+  const auto at = [&](int row, int col) { return t[static_cast<size_t>(row) * size + col]; };
+  EXPECT_NEAR(at(50, 60), 1.0, 1e-6);
+  // sigma = 20 / 4 = 5 px on both axes
+  EXPECT_NEAR(at(50, 65), std::exp(-0.5), 1e-5);
+  EXPECT_NEAR(at(55, 65), std::exp(-1.0), 1e-5);
+  EXPECT_GT(at(50, 60), at(50, 55));
+  EXPECT_NEAR(t[3 * plane + 50 * size + 60], 60.0 / 150, 1e-6);  // width over the given scale
+  EXPECT_NEAR(t[plane + 50 * size + 60], 1.0, 1e-6);             // angle 0 -> cos 1
+}
+
+TEST(Targets, GaussianOverlapKeepsTheRectangleNearestItsCentre) {
+  const int size = 224;
+  const size_t plane = size * size;
+  Grasp a;
+  a.center = {100, 100};
+  a.angle = 0;
+  a.length = 90;
+  a.width = 30;
+  Grasp b = a;
+  b.center = {100, 110};
+  b.angle = 0.4;
+  TargetOptions o;
+  o.quality = TargetQuality::kGaussian;
+  // drawn a then b: a's centre keeps a's angle (with the box, b drawn last would overwrite it)
+  const auto t = draw_targets({a.to_rect(), b.to_rect()}, size, o);
+  EXPECT_NEAR(t[100 * size + 100], 1.0, 1e-6);
+  EXPECT_NEAR(t[plane + 100 * size + 100], 1.0, 1e-6);
+  EXPECT_NEAR(t[plane + 100 * size + 110], std::cos(0.8), 1e-6);
+  const auto box = draw_targets({a.to_rect(), b.to_rect()}, size);
+  EXPECT_NEAR(box[plane + 100 * size + 100], std::cos(0.8), 1e-6);
+}

@@ -35,6 +35,32 @@ TEST(TrainConfig, ParsesSectionsAndOverrides) {
   EXPECT_EQ(to_yaml(again), to_yaml(c));
 }
 
+TEST(TrainConfig, LossAndTargetOptions) {
+  const auto d = parse_config("data:\n  root: x\n", "cfg.yaml");
+  EXPECT_EQ(d.loss.kind, "smooth_l1");  // the reference's loss by default
+  EXPECT_EQ(d.loss.grasp_pixel_weight, 1.f);
+  EXPECT_FALSE(d.loss.angle_width_on_grasps);
+  const auto c = parse_config("data:\n  root: x\nloss:\n  grasp_pixel_weight: 10\n  angle_width_on_grasps: true\n",
+                              "cfg.yaml");
+  EXPECT_EQ(c.loss.grasp_pixel_weight, 10.f);
+  EXPECT_TRUE(c.loss.angle_width_on_grasps);
+  EXPECT_EQ(to_yaml(parse_config(to_yaml(c), "resolved.yaml")), to_yaml(c));
+  EXPECT_NE(error_of("data:\n  root: x\n", {"loss.grasp_pixel_weight=0"}).find("loss.grasp_pixel_weight"),
+            std::string::npos);
+  EXPECT_NE(error_of("data:\n  root: x\n", {"loss.angle_width_on_grasps=maybe"}).find("true or false"),
+            std::string::npos);
+  EXPECT_NE(error_of("data:\n  root: x\n", {"loss.beta=0"}).find("loss.beta"), std::string::npos);
+  EXPECT_EQ(d.data.target_quality, "box");  // the reference's targets by default
+  EXPECT_EQ(d.data.target_width_scale, 0.0);
+  const auto g = parse_config("data:\n  root: x\n  target_quality: gaussian\n  target_width_scale: 150\n", "cfg.yaml");
+  EXPECT_EQ(g.data.target_quality, "gaussian");
+  EXPECT_EQ(g.data.target_width_scale, 150.0);
+  EXPECT_EQ(to_yaml(parse_config(to_yaml(g), "resolved.yaml")), to_yaml(g));
+  EXPECT_NE(error_of("data:\n  root: x\n", {"data.target_quality=disc"}).find("box or gaussian"), std::string::npos);
+  EXPECT_NE(error_of("data:\n  root: x\n", {"data.target_width_scale=-1"}).find("data.target_width_scale"),
+            std::string::npos);
+}
+
 TEST(TrainConfig, UnknownKeysAndWrongTypesNameFileLineAndKey) {
   EXPECT_EQ(error_of("data:\n  root: x\ntrain:\n  epochz: 3\n").rfind("cfg.yaml:4: unknown key 'train.epochz'", 0), 0u)
       << error_of("data:\n  root: x\ntrain:\n  epochz: 3\n");
