@@ -110,6 +110,8 @@ void validate(const TrainConfig& c) {
   check(c.train.steps_per_epoch >= 0, c, "train.steps_per_epoch", "0 (one pass) or a positive count");
   check(c.train.early_stopping_patience >= 0, c, "train.early_stopping_patience", ">= 0");
   check(c.train.select_on == "val" || c.train.select_on == "test", c, "train.select_on", "val or test");
+  check(c.train.select_metric == "accuracy" || c.train.select_metric == "loss", c, "train.select_metric",
+        "accuracy or loss");
   check(c.train.val_every >= 1, c, "train.val_every", "at least 1");
   check(c.optim.name == "adam" || c.optim.name == "sgd", c, "optim.name", "adam or sgd");
   check(c.optim.lr > 0 && std::isfinite(c.optim.lr), c, "optim.lr", "a positive number");
@@ -187,6 +189,7 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
     s.get("seed", c.train.seed);
     s.get("early_stopping_patience", c.train.early_stopping_patience);
     s.get("select_on", c.train.select_on);
+    s.get("select_metric", c.train.select_metric);
     s.get("val_every", c.train.val_every);
     s.get("max_val_images", c.train.max_val_images);
     s.get("threads", c.train.threads);
@@ -262,7 +265,8 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "train" << YAML::Value << YAML::BeginMap << YAML::Key << "epochs" << YAML::Value << t.epochs
     << YAML::Key << "batch_size" << YAML::Value << t.batch_size << YAML::Key << "steps_per_epoch" << YAML::Value
     << t.steps_per_epoch << YAML::Key << "seed" << YAML::Value << t.seed << YAML::Key << "early_stopping_patience"
-    << YAML::Value << t.early_stopping_patience << YAML::Key << "select_on" << YAML::Value << t.select_on << YAML::Key
+    << YAML::Value << t.early_stopping_patience << YAML::Key << "select_on" << YAML::Value << t.select_on
+    << YAML::Key << "select_metric" << YAML::Value << t.select_metric << YAML::Key
     << "val_every" << YAML::Value << t.val_every << YAML::Key << "max_val_images" << YAML::Value << t.max_val_images
     << YAML::Key << "threads" << YAML::Value << t.threads << YAML::EndMap;
   const auto& o = c.optim;

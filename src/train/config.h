@@ -33,6 +33,9 @@ struct TrainLoopConfig {
   uint64_t seed = 123;
   int early_stopping_patience = 0;  // epochs without validation improvement before stopping; 0 = off
   std::string select_on = "val";    // val (honest) | test (the reference protocol, labelled as such)
+  // accuracy: the best epoch has the highest validation accuracy, ties -> lower validation loss;
+  // loss: the lowest validation loss (steadier than the accuracy of a handful of images).
+  std::string select_metric = "accuracy";
   int val_every = 1;                // validate every N epochs
   int max_val_images = 0;           // 0: all validation images
   int threads = 0;                  // OpenMP threads; 0 = all cores

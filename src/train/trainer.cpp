@@ -382,8 +382,10 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       m.val_images = r.images();
       m.val_loss = validation_loss(*model, *dataset, val_idx, sample_options, cfg.loss);
       // Better accuracy, or the same accuracy at a lower validation loss (on a few validation
-      // images the accuracy moves in large steps and ties are common).
-      improved = m.val_accuracy > st.best_val || (m.val_accuracy == st.best_val && m.val_loss < st.best_val_loss);
+      // images the accuracy moves in large steps and ties are common); or only the loss.
+      improved = cfg.train.select_metric == "loss"
+                     ? m.val_loss < st.best_val_loss
+                     : m.val_accuracy > st.best_val || (m.val_accuracy == st.best_val && m.val_loss < st.best_val_loss);
     } else if (val_idx.empty()) {
       improved = true;  // no validation images: keep the latest as best
     }

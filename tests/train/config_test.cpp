@@ -50,6 +50,9 @@ TEST(TrainConfig, LossAndTargetOptions) {
   EXPECT_NE(error_of("data:\n  root: x\n", {"loss.angle_width_on_grasps=maybe"}).find("true or false"),
             std::string::npos);
   EXPECT_NE(error_of("data:\n  root: x\n", {"loss.beta=0"}).find("loss.beta"), std::string::npos);
+  EXPECT_EQ(d.train.select_metric, "accuracy");
+  EXPECT_EQ(parse_config("data:\n  root: x\n", "cfg.yaml", {"train.select_metric=loss"}).train.select_metric, "loss");
+  EXPECT_NE(error_of("data:\n  root: x\n", {"train.select_metric=iou"}).find("accuracy or loss"), std::string::npos);
   EXPECT_EQ(d.data.target_quality, "box");  // the reference's targets by default
   EXPECT_EQ(d.data.target_width_scale, 0.0);
   const auto g = parse_config("data:\n  root: x\n  target_quality: gaussian\n  target_width_scale: 150\n", "cfg.yaml");

@@ -105,3 +105,38 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   EXPECT_EQ(losses_of(mid.run_dir), losses_of(full.run_dir));
   std::filesystem::remove_all(base);
 }
+
+// The best epoch by validation loss alone, with the loss and target options of the Cornell-75
+// recipe switched on (they must train end to end: finite losses, a best checkpoint).
+TEST(Training, SelectOnValidationLossWithTheGraspLossOptions) {
+  GRASP_SHARED_FILE(root, "data/cornell");
+  const auto base = std::filesystem::temp_directory_path() / ("grasp_select_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(base);
+  TrainConfig c = tiny_config(root, 3);
+  c = parse_config(to_yaml(c), "tiny.yaml",
+                   {"train.select_metric=loss", "loss.grasp_pixel_weight=5", "loss.angle_width_on_grasps=true",
+                    "data.target_quality=gaussian", "data.target_width_scale=150"});
+  RunOptions o;
+  o.run_dir = base;
+  o.progress = false;
+  const RunSummary s = run_training(c, o);
+  EXPECT_EQ(s.epochs_done, 3);
+  std::stringstream in(read(base / "metrics.csv"));
+  std::string line;
+  std::getline(in, line);
+  int best_epoch = -1;
+  double best_loss = 1e300;
+  for (int e = 0; std::getline(in, line); ++e) {
+    std::vector<std::string> f;
+    std::stringstream row(line);
+    for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
+    ASSERT_GE(f.size(), 10u) << line;
+    const double train_loss = std::stod(f[3]), val_loss = std::stod(f[9]);
+    EXPECT_TRUE(std::isfinite(train_loss) && train_loss > 0) << line;
+    if (val_loss < best_loss) best_loss = val_loss, best_epoch = e;
+  }
+  EXPECT_EQ(s.best_epoch, best_epoch);
+  EXPECT_NE(read(base / "config.yaml").find("select_metric: loss"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(base / "checkpoints/best.safetensors"));
+  std::filesystem::remove_all(base);
+}
