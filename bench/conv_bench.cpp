@@ -127,7 +127,7 @@ void bm_layer(benchmark::State& state, Layer l, int batch, bool train, ConvAlgo 
   kn::set_conv_algo(algo);
   l.g.N = batch;
   LayerBuffers buf(l.g);
-  buf.forward(l);  // warm-up: FFTW plans, first-touch pages
+  buf.forward(l);  // warm-up: first-touch pages and cached buffers
   if (train) buf.backward(l);
   double flops = 0.0;
   const CpuClock cpu;

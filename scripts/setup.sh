@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libopencv-dev libsuitesparse-dev libyaml-cpp-dev nlohmann-json3-dev
   libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
-  liborocos-kdl-dev libfftw3-dev
+  liborocos-kdl-dev
 )
 
 missing=()

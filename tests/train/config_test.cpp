@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "common/check.h"
 
@@ -92,4 +93,18 @@ TEST(TrainConfig, LearningRateSchedules) {
   EXPECT_NEAR(scheduled_lr(s, 1.f, 10, 11), 0.1f, 1e-6);
   s.warmup_epochs = 3;
   EXPECT_NEAR(scheduled_lr(s, 1.f, 0, 11), 0.25f, 1e-6);
+}
+
+TEST(TrainConfig, EveryShippedTrainingConfigLoads) {
+  // configs/*.yaml at the top level are training configurations (cameras/ and robots/ are not)
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(GRASP_SOURCE_DIR) / "configs")) {
+    if (e.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(e.path().string());
+    const TrainConfig c = load_config(e.path());
+    EXPECT_FALSE(c.data.root.empty());
+    EXPECT_EQ(to_yaml(parse_config(to_yaml(c), "resolved.yaml")), to_yaml(c));
+    ++n;
+  }
+  EXPECT_GE(n, 6);  // the five and ginnet_cornell75
 }
