@@ -1,5 +1,7 @@
 # The demo's embedded default: a small GI-NNet trained for a few minutes on synthetic table-top
 # scenes made by `grasp synth` (Cornell file layout). scripts/demo.sh sets data.root.
+# The loss and augmentation of configs/ginnet_cornell75.yaml (see there): a few hundred steps learn
+# grasp regions, angles and widths instead of the background.
 model:
   arch: ginnet
   input_channels: 4
@@ -9,7 +11,12 @@ data:
   dataset: synthetic
   split: seq:0.8
   val_fraction: 0.1
-augment: reference
+  target_width_scale: 150
+augment:
+  preset: none
+  rotate_deg: 15
+  translate_px: 20
+  flip: true
 train:
   epochs: 6
   batch_size: 4
@@ -22,3 +29,7 @@ optim:
 schedule:
   name: cosine
   min_lr: 0.0001
+loss:
+  kind: smooth_l1
+  grasp_pixel_weight: 5
+  angle_width_on_grasps: true
