@@ -1,17 +1,20 @@
 # GI-NNet (RGB-D) trained only on the 75 Cornell images in ../shared/data/cornell, for
 # models/ginnet_cornell75.safetensors and its cross-validation (scripts/cross_validate.sh sets
 # data.split=fold:K/N:1 per fold; the committed model uses data.split=all: every image trains,
-# a tenth drawn from them validates). With 45-68 training images the augmentation is stronger
-# than the reference's (90-degree rotations and zoom): also any rotation up to 15 degrees, shifts,
-# flips and brightness/contrast, all of which the rectangles follow.
+# a tenth drawn from them validates).
 # Two departures from the reference's loss and targets make a few hundred steps enough to learn
-# grasps instead of the background (measured on an 8-image overfit probe, issue 6 notes):
-# cos/sin/width are learned only inside grasp regions (loss.angle_width_on_grasps), grasp pixels
-# weigh 5x in the quality term (loss.grasp_pixel_weight), and the width map is normalised by the
-# 150 px that post-processing multiplies by (the reference trains /112: REFERENCE.md bug 4).
-# A cosine schedule over 24 x 20 steps (480 steps, 3,840 augmented samples); the best epoch is
-# the one with the highest validation accuracy, ties broken by the lower validation loss; early
-# stopping after 8 epochs without such an improvement.
+# grasps instead of the background (8-image overfit probe: 0/8 after 300 steps with the
+# reference loss, 6/8 after 50 with these): cos/sin/width are learned only inside grasp regions
+# (loss.angle_width_on_grasps), grasp pixels weigh 5x in the quality term
+# (loss.grasp_pixel_weight), and the width map is normalised by the 150 px that post-processing
+# multiplies by (the reference trains /112: REFERENCE.md known bug 4).
+# Augmentation: rotations up to 15 degrees, shifts up to 20 px, flips and brightness/contrast,
+# all of which the rectangles follow, but not the reference's quarter turns and zoom: at this
+# budget they keep the angle from being learned (fold 1 of 3: 8/25 with them added to these,
+# lowest validation loss 0.38; 10/25 and 0.10 with these alone; 14/25 and 0.20 with none).
+# A cosine schedule over 24 x 20 steps (480 steps, 3,840 samples); the best epoch is the one with
+# the highest validation accuracy, ties broken by the lower validation loss; early stopping after
+# 8 epochs without such an improvement.
 model:
   arch: ginnet
   input_channels: 4
@@ -26,7 +29,7 @@ data:
   target_quality: box
   target_width_scale: 150
 augment:
-  preset: reference
+  preset: none
   rotate_deg: 15
   translate_px: 20
   flip: true

@@ -96,6 +96,29 @@ TEST(EvalCli, CornellReferenceAccuracyAndPerImageDecisions) {
   }
 }
 
+// The GI-NNet trained here on the 75 shared images (models/, issue 6) reproduces the evaluation
+// committed beside it (made by the same command): the same count within one image, the same
+// per-image decisions on at least 73 of 75 (other CPUs may round a borderline IoU differently).
+TEST(EvalCli, CommittedCornell75ModelReproducesItsRecordedEvaluation) {
+  GRASP_SHARED_FILE(data, "data/cornell");
+  const fs::path model = fs::path(GRASP_SOURCE_DIR) / "models/ginnet_cornell75.safetensors";
+  const fs::path recorded = fs::path(GRASP_SOURCE_DIR) / "models/ginnet_cornell75_eval_all.json";
+  ASSERT_TRUE(fs::exists(model)) << model;
+  ASSERT_TRUE(fs::exists(recorded)) << recorded;
+  Scratch s("cornell75");
+  const fs::path json = s.dir / "eval.json";
+  const CliRun r = run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() +
+                                    " --split all --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  // one checkpoint: the JSON is one result object
+  const nlohmann::json mine = nlohmann::json::parse(slurp(json));
+  const nlohmann::json ref = nlohmann::json::parse(slurp(recorded));
+  ASSERT_TRUE(mine.is_object() && ref.is_object());
+  EXPECT_EQ(mine["images"], 75);
+  EXPECT_NEAR(mine["correct"].get<int>(), ref["correct"].get<int>(), 1);
+  EXPECT_GE(matching_decisions(mine, ref), 73);
+}
+
 // A few images by ids file: IoU sweep columns, CSV rows, one PNG per image, the JSON object form.
 TEST(EvalCli, IouSweepCsvJsonAndFigures) {
   GRASP_SHARED_FILE(data, "data/cornell");
