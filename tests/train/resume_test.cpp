@@ -43,6 +43,21 @@ static std::string losses_of(const std::filesystem::path& run) {
   return out;
 }
 
+// metrics.csv rows after the header, split into cells
+static std::vector<std::vector<std::string>> metrics_rows(const std::filesystem::path& run) {
+  std::stringstream in(read(run / "metrics.csv"));
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream row(line);
+    for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
+    rows.push_back(std::move(f));
+  }
+  return rows;
+}
+
 TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   GRASP_SHARED_FILE(root, "data/cornell");
   const auto base = std::filesystem::temp_directory_path() / ("grasp_resume_" + std::to_string(::getpid()));
@@ -58,20 +73,16 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   {
     // Model selection: the best epoch has the highest validation accuracy and, among those, the
     // lowest validation loss (logged as val_loss in metrics.csv).
-    std::stringstream in(read(full.run_dir / "metrics.csv"));
-    std::string line;
-    std::getline(in, line);
-    ASSERT_EQ(line.substr(0, line.find(",val_images")), "epoch,step,lr,loss,loss_pos,loss_cos,loss_sin,loss_width,val_accuracy,val_loss");
-    int best_epoch = -1;
+    const std::string csv = read(full.run_dir / "metrics.csv");  // its header comes first
+    ASSERT_EQ(csv.substr(0, csv.find(",val_images")), "epoch,step,lr,loss,loss_pos,loss_cos,loss_sin,loss_width,val_accuracy,val_loss");
+    int best_epoch = -1, e = 0;
     double best_acc = -1, best_loss = 1e300;
-    for (int e = 0; std::getline(in, line); ++e) {
-      std::vector<std::string> f;
-      std::stringstream row(line);
-      for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
-      ASSERT_GE(f.size(), 10u) << line;
+    for (const auto& f : metrics_rows(full.run_dir)) {
+      ASSERT_GE(f.size(), 10u);
       const double acc = std::stod(f[8]), loss = std::stod(f[9]);
-      EXPECT_TRUE(loss > 0 && std::isfinite(loss)) << line;
+      EXPECT_TRUE(loss > 0 && std::isfinite(loss)) << f[9];
       if (acc > best_acc || (acc == best_acc && loss < best_loss)) best_acc = acc, best_loss = loss, best_epoch = e;
+      ++e;
     }
     EXPECT_EQ(a.best_epoch, best_epoch);
   }
@@ -121,19 +132,14 @@ TEST(Training, SelectOnValidationLossWithTheGraspLossOptions) {
   o.progress = false;
   const RunSummary s = run_training(c, o);
   EXPECT_EQ(s.epochs_done, 3);
-  std::stringstream in(read(base / "metrics.csv"));
-  std::string line;
-  std::getline(in, line);
-  int best_epoch = -1;
+  int best_epoch = -1, e = 0;
   double best_loss = 1e300;
-  for (int e = 0; std::getline(in, line); ++e) {
-    std::vector<std::string> f;
-    std::stringstream row(line);
-    for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
-    ASSERT_GE(f.size(), 10u) << line;
+  for (const auto& f : metrics_rows(base)) {
+    ASSERT_GE(f.size(), 10u);
     const double train_loss = std::stod(f[3]), val_loss = std::stod(f[9]);
-    EXPECT_TRUE(std::isfinite(train_loss) && train_loss > 0) << line;
+    EXPECT_TRUE(std::isfinite(train_loss) && train_loss > 0) << f[3];
     if (val_loss < best_loss) best_loss = val_loss, best_epoch = e;
+    ++e;
   }
   EXPECT_EQ(s.best_epoch, best_epoch);
   EXPECT_NE(read(base / "config.yaml").find("select_metric: loss"), std::string::npos);
