@@ -19,6 +19,15 @@ GraspRect axis_rect(double r0, double c0, double r1, double c1) {
   return g;
 }
 
+Grasp grasp_at(double row, double col, double angle, double length, double width) {
+  Grasp g;
+  g.center = {row, col};
+  g.angle = angle;
+  g.length = length;
+  g.width = width;
+  return g;
+}
+
 size_t count_pos(const std::vector<float>& t, int size) {
   size_t n = 0;
   for (int i = 0; i < size * size; ++i) n += t[i] > 0.5f;
@@ -62,11 +71,7 @@ TEST(Targets, CompactRegionIsLengthOverThreeByFullWidth) {
 TEST(Targets, MapsHoldAngleAndClippedWidthAndLaterRectanglesOverwrite) {
   const int size = 224;
   const size_t plane = size * size;
-  Grasp a;
-  a.center = {100, 100};
-  a.angle = 0.5;
-  a.length = 150;  // wider than 112: clipped to 1
-  a.width = 30;
+  const Grasp a = grasp_at(100, 100, 0.5, 150, 30);  // length wider than 112: clipped to 1
   Grasp b = a;
   b.angle = -0.3;
   b.length = 56;
@@ -118,11 +123,7 @@ TEST(Targets, GaussianQualityPeaksAtTheCentreOverTheSameRegion) {
 TEST(Targets, GaussianOverlapKeepsTheRectangleNearestItsCentre) {
   const int size = 224;
   const size_t plane = size * size;
-  Grasp a;
-  a.center = {100, 100};
-  a.angle = 0;
-  a.length = 90;
-  a.width = 30;
+  const Grasp a = grasp_at(100, 100, 0, 90, 30);
   Grasp b = a;
   b.center = {100, 110};
   b.angle = 0.4;
