@@ -1,4 +1,4 @@
-// `grasp train CONFIG.yaml [--set key=value]... [--out RUN_DIR] [--resume RUN_DIR]`.
+// `grasp train CONFIG.yaml [--set key=value]... [--out RUN_DIR] [--resume RUN_DIR] [--print-config]`.
 #include <csignal>
 #include <cstdio>
 #include <ctime>
@@ -18,6 +18,7 @@ struct TrainArgs {
   std::vector<std::string> sets;
   std::string out, resume;
   bool quiet = false;
+  bool print_config = false;
 };
 
 std::string default_run_dir(const std::string& config) {
@@ -36,6 +37,10 @@ int run_train(const TrainArgs& a) {
     config_path = (run_dir / "config.yaml").string();
   }
   const train::TrainConfig cfg = train::load_config(config_path, a.sets);
+  if (a.print_config) {
+    std::fputs(train::to_yaml(cfg).c_str(), stdout);
+    return 0;
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   train::RunOptions o;
@@ -64,6 +69,8 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--out", a->out, "Run directory (default runs/<config>-<time>)");
        sub.add_option("--resume", a->resume, "Continue the run in this directory from checkpoints/last");
        sub.add_flag("--quiet", a->quiet, "No progress bar");
+       sub.add_flag("--print-config", a->print_config,
+                    "Print the resolved configuration (every key, --set applied) and exit without training");
        return [a] { return run_train(*a); };
      }});
 

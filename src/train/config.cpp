@@ -3,8 +3,10 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -32,11 +34,6 @@ class Section {
     } catch (const YAML::Exception&) {
       GRASP_FAIL(where(v), "key '", name_, ".", key, "': expected ", type_name<T>(), ", got '", scalar(v), "'");
     }
-  }
-
-  YAML::Node raw(const char* key) {
-    used_.insert(key);
-    return node_ && node_.IsMap() ? node_[key] : YAML::Node();
   }
 
   void finish() const {
@@ -71,6 +68,130 @@ class Section {
   std::string name_;
   const std::string& source_;
   std::set<std::string> used_;
+};
+
+// Every section and key of a config file in file order: the one list that parsing and to_yaml
+// (the resolved config a resumed run reads back) share. C is TrainConfig or const TrainConfig.
+template <typename C, typename Visitor>
+void visit_keys(C& c, Visitor& v) {
+  v.section("model");
+  v.key("arch", c.model.arch);
+  v.key("input_channels", c.model.input_channels);
+  v.key("channel_size", c.model.channel_size);
+  v.key("dropout", c.model.dropout);
+  v.key("dropout_prob", c.model.dropout_prob);
+  v.section("data");
+  v.key("root", c.data.root);
+  v.key("dataset", c.data.dataset);
+  v.key("split", c.data.split);
+  v.key("labels", c.data.labels);
+  v.key("val_fraction", c.data.val_fraction);
+  v.key("val_seed", c.data.val_seed);
+  v.key("jacquard_depth", c.data.jacquard_depth);
+  v.key("output_size", c.data.output_size);
+  v.key("target_quality", c.data.target_quality);
+  v.key("target_width_scale", c.data.target_width_scale);
+  v.augment(c.augment);
+  v.section("train");
+  v.key("epochs", c.train.epochs);
+  v.key("batch_size", c.train.batch_size);
+  v.key("steps_per_epoch", c.train.steps_per_epoch);
+  v.key("seed", c.train.seed);
+  v.key("early_stopping_patience", c.train.early_stopping_patience);
+  v.key("select_on", c.train.select_on);
+  v.key("select_metric", c.train.select_metric);
+  v.key("val_every", c.train.val_every);
+  v.key("max_val_images", c.train.max_val_images);
+  v.key("threads", c.train.threads);
+  v.section("optim");
+  v.key("name", c.optim.name);
+  v.key("lr", c.optim.lr);
+  v.key("beta1", c.optim.beta1);
+  v.key("beta2", c.optim.beta2);
+  v.key("eps", c.optim.eps);
+  v.key("momentum", c.optim.momentum);
+  v.key("weight_decay", c.optim.weight_decay);
+  v.section("schedule");
+  v.key("name", c.schedule.name);
+  v.key("step_epochs", c.schedule.step_epochs);
+  v.key("gamma", c.schedule.gamma);
+  v.key("min_lr", c.schedule.min_lr);
+  v.key("warmup_epochs", c.schedule.warmup_epochs);
+  v.section("loss");
+  v.key("kind", c.loss.kind);
+  v.key("beta", c.loss.beta);
+  v.key("grasp_pixel_weight", c.loss.grasp_pixel_weight);
+  v.key("angle_width_on_grasps", c.loss.angle_width_on_grasps);
+  v.section("eval");
+  v.key("iou_threshold", c.eval.iou_threshold);
+  v.key("top_k", c.eval.top_k);
+}
+
+// Collects the section names in file order.
+struct SectionNames {
+  std::vector<std::string> names;
+  void section(const char* name) { names.emplace_back(name); }
+  void augment(const data::AugmentOptions&) { section("augment"); }
+  template <typename T>
+  void key(const char*, const T&) {}
+};
+
+// Reads the keys of each section from the parsed file; a section's unused keys are errors.
+struct Reader {
+  const YAML::Node& root;
+  const std::string& source;
+  std::optional<Section> current;
+  void section(const char* name) {
+    close();
+    current.emplace(root[name], name, source);
+  }
+  template <typename T>
+  void key(const char* key, T& out) {
+    current->get(key, out);
+  }
+  void augment(data::AugmentOptions& a) {
+    close();
+    if (!root["augment"]) return;
+    try {
+      a = data::augment_options_from_yaml(root["augment"]);
+    } catch (const Error& e) {
+      GRASP_FAIL(source, ":", root["augment"].Mark().line + 1, ": augment: ", e.what());
+    }
+  }
+  void close() {
+    if (current) current->finish();
+    current.reset();
+  }
+};
+
+// Emits every key, defaults included, so the resolved config alone reproduces a run.
+struct Writer {
+  YAML::Emitter& e;
+  bool open = false;
+  void section(const char* name) {
+    close();
+    e << YAML::Key << name << YAML::Value << YAML::BeginMap;
+    open = true;
+  }
+  template <typename T>
+  void key(const char* key, const T& value) {
+    e << YAML::Key << key << YAML::Value << value;
+  }
+  void augment(const data::AugmentOptions& a) {
+    section("augment");
+    key("rotate90", a.rotate90);
+    key("zoom_min", a.zoom_min);
+    key("zoom_max", a.zoom_max);
+    key("rotate_deg", a.rotate_deg);
+    key("translate_px", a.translate_px);
+    key("flip", a.flip);
+    key("brightness", a.brightness);
+    key("contrast", a.contrast);
+  }
+  void close() {
+    if (open) e << YAML::EndMap;
+    open = false;
+  }
 };
 
 void apply_override(YAML::Node root, const std::string& assignment) {
@@ -145,90 +266,18 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
   for (const auto& o : overrides) apply_override(root, o);
   TrainConfig c;
   c.source = source;
-  const std::set<std::string> sections = {"model", "data", "augment", "train", "optim", "schedule", "loss", "eval"};
+  SectionNames sections;
+  visit_keys(c, sections);
   for (const auto& kv : root) {
     const std::string k = kv.first.as<std::string>();
-    GRASP_CHECK(sections.count(k), source, ":", kv.first.Mark().line + 1, ": unknown section '", k,
-                "' (known: model, data, augment, train, optim, schedule, loss, eval)");
+    if (std::find(sections.names.begin(), sections.names.end(), k) != sections.names.end()) continue;
+    std::string known;
+    for (const auto& n : sections.names) known += (known.empty() ? "" : ", ") + n;
+    GRASP_FAIL(source, ":", kv.first.Mark().line + 1, ": unknown section '", k, "' (known: ", known, ")");
   }
-  {
-    Section s(root["model"], "model", source);
-    s.get("arch", c.model.arch);
-    s.get("input_channels", c.model.input_channels);
-    s.get("channel_size", c.model.channel_size);
-    s.get("dropout", c.model.dropout);
-    s.get("dropout_prob", c.model.dropout_prob);
-    s.finish();
-  }
-  {
-    Section s(root["data"], "data", source);
-    s.get("root", c.data.root);
-    s.get("dataset", c.data.dataset);
-    s.get("split", c.data.split);
-    s.get("labels", c.data.labels);
-    s.get("val_fraction", c.data.val_fraction);
-    s.get("val_seed", c.data.val_seed);
-    s.get("jacquard_depth", c.data.jacquard_depth);
-    s.get("output_size", c.data.output_size);
-    s.get("target_quality", c.data.target_quality);
-    s.get("target_width_scale", c.data.target_width_scale);
-    s.finish();
-  }
-  if (root["augment"]) {
-    try {
-      c.augment = data::augment_options_from_yaml(root["augment"]);
-    } catch (const Error& e) {
-      GRASP_FAIL(source, ":", root["augment"].Mark().line + 1, ": augment: ", e.what());
-    }
-  }
-  {
-    Section s(root["train"], "train", source);
-    s.get("epochs", c.train.epochs);
-    s.get("batch_size", c.train.batch_size);
-    s.get("steps_per_epoch", c.train.steps_per_epoch);
-    s.get("seed", c.train.seed);
-    s.get("early_stopping_patience", c.train.early_stopping_patience);
-    s.get("select_on", c.train.select_on);
-    s.get("select_metric", c.train.select_metric);
-    s.get("val_every", c.train.val_every);
-    s.get("max_val_images", c.train.max_val_images);
-    s.get("threads", c.train.threads);
-    s.finish();
-  }
-  {
-    Section s(root["optim"], "optim", source);
-    s.get("name", c.optim.name);
-    s.get("lr", c.optim.lr);
-    s.get("beta1", c.optim.beta1);
-    s.get("beta2", c.optim.beta2);
-    s.get("eps", c.optim.eps);
-    s.get("momentum", c.optim.momentum);
-    s.get("weight_decay", c.optim.weight_decay);
-    s.finish();
-  }
-  {
-    Section s(root["schedule"], "schedule", source);
-    s.get("name", c.schedule.name);
-    s.get("step_epochs", c.schedule.step_epochs);
-    s.get("gamma", c.schedule.gamma);
-    s.get("min_lr", c.schedule.min_lr);
-    s.get("warmup_epochs", c.schedule.warmup_epochs);
-    s.finish();
-  }
-  {
-    Section s(root["loss"], "loss", source);
-    s.get("kind", c.loss.kind);
-    s.get("beta", c.loss.beta);
-    s.get("grasp_pixel_weight", c.loss.grasp_pixel_weight);
-    s.get("angle_width_on_grasps", c.loss.angle_width_on_grasps);
-    s.finish();
-  }
-  {
-    Section s(root["eval"], "eval", source);
-    s.get("iou_threshold", c.eval.iou_threshold);
-    s.get("top_k", c.eval.top_k);
-    s.finish();
-  }
+  Reader reader{root, source};
+  visit_keys(c, reader);
+  reader.close();
   validate(c);
   return c;
 }
@@ -244,47 +293,9 @@ TrainConfig load_config(const std::filesystem::path& path, const std::vector<std
 std::string to_yaml(const TrainConfig& c) {
   YAML::Emitter e;
   e << YAML::BeginMap;
-  e << YAML::Key << "model" << YAML::Value << YAML::BeginMap << YAML::Key << "arch" << YAML::Value << c.model.arch
-    << YAML::Key << "input_channels" << YAML::Value << c.model.input_channels << YAML::Key << "channel_size"
-    << YAML::Value << c.model.channel_size << YAML::Key << "dropout" << YAML::Value << c.model.dropout << YAML::Key
-    << "dropout_prob" << YAML::Value << c.model.dropout_prob << YAML::EndMap;
-  e << YAML::Key << "data" << YAML::Value << YAML::BeginMap << YAML::Key << "root" << YAML::Value << c.data.root
-    << YAML::Key << "dataset" << YAML::Value << c.data.dataset << YAML::Key << "split" << YAML::Value << c.data.split
-    << YAML::Key << "labels" << YAML::Value << c.data.labels << YAML::Key << "val_fraction" << YAML::Value
-    << c.data.val_fraction << YAML::Key << "val_seed" << YAML::Value << c.data.val_seed << YAML::Key
-    << "jacquard_depth" << YAML::Value << c.data.jacquard_depth << YAML::Key << "output_size" << YAML::Value
-    << c.data.output_size << YAML::Key << "target_quality" << YAML::Value << c.data.target_quality << YAML::Key
-    << "target_width_scale" << YAML::Value << c.data.target_width_scale << YAML::EndMap;
-  const auto& a = c.augment;
-  e << YAML::Key << "augment" << YAML::Value << YAML::BeginMap << YAML::Key << "rotate90" << YAML::Value << a.rotate90
-    << YAML::Key << "zoom_min" << YAML::Value << a.zoom_min << YAML::Key << "zoom_max" << YAML::Value << a.zoom_max
-    << YAML::Key << "rotate_deg" << YAML::Value << a.rotate_deg << YAML::Key << "translate_px" << YAML::Value
-    << a.translate_px << YAML::Key << "flip" << YAML::Value << a.flip << YAML::Key << "brightness" << YAML::Value
-    << a.brightness << YAML::Key << "contrast" << YAML::Value << a.contrast << YAML::EndMap;
-  const auto& t = c.train;
-  e << YAML::Key << "train" << YAML::Value << YAML::BeginMap << YAML::Key << "epochs" << YAML::Value << t.epochs
-    << YAML::Key << "batch_size" << YAML::Value << t.batch_size << YAML::Key << "steps_per_epoch" << YAML::Value
-    << t.steps_per_epoch << YAML::Key << "seed" << YAML::Value << t.seed << YAML::Key << "early_stopping_patience"
-    << YAML::Value << t.early_stopping_patience << YAML::Key << "select_on" << YAML::Value << t.select_on
-    << YAML::Key << "select_metric" << YAML::Value << t.select_metric << YAML::Key
-    << "val_every" << YAML::Value << t.val_every << YAML::Key << "max_val_images" << YAML::Value << t.max_val_images
-    << YAML::Key << "threads" << YAML::Value << t.threads << YAML::EndMap;
-  const auto& o = c.optim;
-  e << YAML::Key << "optim" << YAML::Value << YAML::BeginMap << YAML::Key << "name" << YAML::Value << o.name
-    << YAML::Key << "lr" << YAML::Value << o.lr << YAML::Key << "beta1" << YAML::Value << o.beta1 << YAML::Key
-    << "beta2" << YAML::Value << o.beta2 << YAML::Key << "eps" << YAML::Value << o.eps << YAML::Key << "momentum"
-    << YAML::Value << o.momentum << YAML::Key << "weight_decay" << YAML::Value << o.weight_decay << YAML::EndMap;
-  const auto& s = c.schedule;
-  e << YAML::Key << "schedule" << YAML::Value << YAML::BeginMap << YAML::Key << "name" << YAML::Value << s.name
-    << YAML::Key << "step_epochs" << YAML::Value << s.step_epochs << YAML::Key << "gamma" << YAML::Value << s.gamma
-    << YAML::Key << "min_lr" << YAML::Value << s.min_lr << YAML::Key << "warmup_epochs" << YAML::Value
-    << s.warmup_epochs << YAML::EndMap;
-  e << YAML::Key << "loss" << YAML::Value << YAML::BeginMap << YAML::Key << "kind" << YAML::Value << c.loss.kind
-    << YAML::Key << "beta" << YAML::Value << c.loss.beta << YAML::Key << "grasp_pixel_weight" << YAML::Value
-    << c.loss.grasp_pixel_weight << YAML::Key << "angle_width_on_grasps" << YAML::Value << c.loss.angle_width_on_grasps
-    << YAML::EndMap;
-  e << YAML::Key << "eval" << YAML::Value << YAML::BeginMap << YAML::Key << "iou_threshold" << YAML::Value
-    << c.eval.iou_threshold << YAML::Key << "top_k" << YAML::Value << c.eval.top_k << YAML::EndMap;
+  Writer writer{e};
+  visit_keys(c, writer);
+  writer.close();
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
 }

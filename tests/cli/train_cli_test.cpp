@@ -1,0 +1,89 @@
+// Runs `grasp train` on bad input and with --print-config (no training): what a user sees.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "support/cli_run.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+using grasp::testing::CliRun;
+using grasp::testing::Scratch;
+
+fs::path write_file(const Scratch& s, const std::string& name, const std::string& text) {
+  const fs::path p = s.dir / name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+// The number of lines of `text` (a trailing newline does not start a line).
+int lines(const std::string& text) {
+  int n = 0;
+  for (char c : text) n += c == '\n';
+  return n + (!text.empty() && text.back() != '\n');
+}
+
+}  // namespace
+
+TEST(TrainCli, PrintConfigShowsEveryKeyWithOverridesAndTrainsNothing) {
+  const Scratch s("train_print");
+  const fs::path cfg = write_file(s, "cfg.yaml", "data:\n  root: somewhere\ntrain:\n  epochs: 3\n");
+  const fs::path run = s.dir / "run";
+  const CliRun r = grasp::testing::run_grasp(
+      s, "train " + cfg.string() + " --set train.epochs=7 --set loss.grasp_pixel_weight=5 --out " + run.string() +
+             " --print-config");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("epochs: 7"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("grasp_pixel_weight: 5"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("root: somewhere"), std::string::npos) << r.out;
+  for (const char* section : {"model:", "data:", "augment:", "train:", "optim:", "schedule:", "loss:", "eval:"})
+    EXPECT_NE(r.out.find(section), std::string::npos) << section << " missing from\n" << r.out;
+  EXPECT_FALSE(fs::exists(run)) << "--print-config must not create the run directory";
+
+  // The printed config is itself a config that prints the same.
+  const fs::path resolved = write_file(s, "resolved.yaml", r.out);
+  const CliRun again = grasp::testing::run_grasp(s, "train " + resolved.string() + " --print-config");
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(again.out, r.out);
+}
+
+TEST(TrainCli, ShippedConfigsPrintAsTheyAreResolved) {
+  // configs/ginnet_cornell75.yaml is the committed model's recipe: its printed form carries its keys.
+  const Scratch s("train_shipped");
+  const fs::path cfg = fs::path(GRASP_SOURCE_DIR) / "configs" / "ginnet_cornell75.yaml";
+  const CliRun r = grasp::testing::run_grasp(s, "train " + cfg.string() + " --print-config");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("angle_width_on_grasps: true"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("target_width_scale: 150"), std::string::npos) << r.out;
+}
+
+TEST(TrainCli, BadConfigsFailWithOneLineNamingFileLineAndKey) {
+  const Scratch s("train_bad");
+  struct Case {
+    std::string yaml, set, expect;
+  };
+  const Case cases[] = {
+      {"data:\n  root: x\ntrain:\n  epoch: 3\n", "", "cfg.yaml:4: unknown key 'train.epoch'"},
+      {"data:\n  root: x\ntrian:\n  epochs: 3\n", "", "cfg.yaml:3: unknown section 'trian'"},
+      {"data:\n  root: x\ntrain:\n  epochs: many\n", "", "cfg.yaml:4: key 'train.epochs': expected an integer, got 'many'"},
+      {"data:\n  root: x\n", "--set optim.lr=-1", "key 'optim.lr': expected a positive number"},
+      {"data:\n  root: x\n", "--set epochs=3", "--set 'epochs=3': expected a section.key name"},
+      {"data: [1, 2\n", "", "cfg.yaml:"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.yaml + " " + c.set);
+    const fs::path cfg = write_file(s, "cfg.yaml", c.yaml);
+    const CliRun r = grasp::testing::run_grasp(s, "train " + cfg.string() + " " + c.set + " --print-config");
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
+  const CliRun missing = grasp::testing::run_grasp(s, "train " + (s.dir / "nope.yaml").string());
+  EXPECT_NE(missing.code, 0);
+  EXPECT_NE(missing.err.find("nope.yaml: cannot open configuration file"), std::string::npos) << missing.err;
+}
