@@ -171,6 +171,20 @@ void transform_pairs(const LaneFft& f, float* work, int groups, float scale, Win
   }
 }
 
+// Forward transforms of `channels` x nv lane vectors of tiles (columns from v0 * 16) into S;
+// window(c, col) is channel c's tile of column col.
+template <typename WindowOfColumn>
+void transform_chunk(const LaneFft& f, float* work, const Columns& cols, int v0, int nv, int channels,
+                     const ChunkSpectra& S, WindowOfColumn window) {
+  transform_pairs(
+      f, work, channels * nv, 1.0f,
+      [&](int q, int lane) {
+        const long col = long(v0 + q % nv) * kLanes + lane;
+        return col < cols.count() ? window(q / nv, col) : Window{};
+      },
+      [&](int q) { return S.group(q / nv, q % nv); });
+}
+
 // Inverse transforms of lane-group pairs; sink(q, part) reads group q's tiles out of the work buffer.
 template <typename SourceOf, typename Sink>
 void inverse_pairs(const LaneFft& f, float* work, int groups, SourceOf source_of, Sink sink) {
@@ -214,13 +228,8 @@ void correlate(const ConvGeom& g, const float* x, const float* w, const float* b
     weight_spectra(g, f, work.get(), w, 1.0f / (float(t.Th) * t.Tw), W);
     for (int v0 = 0; v0 < total; v0 += chunk) {
       const int nv = std::min(chunk, total - v0);
-      transform_pairs(
-          f, work.get(), g.C_in * nv, 1.0f,
-          [&](int q, int lane) {
-            const long col = long(v0 + q % nv) * kLanes + lane;
-            return col < cols.count() ? cols.input(x, g.C_in, q / nv, col) : Window{};
-          },
-          [&](int q) { return X.group(q / nv, q % nv); });
+      transform_chunk(f, work.get(), cols, v0, nv, g.C_in, X,
+                      [&](int c, long col) { return cols.input(x, g.C_in, c, col); });
 #pragma omp for schedule(static)
       for (int b = 0; b < bins; ++b)  // Y[co][v] = sum_ci conj(W[co][ci]) X[ci][v]
         detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get() + b * W.padded, W.im.get() + b * W.padded,
@@ -291,20 +300,10 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
       for (int e = GW.entries; e < GW.padded; ++e) GW.re[size_t(b) * GW.padded + e] = GW.im[size_t(b) * GW.padded + e] = 0.0f;
     for (int v0 = 0; v0 < total; v0 += chunk) {
       const int nv = std::min(chunk, total - v0);
-      transform_pairs(
-          f, work.get(), g.C_in * nv, 1.0f,
-          [&](int q, int lane) {
-            const long col = long(v0 + q % nv) * kLanes + lane;
-            return col < cols.count() ? cols.input(x, g.C_in, q / nv, col) : Window{};
-          },
-          [&](int q) { return X.group(q / nv, q % nv); });
-      transform_pairs(
-          f, work.get(), g.C_out * nv, 1.0f,
-          [&](int q, int lane) {
-            const long col = long(v0 + q % nv) * kLanes + lane;
-            return col < cols.count() ? cols.output(gy, q / nv, col) : Window{};
-          },
-          [&](int q) { return G.group(q / nv, q % nv); });
+      transform_chunk(f, work.get(), cols, v0, nv, g.C_in, X,
+                      [&](int c, long col) { return cols.input(x, g.C_in, c, col); });
+      transform_chunk(f, work.get(), cols, v0, nv, g.C_out, G,
+                      [&](int c, long col) { return cols.output(gy, c, col); });
 #pragma omp for schedule(static)
       for (int b = 0; b < bins; ++b)  // GW[co][ci] += sum over tiles of conj(G[co]) X[ci]
         detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.bin(b), G.vectors, 1, X.bin(b), X.vectors, 1,
