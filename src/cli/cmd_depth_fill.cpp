@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.h"
+#include "cli/progress_line.h"
 #include "common/check.h"
 #include "data/depth_fill_eval.h"
 
@@ -55,6 +56,7 @@ int run(const Args& a) {
     const DepthFiller filler = grasp::data::parse_depth_filler(name);
     double sum_rmse = 0, sum_sq = 0, sum_time = 0;
     long sum_hidden = 0;
+    grasp::cli::ProgressLine progress;
     nlohmann::json rows = nlohmann::json::array();
     for (size_t k = 0; k < files.size(); ++k) {
       const auto row = grasp::data::evaluate_fill(files[k], filler, a.seed, a.holes, copt);
@@ -63,10 +65,10 @@ int run(const Args& a) {
       sum_hidden += row.hidden;
       sum_time += row.seconds;
       rows.push_back({{"id", row.id}, {"hidden", row.hidden}, {"rmse_mm", row.rmse_mm}, {"seconds", row.seconds}});
-      std::fprintf(stderr, "\r%s %zu/%zu %s rmse %.2f mm %.3f s   ", name.c_str(), k + 1, files.size(), row.id.c_str(),
-                   row.rmse_mm, row.seconds);
+      progress.show("%s %zu/%zu %s rmse %.2f mm %.3f s", name.c_str(), k + 1, files.size(), row.id.c_str(), row.rmse_mm,
+                    row.seconds);
     }
-    std::fprintf(stderr, "\n");
+    progress.finish();
     const double n = static_cast<double>(files.size());
     std::printf("| %s | %zu | %.3f | %.3f | %.0f | %.3f |\n", name.c_str(), files.size(), sum_rmse / n,
                 std::sqrt(sum_sq / sum_hidden), sum_hidden / n, sum_time / n);

@@ -1,6 +1,4 @@
 // `grasp eval`: accuracy of one or more checkpoints on a dataset split (Markdown table, JSON, CSV, figures).
-#include <unistd.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -8,6 +6,7 @@
 #include <set>
 
 #include "cli/command.h"
+#include "cli/progress_line.h"
 #include "common/check.h"
 #include "data/cornell.h"
 #include "data/jacquard.h"
@@ -113,7 +112,6 @@ int run_eval(const EvalArgs& a) {
   run.eval.post.smooth_cos_sin = a.smooth_angle;
 
   const std::vector<std::string> labels = row_labels(a.checkpoints);
-  const bool tty = ::isatty(STDERR_FILENO);
   std::vector<eval::EvalResult> results;
   for (size_t m = 0; m < models.size(); ++m) {
     run.label = labels[m];
@@ -125,12 +123,11 @@ int run_eval(const EvalArgs& a) {
     std::fprintf(stderr, "eval: %s (%s, %d input channels) on %s %s: %zu images, batch %d (forward ms = batch time / size)\n",
                  labels[m].c_str(), models[m]->config.arch.c_str(), models[m]->config.input_channels,
                  dataset->name().c_str(), a.split.c_str(), split.test.size(), a.batch_size);
+    cli::ProgressLine progress;
     auto on_image = [&](const eval::EvalImageEvent& e) {
-      std::fprintf(stderr, "%s  image %zu/%zu %-12s %-7s IoU %.3f  correct %d/%zu (%.1f %%)%s", tty ? "\r" : "",
-                   e.position, e.total, e.sample.id.c_str(), e.result.success ? "success" : "miss", e.result.max_iou,
-                   e.correct_so_far, e.position, 100.0 * e.correct_so_far / double(e.position),
-                   tty && e.position < e.total ? "" : "\n");
-      std::fflush(stderr);
+      progress.show("  image %zu/%zu %-12s %-7s IoU %.3f  correct %d/%zu (%.1f %%)", e.position, e.total,
+                    e.sample.id.c_str(), e.result.success ? "success" : "miss", e.result.max_iou, e.correct_so_far,
+                    e.position, 100.0 * e.correct_so_far / double(e.position));
       if (!vis_dir.empty()) {
         eval::PanelOptions panel;
         char title[160];

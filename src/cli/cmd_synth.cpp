@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli/command.h"
+#include "cli/progress_line.h"
 #include "common/check.h"
 #include "data/synth_scene.h"
 #include "data/synth_writer.h"
@@ -35,6 +36,7 @@ int run(const Args& a) {
   if (!a.preview.empty()) fs::create_directories(a.preview);
   size_t positives = 0, negatives = 0, objects = 0;
   const auto t0 = std::chrono::steady_clock::now();
+  grasp::cli::ProgressLine progress;
   for (int k = 0; k < a.n; ++k) {
     const auto sample = grasp::data::generate_synth_sample(a.seed, k, a.options);
     const int id = a.first_id + k;
@@ -48,10 +50,10 @@ int run(const Args& a) {
     positives += sample.positive.size();
     negatives += sample.negative.size();
     objects += sample.scene.objects.size();
-    std::fprintf(stderr, "\r[%d/%d] pcd%04d: %zu objects, %zu positive, %zu negative grasps   ", k + 1, a.n, id,
+    progress.show("[%d/%d] pcd%04d: %zu objects, %zu positive, %zu negative grasps", k + 1, a.n, id,
                  sample.scene.objects.size(), sample.positive.size(), sample.negative.size());
   }
-  std::fprintf(stderr, "\n");
+  progress.finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("synth: %d images in %s (ids %04d..%04d, seed %llu): %zu objects, %zu positive, %zu negative grasps, %.2f s/image\n",
               a.n, dir.c_str(), a.first_id, a.first_id + a.n - 1, static_cast<unsigned long long>(a.seed), objects,
