@@ -14,9 +14,11 @@ if [ -n "${CORNELL_DIR:-}" ]; then
   SETS=(--set "data.root=$DATA" --set data.dataset=cornell)
 else
   DATA="$OUT/data"
-  if [ ! -d "$DATA/01" ]; then
-    echo "demo: generating 60 synthetic RGB-D scenes in $DATA"
-    $GRASP synth --out "$DATA" --n 60 --seed 1
+  N=200
+  if [ "$(ls "$DATA"/01/pcd*cpos.txt 2>/dev/null | wc -l)" != "$N" ]; then
+    echo "demo: generating $N synthetic RGB-D scenes in $DATA"
+    rm -rf "$DATA/01" "$OUT/run"
+    $GRASP synth --out "$DATA" --n "$N" --seed 1
   fi
   SETS=(--set "data.root=$DATA")
 fi
