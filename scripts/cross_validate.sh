@@ -7,7 +7,8 @@
 # Fold K uses data.split=fold:K/FOLDS:SPLIT_SEED (SPLIT_SEED=1 by default: folds cut from a seeded
 # shuffle of the image ids). A fold whose run directory has test_eval.json is skipped; one with a
 # checkpoints/last.safetensors is resumed, so the script can be stopped (Ctrl-C) and run again.
-# Writes OUT_DIR/cv_summary.md. GRASP (default build/grasp) picks the binary.
+# Writes OUT_DIR/cv_summary.md (per fold: accuracy, best epoch, epochs run, and the wall minutes of
+# its training steps from metrics.csv, validation excluded). GRASP (default build/grasp) picks the binary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ $# -lt 2 ]]; then
@@ -46,14 +47,18 @@ done
 {
   echo "# Cross-validation of $config ($folds folds, split seed $SPLIT_SEED)"
   echo
-  echo "| fold | test images | correct | accuracy |"
-  echo "|---:|---:|---:|---:|"
+  echo "| fold | test images | correct | accuracy | best epoch | epochs run | training min |"
+  echo "|---:|---:|---:|---:|---:|---:|---:|"
   for k in $(seq 1 "$folds"); do
-    j=$out/fold$k/test_eval.json
+    run=$out/fold$k j=$out/fold$k/test_eval.json
     [[ -f $j ]] || continue
     n=$(grep -m1 '^  "images"' "$j" | tr -dc 0-9)
     c=$(grep -m1 '^  "correct"' "$j" | tr -dc 0-9)
-    awk -v k="$k" -v n="$n" -v c="$c" 'BEGIN { printf "| %d | %d | %d | %.1f %% |\n", k, n, c, 100 * c / n }'
+    best=$(grep -E '^epoch [0-9]+: .* best$' "$run/train.log" | tail -n 1 | sed -E 's/^epoch ([0-9]+):.*/\1/')
+    # metrics.csv: the last row's epoch, and the sum of the per-epoch seconds (the last column)
+    read -r epochs minutes < <(awk -F, 'NR > 1 { e = $1; s += $NF } END { printf "%d %.1f\n", e, s / 60 }' "$run/metrics.csv")
+    awk -v k="$k" -v n="$n" -v c="$c" -v b="${best:--}" -v e="$epochs" -v m="$minutes" \
+      'BEGIN { printf "| %d | %d | %d | %.1f %% | %s | %d | %s |\n", k, n, c, 100 * c / n, b, e, m }'
     echo "$c $n" >> "$out/.cv_counts"
   done
   if [[ -f $out/.cv_counts ]]; then
