@@ -18,15 +18,8 @@ using grasp::testing::slurp;
 
 // `bash scripts/cross_validate.sh ARGS` with this build's grasp, output captured in `s`.
 CliRun run_cv(const Scratch& s, const std::string& args) {
-  const auto out = s.dir / "cv_stdout.txt", err = s.dir / "cv_stderr.txt";
-  const std::string cmd = std::string("GRASP=") + GRASP_BINARY + " bash " + GRASP_SOURCE_DIR +
-                          "/scripts/cross_validate.sh " + args + " >" + out.string() + " 2>" + err.string();
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
+  return grasp::testing::run_command(s, std::string("GRASP=") + GRASP_BINARY + " bash " + GRASP_SOURCE_DIR +
+                                            "/scripts/cross_validate.sh " + args);
 }
 
 int correct_of(const fs::path& test_eval_json) {

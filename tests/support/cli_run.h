@@ -37,16 +37,21 @@ struct Scratch {
   }
 };
 
-// Runs `grasp ARGS` (the binary of this build) with stdout and stderr captured in `s`.
-inline CliRun run_grasp(const Scratch& s, const std::string& args) {
+// Runs the shell command `command` with stdout and stderr captured in `s`.
+inline CliRun run_command(const Scratch& s, const std::string& command) {
   const auto out = s.dir / "stdout.txt", err = s.dir / "stderr.txt";
-  const std::string cmd = std::string(GRASP_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  const std::string cmd = command + " >" + out.string() + " 2>" + err.string();
   const int status = std::system(cmd.c_str());
   CliRun r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   r.out = slurp(out);
   r.err = slurp(err);
   return r;
+}
+
+// Runs `grasp ARGS` (the binary of this build) with stdout and stderr captured in `s`.
+inline CliRun run_grasp(const Scratch& s, const std::string& args) {
+  return run_command(s, std::string(GRASP_BINARY) + " " + args);
 }
 
 }  // namespace grasp::testing
