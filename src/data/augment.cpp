@@ -2,7 +2,7 @@
 #include "data/augment.h"
 
 #include <cmath>
-#include <set>
+#include <type_traits>
 
 #include <yaml-cpp/yaml.h>
 
@@ -70,30 +70,28 @@ AugmentOptions augment_options_from_yaml(const YAML::Node& node) {
   if (node.IsScalar()) return preset(node.as<std::string>());
   GRASP_CHECK(node.IsMap(), "augment: expected a preset name or a map, got a sequence");
   AugmentOptions o = node["preset"] ? preset(node["preset"].as<std::string>()) : AugmentOptions::none();
-  static const std::set<std::string> known = {"preset", "rotate90", "zoom", "zoom_min", "zoom_max", "rotate_deg",
-                                              "translate_px", "flip", "brightness", "contrast"};
+  std::string known = "preset, zoom";
+  for_each_augment_field(o, [&](const char* name, auto&) { known += std::string(", ") + name; });
   for (const auto& kv : node) {
     const std::string key = kv.first.as<std::string>();
-    GRASP_CHECK(known.count(key), "augment: expected one of preset, rotate90, zoom, zoom_min, zoom_max, rotate_deg, "
-                                  "translate_px, flip, brightness, contrast, got \"", key, "\"");
+    const YAML::Node& v = kv.second;
+    bool matched = key == "preset";
     try {
-      const YAML::Node& v = kv.second;
-      if (key == "rotate90") o.rotate90 = v.as<bool>();
       if (key == "zoom") {
         GRASP_CHECK(v.IsSequence() && v.size() == 2, "augment: expected zoom: [min, max], got ", YAML::Dump(v));
         o.zoom_min = v[0].as<double>();
         o.zoom_max = v[1].as<double>();
+        matched = true;
       }
-      if (key == "zoom_min") o.zoom_min = v.as<double>();
-      if (key == "zoom_max") o.zoom_max = v.as<double>();
-      if (key == "rotate_deg") o.rotate_deg = v.as<double>();
-      if (key == "translate_px") o.translate_px = v.as<int>();
-      if (key == "flip") o.flip = v.as<bool>();
-      if (key == "brightness") o.brightness = v.as<double>();
-      if (key == "contrast") o.contrast = v.as<double>();
+      for_each_augment_field(o, [&](const char* name, auto& field) {
+        if (key != name) return;
+        field = v.as<std::decay_t<decltype(field)>>();
+        matched = true;
+      });
     } catch (const YAML::Exception& e) {
-      GRASP_FAIL("augment: ", key, ": expected a value of the right type, got ", YAML::Dump(kv.second), " (", e.what(), ")");
+      GRASP_FAIL("augment: ", key, ": expected a value of the right type, got ", YAML::Dump(v), " (", e.what(), ")");
     }
+    GRASP_CHECK(matched, "augment: expected one of ", known, ", got \"", key, "\"");
   }
   o.validate();
   return o;

@@ -29,6 +29,21 @@ struct AugmentOptions {
   void validate() const;  // throws grasp::Error naming the bad field
 };
 
+// Every field of AugmentOptions under its YAML key, in file order: the one list that
+// augment_options_from_yaml and the resolved config's writer share. O is AugmentOptions or
+// const AugmentOptions; f(key, field) is called once per field.
+template <typename O, typename F>
+void for_each_augment_field(O& o, F&& f) {
+  f("rotate90", o.rotate90);
+  f("zoom_min", o.zoom_min);
+  f("zoom_max", o.zoom_max);
+  f("rotate_deg", o.rotate_deg);
+  f("translate_px", o.translate_px);
+  f("flip", o.flip);
+  f("brightness", o.brightness);
+  f("contrast", o.contrast);
+}
+
 // The transform for one draw. Every component is drawn from `seed` in a fixed order whether it is
 // enabled or not, so enabling one option never changes the draws of the others.
 SampleTransform draw_transform(const AugmentOptions& options, uint64_t seed);
@@ -38,8 +53,8 @@ SampleTransform draw_transform(const AugmentOptions& options, uint64_t seed);
 uint64_t sample_seed(uint64_t seed, uint64_t epoch, size_t index);
 
 // Parses an `augment:` block: either a preset name ("none" | "reference") or a map with keys
-// preset, rotate90, zoom ([min, max]), zoom_min, zoom_max, rotate_deg, translate_px, flip,
-// brightness, contrast (preset first, other keys override). Unknown keys throw grasp::Error.
+// preset, zoom ([min, max]) and those of for_each_augment_field (preset first, other keys
+// override). Unknown keys throw grasp::Error.
 AugmentOptions augment_options_from_yaml(const YAML::Node& node);
 
 }  // namespace grasp::data

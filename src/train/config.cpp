@@ -179,14 +179,7 @@ struct Writer {
   }
   void augment(const data::AugmentOptions& a) {
     section("augment");
-    key("rotate90", a.rotate90);
-    key("zoom_min", a.zoom_min);
-    key("zoom_max", a.zoom_max);
-    key("rotate_deg", a.rotate_deg);
-    key("translate_px", a.translate_px);
-    key("flip", a.flip);
-    key("brightness", a.brightness);
-    key("contrast", a.contrast);
+    data::for_each_augment_field(a, [&](const char* name, const auto& field) { key(name, field); });
   }
   void close() {
     if (open) e << YAML::EndMap;
