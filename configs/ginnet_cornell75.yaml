@@ -9,12 +9,14 @@
 # (loss.grasp_pixel_weight), and the width map is normalised by the 150 px that post-processing
 # multiplies by (the reference trains /112: REFERENCE.md known bug 4).
 # Augmentation: rotations up to 15 degrees, shifts up to 20 px, flips and brightness/contrast,
-# all of which the rectangles follow, but not the reference's quarter turns and zoom: at this
-# budget they keep the angle from being learned (fold 1 of 3: 8/25 with them added to these,
-# lowest validation loss 0.38; 10/25 and 0.10 with these alone; 14/25 and 0.20 with none).
-# A cosine schedule over 24 x 20 steps (480 steps, 3,840 samples); the best epoch is the one with
-# the highest validation accuracy, ties broken by the lower validation loss; early stopping after
-# 8 epochs without such an improvement.
+# all of which the rectangles follow, but not the reference's quarter turns and zoom (with the
+# first, 480-step schedule they kept the angle from being learned: fold 1 of 3, 8/25 with them
+# added to these, lowest validation loss 0.38; 10/25 and 0.10 with these alone).
+# A cosine schedule over 150 x 20 steps (at most 3,000 steps, 24,000 samples); the best epoch is
+# the one with the highest validation accuracy, ties broken by the lower validation loss; early
+# stopping after 30 epochs without such an improvement. 3-fold cross-validation
+# (scripts/cross_validate.sh configs/ginnet_cornell75.yaml runs/cv_long 3): 16/25, 20/25, 22/25
+# held out (77.3 % +- 12.2 %), against 10/25, 12/25, 7/25 with 24 x 20 steps and patience 8.
 model:
   arch: ginnet
   input_channels: 4
@@ -36,11 +38,11 @@ augment:
   brightness: 0.1
   contrast: 0.1
 train:
-  epochs: 24
+  epochs: 150
   batch_size: 8
   steps_per_epoch: 20
   seed: 7
-  early_stopping_patience: 8
+  early_stopping_patience: 30
   select_on: val
 optim:
   name: adam

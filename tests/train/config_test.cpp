@@ -7,6 +7,8 @@
 #include <filesystem>
 
 #include "common/check.h"
+#include "common/safetensors.h"
+#include "nn/checkpoint.h"
 
 using namespace grasp;
 using namespace grasp::train;
@@ -124,4 +126,16 @@ TEST(TrainConfig, EveryShippedTrainingConfigLoads) {
     ++n;
   }
   EXPECT_GE(n, 6);  // the issue's five and ginnet_cornell75
+}
+
+// models/ginnet_cornell75.safetensors (issue 6) was trained by configs/ginnet_cornell75.yaml on
+// every image (data.split=all): the resolved config in its metadata is that file's, so the model
+// and its recipe cannot drift apart.
+TEST(TrainConfig, CommittedCornell75ModelWasTrainedByItsConfig) {
+  const auto root = std::filesystem::path(GRASP_SOURCE_DIR);
+  const auto meta = nn::read_checkpoint_meta(read_safetensors(root / "models/ginnet_cornell75.safetensors"));
+  ASSERT_TRUE(meta.has_value());
+  const TrainConfig trained = parse_config(meta->config_yaml, "models/ginnet_cornell75.safetensors");
+  const TrainConfig recipe = load_config(root / "configs/ginnet_cornell75.yaml", {"data.split=all"});
+  EXPECT_EQ(to_yaml(trained), to_yaml(recipe));
 }
