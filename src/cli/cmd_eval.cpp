@@ -1,4 +1,5 @@
 // `grasp eval`: accuracy of one or more checkpoints on a dataset split (Markdown table, JSON, CSV, figures).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -23,7 +24,7 @@ using namespace grasp;
 struct EvalArgs {
   std::vector<std::string> checkpoints, archs;
   std::vector<int> channel_sizes, input_channels;
-  std::string data, dataset = "auto", split = "all", json, csv, vis;
+  std::string data, dataset = "auto", split = "all", json, csv, vis, sheet;
   int top_k = 1, min_distance = 20, batch_size = 8;
   double iou = 0.25, threshold = 0.2;
   bool iou_sweep = false, smooth_angle = false;
@@ -71,6 +72,12 @@ std::vector<std::string> row_labels(const std::vector<std::string>& checkpoints)
 }
 
 // "bad/name" -> "bad_name": a label as a folder name.
+// --sheet FILE for one checkpoint; FILE's stem + "_" + label + its extension for each of several.
+fs::path sheet_path(const fs::path& file, const std::string& label) {
+  if (label.empty()) return file;
+  return file.parent_path() / (file.stem().string() + "_" + label + file.extension().string());
+}
+
 std::string folder_name(std::string s) {
   for (char& ch : s)
     if (ch == '/' || ch == '\\' || ch == ':') ch = '_';
@@ -123,6 +130,7 @@ int run_eval(const EvalArgs& a) {
     std::fprintf(stderr, "eval: %s (%s, %d input channels) on %s %s: %zu images, batch %d (forward ms = batch time / size)\n",
                  labels[m].c_str(), models[m]->config.arch.c_str(), models[m]->config.input_channels,
                  dataset->name().c_str(), a.split.c_str(), split.test.size(), a.batch_size);
+    std::vector<cv::Mat> thumbnails;  // BGR tiles for --sheet
     cli::ProgressLine progress;
     auto on_image = [&](const eval::EvalImageEvent& e) {
       progress.show("  image %zu/%zu %-12s %-7s IoU %.3f  correct %d/%zu (%.1f %%)", e.position, e.total,
@@ -137,8 +145,22 @@ int run_eval(const EvalArgs& a) {
         eval::write_panel_png(vis_dir / (e.sample.id + ".png"), e.sample.rgb, e.sample.gt, e.result.grasps, e.maps,
                               panel);
       }
+      if (!a.sheet.empty()) {
+        char caption[96];
+        std::snprintf(caption, sizeof caption, "%s  IoU %.2f", e.sample.id.c_str(), e.result.max_iou);
+        thumbnails.push_back(eval::render_thumbnail(e.sample.rgb, e.sample.gt, e.result.grasps, e.result.success, caption));
+      }
     };
     results.push_back(eval::evaluate_model(*models[m], *dataset, split.test, run, on_image));
+    if (!a.sheet.empty()) {
+      const eval::EvalResult& r = results.back();
+      char title[200];
+      std::snprintf(title, sizeof title, "%s on %s %s: %d/%zu correct (frame green = success, red = miss)",
+                    labels[m].c_str(), dataset->name().c_str(), a.split.c_str(), r.correct(), thumbnails.size());
+      const int columns = int(std::ceil(std::sqrt(double(thumbnails.size()))));
+      eval::write_image(sheet_path(a.sheet, models.size() == 1 ? "" : folder_name(labels[m])),
+                      eval::render_sheet(thumbnails, columns, title));
+    }
   }
 
   const std::vector<double> sweep = a.iou_sweep ? eval::default_iou_sweep() : std::vector<double>{};
@@ -147,6 +169,8 @@ int run_eval(const EvalArgs& a) {
   if (!a.json.empty()) eval::write_json(a.json, results);
   if (!a.csv.empty()) eval::write_csv(a.csv, results);
   if (!a.vis.empty()) std::fprintf(stderr, "eval: figures in %s\n", a.vis.c_str());
+  if (!a.sheet.empty()) std::fprintf(stderr, "eval: contact sheet%s %s\n", models.size() == 1 ? "" : "s beside",
+                                     a.sheet.c_str());
   return 0;
 }
 
@@ -178,6 +202,9 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--json", a->json, "Write results with per-image decisions as JSON");
        sub.add_option("--csv", a->csv, "Write per-image results as CSV");
        sub.add_option("--vis", a->vis, "Write one PNG per image (crop, GT and predicted grasps, maps) here");
+       sub.add_option("--sheet", a->sheet,
+                      "Write one contact sheet (.png or .jpg) of the whole split (crops, GT and predicted grasps, green/red "
+                      "success frames); with several checkpoints one per checkpoint, FILE's name + _LABEL");
        return [a] { return run_eval(*a); };
      }});
 

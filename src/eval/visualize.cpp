@@ -94,11 +94,56 @@ cv::Mat render_panel(const cv::Mat& rgb, const std::vector<GraspRect>& gts, cons
   return with_title(row, opts.title, title_h + 4);
 }
 
+void write_image(const std::filesystem::path& path, const cv::Mat& bgr) {
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  bool written = false;
+  try {
+    written = cv::imwrite(path.string(), bgr);
+  } catch (const cv::Exception& e) {  // e.g. an extension no codec handles
+    GRASP_FAIL("write_image: could not write ", path.string(), ": expected a .png or .jpg name (", e.err, ")");
+  }
+  GRASP_CHECK(written, "write_image: could not write ", path.string());
+}
+
 void write_panel_png(const std::filesystem::path& path, const cv::Mat& rgb, const std::vector<GraspRect>& gts,
                      const std::vector<Grasp>& preds, const GraspMaps& maps, const PanelOptions& opts) {
-  const cv::Mat panel = render_panel(rgb, gts, preds, maps, opts);
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  GRASP_CHECK(cv::imwrite(path.string(), panel), "write_panel_png: could not write ", path.string());
+  write_image(path, render_panel(rgb, gts, preds, maps, opts));
+}
+
+cv::Mat render_thumbnail(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,
+                         bool success, const std::string& caption) {
+  GRASP_CHECK(rgb.type() == CV_8UC3, "render_thumbnail: expected an 8-bit 3-channel RGB image, got OpenCV type ",
+              rgb.type());
+  cv::Mat photo;
+  cv::cvtColor(rgb, photo, cv::COLOR_RGB2BGR);
+  for (const GraspRect& gt : gts) draw_rect(photo, gt, cv::Scalar(0, 200, 0), 1, 1);
+  for (const Grasp& g : preds) draw_rect(photo, g.to_rect(), cv::Scalar(0, 0, 255), 1, 2);
+  constexpr int frame = 4, caption_h = 20;
+  const cv::Scalar frame_colour = success ? cv::Scalar(0, 170, 0) : cv::Scalar(0, 0, 220);
+  cv::Mat tile(photo.rows + 2 * frame + caption_h, photo.cols + 2 * frame, CV_8UC3, cv::Scalar(255, 255, 255));
+  tile(cv::Rect(0, 0, tile.cols, photo.rows + 2 * frame)).setTo(frame_colour);
+  photo.copyTo(tile(cv::Rect(frame, frame, photo.cols, photo.rows)));
+  cv::putText(tile, caption, cv::Point(frame, tile.rows - 6), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  return tile;
+}
+
+cv::Mat render_sheet(const std::vector<cv::Mat>& tiles, int columns, const std::string& title) {
+  GRASP_CHECK(!tiles.empty(), "render_sheet: expected at least one tile, got none");
+  GRASP_CHECK(columns >= 1, "render_sheet: expected columns >= 1, got ", columns);
+  int cell_w = 0, cell_h = 0;
+  for (const cv::Mat& t : tiles) {
+    GRASP_CHECK(t.type() == CV_8UC3, "render_sheet: expected 8-bit 3-channel tiles, got OpenCV type ", t.type());
+    cell_w = std::max(cell_w, t.cols), cell_h = std::max(cell_h, t.rows);
+  }
+  const int gap = 4, cols = std::min<int>(columns, int(tiles.size()));
+  const int rows = (int(tiles.size()) + cols - 1) / cols;
+  cv::Mat sheet(rows * cell_h + (rows - 1) * gap, cols * cell_w + (cols - 1) * gap, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (size_t i = 0; i < tiles.size(); ++i) {
+    const int r = int(i) / cols, c = int(i) % cols;
+    tiles[i].copyTo(sheet(cv::Rect(c * (cell_w + gap), r * (cell_h + gap), tiles[i].cols, tiles[i].rows)));
+  }
+  return title.empty() ? sheet : with_title(sheet, title, 28);
 }
 
 }  // namespace grasp::eval

@@ -1,4 +1,5 @@
-// Evaluation figures: RGB crop with GT (green) and predicted (red) rectangles beside the q/angle/width maps.
+// Evaluation figures: RGB crop with GT (green) and predicted (red) rectangles beside the q/angle/width
+// maps, and contact sheets of a whole split.
 #pragma once
 #include <filesystem>
 #include <string>
@@ -31,5 +32,18 @@ cv::Mat render_panel(const cv::Mat& rgb, const std::vector<GraspRect>& gts, cons
 // render_panel written as PNG; throws grasp::Error when writing fails.
 void write_panel_png(const std::filesystem::path& path, const cv::Mat& rgb, const std::vector<GraspRect>& gts,
                      const std::vector<Grasp>& preds, const GraspMaps& maps, const PanelOptions& opts = {});
+
+// One contact-sheet tile: the RGB crop (RGB order, [H, W, 3]) with GT rectangles (green) and the
+// predicted grasps (red), framed green for a success and red for a miss, with `caption` below.
+cv::Mat render_thumbnail(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,
+                         bool success, const std::string& caption);
+
+// Tiles (BGR, any sizes) in a grid of `columns` columns, each cell as large as the largest tile,
+// under a `title` strip (none when empty): a whole split at a glance.
+cv::Mat render_sheet(const std::vector<cv::Mat>& tiles, int columns, const std::string& title);
+
+// Writes a BGR image in the format its extension names (.png, .jpg, ...), creating its folder;
+// throws grasp::Error when writing fails.
+void write_image(const std::filesystem::path& path, const cv::Mat& bgr);
 
 }  // namespace grasp::eval

@@ -128,7 +128,8 @@ TEST(EvalCli, IouSweepCsvJsonAndFigures) {
   std::ofstream(ids) << "# three test images\ntest pcd0100\ntest pcd0101\ntest pcd0137\n";
   const CliRun r = run_grasp(s, "eval --checkpoint " + ginnet.string() + " --arch ginnet --data " + data.string() +
                                     " --dataset cornell --split ids:" + ids.string() + " --top-k 2 --iou-sweep --csv " +
-                                    csv.string() + " --json " + json.string() + " --vis " + vis.string());
+                                    csv.string() + " --json " + json.string() + " --vis " + vis.string() +
+                                    " --sheet " + (s.dir / "sheet.png").string());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("acc@0.25 | acc@0.30 | acc@0.35 | acc@0.40 |"), std::string::npos) << r.out;
   const auto rows = table_rows(r.out);
@@ -153,6 +154,19 @@ TEST(EvalCli, IouSweepCsvJsonAndFigures) {
     ASSERT_FALSE(png.empty()) << id;
     EXPECT_GE(png.cols, 4 * 224);  // four tiles side by side
     EXPECT_GE(png.rows, 224);
+  }
+
+  // the contact sheet: 3 crops in 2 columns under a title, each framed by its JSON decision
+  const cv::Mat sheet = cv::imread((s.dir / "sheet.png").string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(sheet.empty());
+  const int cell_w = 224 + 8, cell_h = 224 + 8 + 20, gap = 4, title_h = 28;
+  EXPECT_EQ(sheet.cols, 2 * cell_w + gap);
+  EXPECT_EQ(sheet.rows, title_h + 2 * cell_h + gap);
+  for (int i = 0; i < 3; ++i) {
+    const cv::Vec3b frame = sheet.at<cv::Vec3b>(title_h + (i / 2) * (cell_h + gap) + 1, (i % 2) * (cell_w + gap) + 1);
+    const bool green = frame[1] > 150 && frame[2] < 60, red = frame[2] > 200 && frame[1] < 60;
+    EXPECT_EQ(green, j["per_image"][i]["success"].get<bool>()) << i;
+    EXPECT_NE(green, red) << i;
   }
 }
 

@@ -1,4 +1,5 @@
-// Tests of the evaluation panel: layout, colours of GT and predicted rectangles, PNG output.
+// Tests of the evaluation panel and contact sheet: layout, colours of GT, predicted rectangles and
+// success frames, PNG output.
 #include "eval/visualize.h"
 
 #include <gtest/gtest.h>
@@ -59,6 +60,37 @@ TEST(Visualize, PanelHasFourTitledTilesWithGreenGtAndRedPrediction) {
   EXPECT_EQ(back.cols, panel.cols);
   EXPECT_EQ(back.rows, panel.rows);
   EXPECT_THROW(render_panel(rgb, {}, {}, GraspMaps{Map(10, 10), Map(10, 10), Map(10, 10)}), Error);
+}
+
+TEST(Visualize, SheetFramesSuccessesGreenAndMissesRedInAGrid) {
+  const cv::Mat rgb(40, 50, CV_8UC3, cv::Scalar(128, 128, 128));
+  const cv::Mat hit = render_thumbnail(rgb, {}, {}, true, "pcd0100  IoU 0.50");
+  const cv::Mat miss = render_thumbnail(rgb, {}, {}, false, "pcd0101  IoU 0.10");
+  ASSERT_EQ(hit.size(), miss.size());
+  EXPECT_EQ(hit.cols, 50 + 2 * 4);
+  const cv::Rect top_frame(0, 0, hit.cols, 4), photo(4, 4, 50, 40);
+  EXPECT_EQ(count_colour(hit, top_frame, is_green), top_frame.area());
+  EXPECT_EQ(count_colour(miss, top_frame, is_red), top_frame.area());
+  EXPECT_EQ(count_colour(hit, photo, is_green) + count_colour(hit, photo, is_red), 0);
+
+  // 5 tiles in 3 columns: two rows, the last cell of the second row left white
+  const cv::Mat sheet = render_sheet({hit, miss, hit, miss, hit}, 3, "");
+  EXPECT_EQ(sheet.cols, 3 * hit.cols + 2 * 4);
+  EXPECT_EQ(sheet.rows, 2 * hit.rows + 4);
+  const int x1 = hit.cols + 4, y1 = hit.rows + 4;
+  EXPECT_EQ(count_colour(sheet, cv::Rect(x1, 0, hit.cols, 4), is_red), hit.cols * 4);     // tile 2: a miss
+  EXPECT_EQ(count_colour(sheet, cv::Rect(x1, y1, hit.cols, 4), is_green), hit.cols * 4);  // tile 5: a success
+  EXPECT_EQ(count_colour(sheet, cv::Rect(2 * x1, y1, hit.cols, hit.rows),
+                         [](const cv::Vec3b& p) { return p == cv::Vec3b(255, 255, 255); }),
+            hit.cols * hit.rows);
+  EXPECT_GT(render_sheet({hit}, 5, "fold 1").rows, hit.rows);  // a title strip above
+  EXPECT_EQ(render_sheet({hit}, 5, "").cols, hit.cols);        // never wider than the tiles need
+  EXPECT_THROW(render_sheet({}, 3, ""), Error);
+
+  const auto jpg = panel_path("sheet.jpg");
+  write_image(jpg, sheet);
+  EXPECT_EQ(cv::imread(jpg.string()).size(), sheet.size());
+  EXPECT_THROW(write_image(panel_path("sheet.unknown_format"), sheet), Error);
 }
 
 TEST(Visualize, RealImagePanelFromGoldenInputsAndForwardMaps) {
