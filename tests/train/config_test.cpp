@@ -38,19 +38,21 @@ TEST(TrainConfig, ParsesSectionsAndOverrides) {
   EXPECT_EQ(to_yaml(again), to_yaml(c));
 }
 
+// The augment fields in for_each_augment_field order, as numbers.
+static std::vector<double> augment_fields(const data::AugmentOptions& o) {
+  std::vector<double> v;
+  data::for_each_augment_field(o, [&](const char*, const auto& field) { v.push_back(double(field)); });
+  return v;
+}
+
 TEST(TrainConfig, EveryAugmentFieldSurvivesTheResolvedConfig) {
   const auto c = parse_config("data:\n  root: x\naugment:\n  rotate90: true\n  zoom: [0.6, 0.9]\n  rotate_deg: 12\n"
                               "  translate_px: 7\n  flip: true\n  brightness: 0.2\n  contrast: 0.3\n",
                               "cfg.yaml");
-  const auto back = parse_config(to_yaml(c), "resolved.yaml").augment;
-  EXPECT_TRUE(back.rotate90);
-  EXPECT_DOUBLE_EQ(back.zoom_min, 0.6);
-  EXPECT_DOUBLE_EQ(back.zoom_max, 0.9);
-  EXPECT_DOUBLE_EQ(back.rotate_deg, 12);
-  EXPECT_EQ(back.translate_px, 7);
-  EXPECT_TRUE(back.flip);
-  EXPECT_DOUBLE_EQ(back.brightness, 0.2);
-  EXPECT_DOUBLE_EQ(back.contrast, 0.3);
+  const std::vector<double> set = augment_fields(c.augment), defaults = augment_fields({});
+  ASSERT_EQ(set.size(), defaults.size());
+  for (size_t i = 0; i < set.size(); ++i) EXPECT_NE(set[i], defaults[i]) << "field " << i << " left at its default";
+  EXPECT_EQ(augment_fields(parse_config(to_yaml(c), "resolved.yaml").augment), set);
   EXPECT_NE(error_of("data:\n  root: x\naugment:\n  zoom_max: 1\n  spin: 3\n").find("got \"spin\""), std::string::npos);
   EXPECT_NE(error_of("data:\n  root: x\naugment:\n  translate_px: wide\n").find("translate_px"), std::string::npos);
 }
