@@ -1,5 +1,4 @@
 // `grasp eval`: accuracy of one or more checkpoints on a dataset split (Markdown table, JSON, CSV, figures).
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -130,7 +129,7 @@ int run_eval(const EvalArgs& a) {
     std::fprintf(stderr, "eval: %s (%s, %d input channels) on %s %s: %zu images, batch %d (forward ms = batch time / size)\n",
                  labels[m].c_str(), models[m]->config.arch.c_str(), models[m]->config.input_channels,
                  dataset->name().c_str(), a.split.c_str(), split.test.size(), a.batch_size);
-    std::vector<cv::Mat> thumbnails;  // BGR tiles for --sheet
+    eval::ContactSheet sheet;
     cli::ProgressLine progress;
     auto on_image = [&](const eval::EvalImageEvent& e) {
       progress.show("  image %zu/%zu %-12s %-7s IoU %.3f  correct %d/%zu (%.1f %%)", e.position, e.total,
@@ -145,22 +144,13 @@ int run_eval(const EvalArgs& a) {
         eval::write_panel_png(vis_dir / (e.sample.id + ".png"), e.sample.rgb, e.sample.gt, e.result.grasps, e.maps,
                               panel);
       }
-      if (!a.sheet.empty()) {
-        char caption[96];
-        std::snprintf(caption, sizeof caption, "%s  IoU %.2f", e.sample.id.c_str(), e.result.max_iou);
-        thumbnails.push_back(eval::render_thumbnail(e.sample.rgb, e.sample.gt, e.result.grasps, e.result.success, caption));
-      }
+      if (!a.sheet.empty())
+        sheet.add(e.sample.rgb, e.sample.gt, e.result.grasps, e.result.success, e.sample.id, e.result.max_iou);
     };
     results.push_back(eval::evaluate_model(*models[m], *dataset, split.test, run, on_image));
-    if (!a.sheet.empty()) {
-      const eval::EvalResult& r = results.back();
-      char title[200];
-      std::snprintf(title, sizeof title, "%s on %s %s: %d/%zu correct (frame green = success, red = miss)",
-                    labels[m].c_str(), dataset->name().c_str(), a.split.c_str(), r.correct(), thumbnails.size());
-      const int columns = int(std::ceil(std::sqrt(double(thumbnails.size()))));
+    if (!a.sheet.empty())
       eval::write_image(sheet_path(a.sheet, models.size() == 1 ? "" : folder_name(labels[m])),
-                      eval::render_sheet(thumbnails, columns, title));
-    }
+                        sheet.render(labels[m] + " on " + dataset->name() + " " + a.split));
   }
 
   const std::vector<double> sweep = a.iou_sweep ? eval::default_iou_sweep() : std::vector<double>{};

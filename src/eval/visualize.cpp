@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -144,6 +145,20 @@ cv::Mat render_sheet(const std::vector<cv::Mat>& tiles, int columns, const std::
     tiles[i].copyTo(sheet(cv::Rect(c * (cell_w + gap), r * (cell_h + gap), tiles[i].cols, tiles[i].rows)));
   }
   return title.empty() ? sheet : with_title(sheet, title, 28);
+}
+
+void ContactSheet::add(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,
+                       bool success, const std::string& id, double max_iou) {
+  char caption[96];
+  std::snprintf(caption, sizeof caption, "%s  IoU %.2f", id.c_str(), max_iou);
+  tiles_.push_back(render_thumbnail(rgb, gts, preds, success, caption));
+  successes_ += success;
+}
+
+cv::Mat ContactSheet::render(const std::string& what) const {
+  const std::string title = what + ": " + std::to_string(successes_) + "/" + std::to_string(tiles_.size()) +
+                            " correct (frame green = success, red = miss)";
+  return render_sheet(tiles_, int(std::ceil(std::sqrt(double(tiles_.size())))), title);
 }
 
 }  // namespace grasp::eval

@@ -42,6 +42,21 @@ cv::Mat render_thumbnail(const cv::Mat& rgb, const std::vector<GraspRect>& gts, 
 // under a `title` strip (none when empty): a whole split at a glance.
 cv::Mat render_sheet(const std::vector<cv::Mat>& tiles, int columns, const std::string& title);
 
+// Collects one thumbnail per evaluated image and renders them as one near-square sheet titled
+// with the count of successes.
+class ContactSheet {
+ public:
+  void add(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds, bool success,
+           const std::string& id, double max_iou);
+  bool empty() const { return tiles_.empty(); }
+  // "<what>: S/N correct (frame green = success, red = miss)" above ceil(sqrt(N)) columns.
+  cv::Mat render(const std::string& what) const;
+
+ private:
+  std::vector<cv::Mat> tiles_;
+  int successes_ = 0;
+};
+
 // Writes a BGR image in the format its extension names (.png, .jpg, ...), creating its folder;
 // throws grasp::Error when writing fails.
 void write_image(const std::filesystem::path& path, const cv::Mat& bgr);

@@ -20,6 +20,7 @@
 #include "data/split.h"
 #include "eval/eval_run.h"
 #include "eval/evaluator.h"
+#include "eval/visualize.h"
 #include "nn/checkpoint.h"
 #include "nn/info.h"
 #include "nn/loss.h"
@@ -64,7 +65,7 @@ void carve_validation(std::vector<size_t>& train, std::vector<size_t>& val, doub
 
 eval::EvalResult evaluate(nn::GraspModel& model, const data::Dataset& dataset, const std::vector<size_t>& indices,
                           const data::SampleOptions& sample_options, const EvalConfig& ec, const std::string& label,
-                          const std::string& split) {
+                          const std::string& split, const eval::EvalImageCallback& on_image = {}) {
   eval::EvalRunOptions o;
   o.eval.detect.peaks.num_peaks = ec.top_k;
   o.eval.metric.iou_threshold = ec.iou_threshold;
@@ -73,7 +74,7 @@ eval::EvalResult evaluate(nn::GraspModel& model, const data::Dataset& dataset, c
   o.channels = sample_options.channels;
   o.label = label;
   o.split = split;
-  return eval::evaluate_model(model, dataset, indices, o);
+  return eval::evaluate_model(model, dataset, indices, o, on_image);
 }
 
 // Mean grasp loss (cfg.loss) of the model in eval mode on the un-augmented validation samples: a
@@ -435,13 +436,19 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   if (!split.test.empty() && fs::exists(best_path)) {
     auto best = nn::load_model(best_path);
     const std::string label = select_on_test ? "best (selected on TEST: reference protocol)" : "best (selected on val)";
-    auto r = evaluate(*best, *dataset, split.test, sample_options, cfg.eval, label, cfg.data.split);
+    eval::ContactSheet sheet;
+    auto r = evaluate(*best, *dataset, split.test, sample_options, cfg.eval, label, cfg.data.split,
+                      [&](const eval::EvalImageEvent& e) {
+                        sheet.add(e.sample.rgb, e.sample.gt, e.result.grasps, e.result.success, e.sample.id,
+                                  e.result.max_iou);
+                      });
     summary.test_images = r.images();
     summary.test_correct = r.correct();
     summary.test_table = eval::markdown_table({r});
     const std::string md = "# Test accuracy of " + best_path.string() + "\n\n" + summary.test_table;
     write_file_atomic(opt.run_dir / "test_eval.md", md.data(), md.size());
     eval::write_json(opt.run_dir / "test_eval.json", {r});
+    eval::write_image(opt.run_dir / "test_sheet.jpg", sheet.render(label + " on " + cfg.data.split));
     log.line("test: ", r.correct(), "/", r.images(), " (", label, ")");
   }
   return summary;

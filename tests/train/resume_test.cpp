@@ -68,7 +68,7 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   const RunSummary a = run_training(tiny_config(root, 2), full);
   EXPECT_EQ(a.epochs_done, 2);
   for (const char* f : {"config.yaml", "split.txt", "val_ids.txt", "metrics.csv", "train.log", "curves.png",
-                        "checkpoints/last.safetensors", "checkpoints/best.safetensors", "test_eval.md"})
+                        "checkpoints/last.safetensors", "checkpoints/best.safetensors", "test_eval.md", "test_sheet.jpg"})
     EXPECT_TRUE(std::filesystem::exists(full.run_dir / f)) << f;
   {
     // Model selection: the best epoch has the highest validation accuracy and, among those, the
