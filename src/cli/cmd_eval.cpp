@@ -70,13 +70,13 @@ std::vector<std::string> row_labels(const std::vector<std::string>& checkpoints)
   return labels;
 }
 
-// "bad/name" -> "bad_name": a label as a folder name.
 // --sheet FILE for one checkpoint; FILE's stem + "_" + label + its extension for each of several.
 fs::path sheet_path(const fs::path& file, const std::string& label) {
   if (label.empty()) return file;
   return file.parent_path() / (file.stem().string() + "_" + label + file.extension().string());
 }
 
+// "bad/name" -> "bad_name": a label as a folder name.
 std::string folder_name(std::string s) {
   for (char& ch : s)
     if (ch == '/' || ch == '\\' || ch == ':') ch = '_';
