@@ -48,7 +48,6 @@ class ContactSheet {
  public:
   void add(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds, bool success,
            const std::string& id, double max_iou);
-  bool empty() const { return tiles_.empty(); }
   // "<what>: S/N correct (frame green = success, red = miss)" above ceil(sqrt(N)) columns.
   cv::Mat render(const std::string& what) const;
 
