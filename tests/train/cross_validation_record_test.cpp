@@ -2,7 +2,6 @@
 // fold trained by the committed recipe on its own split, evaluated on exactly its held-out images.
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
