@@ -5,11 +5,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "common/check.h"
+#include "common/fault.h"
 
 namespace grasp {
 
@@ -169,22 +171,52 @@ void write_file_atomic(const std::filesystem::path& path, const void* data, size
   const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
   int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   GRASP_CHECK(fd >= 0, tmp.string(), ": cannot create file: ", std::strerror(errno));
-  const char* p = static_cast<const char*>(data);
-  size_t left = size;
-  while (left > 0) {
-    ssize_t w = ::write(fd, p, left);
-    if (w < 0) {
-      ::close(fd);
-      std::filesystem::remove(tmp);
-      GRASP_FAIL(tmp.string(), ": write failed: ", std::strerror(errno));
+  const char* bytes = static_cast<const char*>(data);
+  auto write_all = [&](const char* p, size_t left) {
+    while (left > 0) {
+      const ssize_t w = ::write(fd, p, left);
+      if (w < 0 && errno == EINTR) continue;
+      if (w < 0) {
+        const int err = errno;
+        ::close(fd);
+        std::filesystem::remove(tmp);
+        GRASP_FAIL(tmp.string(), ": write failed: ", std::strerror(err));
+      }
+      p += w;
+      left -= static_cast<size_t>(w);
     }
-    p += w;
-    left -= static_cast<size_t>(w);
-  }
+  };
+  // Two halves with a fault point between them: the crash tests kill the process there
+  // (GRASP_FAULT, common/fault.h) and check that `path` still holds its previous contents.
+  write_all(bytes, size / 2);
+  fault_point_mid_write(path);
+  write_all(bytes + size / 2, size - size / 2);
   const bool synced = ::fsync(fd) == 0;
   ::close(fd);
   GRASP_CHECK(synced, tmp.string(), ": fsync failed");
   std::filesystem::rename(tmp, path);
+  // Make the rename itself durable (best effort: not every file system syncs a directory).
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (dir_fd >= 0) {
+    ::fsync(dir_fd);
+    ::close(dir_fd);
+  }
+}
+
+int remove_stale_temporaries(const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return 0;
+  int removed = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    const size_t at = name.rfind(".tmp");
+    if (at == std::string::npos || at == 0 || at + 4 == name.size() || !entry.is_regular_file(ec)) continue;
+    if (!std::all_of(name.begin() + static_cast<long>(at) + 4, name.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      continue;
+    removed += std::filesystem::remove(entry.path(), ec) ? 1 : 0;
+  }
+  return removed;
 }
 
 void write_safetensors(const std::filesystem::path& path, const SafeTensorsFile& file) {

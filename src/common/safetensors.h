@@ -48,4 +48,8 @@ std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file);
 // Writes `bytes` to `path` atomically (temporary file, fsync, rename).
 void write_file_atomic(const std::filesystem::path& path, const void* data, size_t size);
 
+// Removes the temporary files (NAME.tmpPID) that write_file_atomic leaves in `dir` when a process
+// is killed mid-write; returns how many. The files they were meant to replace are untouched.
+int remove_stale_temporaries(const std::filesystem::path& dir);
+
 }  // namespace grasp

@@ -221,6 +221,8 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   const fs::path last_path = ckpt_dir / "last.safetensors", best_path = ckpt_dir / "best.safetensors";
   if (opt.resume) GRASP_CHECK(fs::exists(last_path), "train --resume: ", last_path.string(), " does not exist");
   fs::create_directories(ckpt_dir);
+  // Half-written files of a run that was killed (its checkpoints are whole: written atomically).
+  const int stale = remove_stale_temporaries(opt.run_dir) + remove_stale_temporaries(ckpt_dir);
   if (cfg.train.threads > 0) omp_set_num_threads(cfg.train.threads);
   Log log(opt.run_dir / "train.log");
   const bool tty = opt.progress && ::isatty(2);
@@ -287,7 +289,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     nn::load_optimizer_state(last_path, *optimizer);
     st = LoopState::from_json_text(meta->extra_json, last_path.string());
     log.line("resumed from ", last_path.string(), " at epoch ", st.epoch + 1, ", batch ", st.batch, ", step ",
-             optimizer->steps());
+             optimizer->steps(), stale > 0 ? str_cat("; removed ", stale, " half-written temporary file(s)") : "");
   } else {
     log.line("run ", opt.run_dir.string(), ": ", cfg.model.arch, " (", nn::num_trainable_parameters(*model),
              " trainable parameters) on ", dataset->name(), " ", cfg.data.root, ": ", train_idx.size(), " train, ",

@@ -2,6 +2,10 @@
 #include "common/safetensors.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "common/check.h"
 #include "support/shared.h"
@@ -53,4 +57,25 @@ TEST(SafeTensors, ReadsRealCheckpoint) {
       params += t.numel();
   EXPECT_EQ(params, 592300);
   EXPECT_EQ(f.at("conv1.weight").shape, (std::vector<int64_t>{32, 4, 9, 9}));
+}
+
+TEST(SafeTensors, AtomicWriteReplacesWholeAndStaleTemporariesAreRemoved) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("grasp_atomic_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string first = "first contents", second = "the second, longer contents";
+  write_file_atomic(dir / "f.txt", first.data(), first.size());
+  write_file_atomic(dir / "f.txt", second.data(), second.size());
+  std::ifstream in(dir / "f.txt");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), second);
+
+  // What a killed writer leaves (NAME.tmpPID) goes; anything else named like it stays.
+  for (const char* name : {"f.txt.tmp4242", "ckpt.safetensors.tmp17", "notes.tmp", "x.tmpabc", ".tmp12"})
+    std::ofstream(dir / name) << "partial";
+  EXPECT_EQ(remove_stale_temporaries(dir), 2);
+  for (const char* gone : {"f.txt.tmp4242", "ckpt.safetensors.tmp17"}) EXPECT_FALSE(fs::exists(dir / gone)) << gone;
+  for (const char* kept : {"f.txt", "notes.tmp", "x.tmpabc", ".tmp12"}) EXPECT_TRUE(fs::exists(dir / kept)) << kept;
+  EXPECT_EQ(remove_stale_temporaries(dir / "missing"), 0);
+  fs::remove_all(dir);
 }
