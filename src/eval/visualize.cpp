@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/check.h"
+#include "common/safetensors.h"
 
 namespace grasp::eval {
 
@@ -97,13 +98,16 @@ cv::Mat render_panel(const cv::Mat& rgb, const std::vector<GraspRect>& gts, cons
 
 void write_image(const std::filesystem::path& path, const cv::Mat& bgr) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  bool written = false;
+  // Encoded in memory, then written atomically: a kill never leaves a half-written picture.
+  std::vector<uint8_t> bytes;
+  bool encoded = false;
   try {
-    written = cv::imwrite(path.string(), bgr);
+    encoded = cv::imencode(path.extension().string(), bgr, bytes);
   } catch (const cv::Exception& e) {  // e.g. an extension no codec handles
     GRASP_FAIL("write_image: could not write ", path.string(), ": expected a .png or .jpg name (", e.err, ")");
   }
-  GRASP_CHECK(written, "write_image: could not write ", path.string());
+  GRASP_CHECK(encoded, "write_image: could not write ", path.string(), ": expected a .png or .jpg name");
+  write_file_atomic(path, bytes.data(), bytes.size());
 }
 
 void write_panel_png(const std::filesystem::path& path, const cv::Mat& rgb, const std::vector<GraspRect>& gts,

@@ -3,10 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "common/check.h"
+#include "eval/visualize.h"
 
 namespace grasp::train {
 
@@ -79,7 +78,7 @@ void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem
   }
   plot(canvas, {70, 30, 360, 290}, loss, "loss (log): training terms, validation total", true, NAN, NAN);
   plot(canvas, {520, 30, 360, 290}, {acc}, "validation accuracy", false, 0.0, 1.0);
-  GRASP_CHECK(cv::imwrite(png.string(), canvas), png.string(), ": cannot write the curves image");
+  eval::write_image(png, canvas);
 }
 
 }  // namespace grasp::train

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <sstream>
 
 #include "autograd/grad_mode.h"
 #include "common/check.h"
@@ -244,10 +245,12 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     data::Split fit = split;
     fit.train = train_idx;
     data::write_split_file(opt.run_dir / "split.txt", ids, fit);
-    std::ofstream v(opt.run_dir / "val_ids.txt");
+    std::ostringstream v;
     v << "# validation images (" << (select_on_test ? "the TEST split: reference protocol" : "drawn from the training ids")
       << ")\n";
     for (size_t i : val_idx) v << ids[i] << "\n";
+    const std::string text = v.str();
+    write_file_atomic(opt.run_dir / "val_ids.txt", text.data(), text.size());
   }
   const std::string resolved = to_yaml(cfg);
   write_file_atomic(opt.run_dir / "config.yaml", resolved.data(), resolved.size());

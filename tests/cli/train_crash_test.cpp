@@ -33,7 +33,9 @@ using grasp::testing::slurp;
 // Six synthetic 64 px scenes and a tiny GI-NNet config over them (`epochs` epochs of 3 steps).
 fs::path tiny_setup(const Scratch& s, int epochs) {
   const fs::path data = s.dir / "data", cfg = s.dir / "tiny.yaml";
-  if (!fs::exists(data)) EXPECT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 6 --seed 3").code, 0);
+  if (!fs::exists(data)) {
+    EXPECT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 6 --seed 3").code, 0);
+  }
   std::ofstream(cfg) << "model: {arch: ginnet, channel_size: 4}\n"
                         "data: {root: '" << data.string() << "', dataset: synthetic, output_size: 64, val_fraction: 0.25}\n"
                         "train: {epochs: " << epochs << ", batch_size: 2, steps_per_epoch: 3, seed: 1}\n";
@@ -105,7 +107,8 @@ TEST(TrainCrash, AKillHalfWayThroughAWriteLeavesThePreviousFileAndTheRunResumesE
     int nth;           // ... for the nth time (at the end of epoch nth)
     std::string dir;   // where it lives in the run directory
   };
-  for (const Fault& f : {Fault{"last.safetensors", 2, "checkpoints"}, Fault{"metrics.csv", 3, "."}}) {
+  for (const Fault& f : {Fault{"last.safetensors", 2, "checkpoints"}, Fault{"metrics.csv", 3, "."},
+                       Fault{"curves.png", 2, "."}}) {
     SCOPED_TRACE(f.file + ":" + std::to_string(f.nth));
     const fs::path run = s.dir / ("killed_" + f.file);
     const CliRun killed = grasp::testing::run_command(s, "GRASP_FAULT=" + f.file + ":" + std::to_string(f.nth) + " " +
