@@ -6,12 +6,10 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -19,6 +17,7 @@
 #include "common/safetensors.h"
 #include "nn/checkpoint.h"
 #include "support/cli_run.h"
+#include "support/run_dir.h"
 
 extern char** environ;
 
@@ -28,6 +27,7 @@ namespace fs = std::filesystem;
 
 using grasp::testing::CliRun;
 using grasp::testing::Scratch;
+using grasp::testing::losses_of;
 using grasp::testing::slurp;
 
 // Six synthetic 64 px scenes and a tiny GI-NNet config over them (`epochs` epochs of 3 steps).
@@ -42,23 +42,7 @@ fs::path tiny_setup(const Scratch& s, int epochs) {
   return cfg;
 }
 
-// metrics.csv without its two timing columns (images_per_s, seconds): what must not change on resume.
-std::string losses_of(const fs::path& run) {
-  std::stringstream in(slurp(run / "metrics.csv"));
-  std::string out, line;
-  while (std::getline(in, line)) {
-    for (int k = 0; k < 2; ++k) line = line.substr(0, line.rfind(','));
-    out += line + "\n";
-  }
-  return out;
-}
-
-int rows_of(const fs::path& run) {
-  std::stringstream in(slurp(run / "metrics.csv"));
-  int n = -1;  // the header is not a row
-  for (std::string line; std::getline(in, line);) n += !line.empty();
-  return std::max(n, 0);
-}
+int rows_of(const fs::path& run) { return static_cast<int>(grasp::testing::metrics_rows(run).size()); }
 
 // The epoch a checkpoint will continue from; it fails the test if the file does not load whole.
 int64_t checkpoint_epoch(const fs::path& path) {

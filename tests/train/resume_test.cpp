@@ -4,11 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <thread>
 #include <vector>
 
+#include "support/run_dir.h"
 #include "support/shared.h"
 #include "train/config.h"
 #include "train/trainer.h"
@@ -25,38 +24,9 @@ static TrainConfig tiny_config(const std::filesystem::path& root, int epochs) {
   return c;
 }
 
-static std::string read(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// metrics.csv without the timing columns (images_per_s, seconds)
-static std::string losses_of(const std::filesystem::path& run) {
-  std::stringstream in(read(run / "metrics.csv"));
-  std::string out, line;
-  while (std::getline(in, line)) {
-    for (int k = 0; k < 2; ++k) line = line.substr(0, line.rfind(','));
-    out += line + "\n";
-  }
-  return out;
-}
-
-// metrics.csv rows after the header, split into cells
-static std::vector<std::vector<std::string>> metrics_rows(const std::filesystem::path& run) {
-  std::stringstream in(read(run / "metrics.csv"));
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    std::stringstream row(line);
-    for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
-    rows.push_back(std::move(f));
-  }
-  return rows;
-}
+using grasp::testing::losses_of;
+using grasp::testing::metrics_rows;
+using grasp::testing::slurp;
 
 TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   GRASP_SHARED_FILE(root, "data/cornell");
@@ -73,7 +43,7 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   {
     // Model selection: the best epoch has the highest validation accuracy and, among those, the
     // lowest validation loss (logged as val_loss in metrics.csv).
-    const std::string csv = read(full.run_dir / "metrics.csv");  // its header comes first
+    const std::string csv = slurp(full.run_dir / "metrics.csv");  // its header comes first
     ASSERT_EQ(csv.substr(0, csv.find(",val_images")), "epoch,step,lr,loss,loss_pos,loss_cos,loss_sin,loss_width,val_accuracy,val_loss");
     int best_epoch = -1, e = 0;
     double best_acc = -1, best_loss = 1e300;
@@ -142,7 +112,7 @@ TEST(Training, SelectOnValidationLossWithTheGraspLossOptions) {
     ++e;
   }
   EXPECT_EQ(s.best_epoch, best_epoch);
-  EXPECT_NE(read(base / "config.yaml").find("select_metric: loss"), std::string::npos);
+  EXPECT_NE(slurp(base / "config.yaml").find("select_metric: loss"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(base / "checkpoints/best.safetensors"));
   std::filesystem::remove_all(base);
 }
