@@ -4,8 +4,10 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -202,14 +204,29 @@ class Log {
   std::ofstream out_;
 };
 
-void draw_progress(bool enabled, int epoch, int epochs, int batch, int batches, double loss, double ips, double eta_s) {
+// "m:ss", or "h:mm:ss" from an hour on.
+std::string clock_text(double seconds) {
+  const long t = std::lround(std::max(seconds, 0.0));
+  char buf[32];
+  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, t / 60 % 60, t % 60);
+  else std::snprintf(buf, sizeof buf, "%ld:%02ld", t / 60, t % 60);
+  return buf;
+}
+
+// One terminal line, redrawn after every step: the epoch's bar, the running loss, the speed, and
+// the time left in this epoch and (training steps only, at this speed) in the whole schedule; early
+// stopping can end the run sooner, hence the "<=".
+void draw_progress(bool enabled, int epoch, int epochs, int batch, int batches, double loss, double ips,
+                   double seconds_per_batch) {
   if (!enabled) return;
   const int width = 24;
   const int filled = batches > 0 ? width * batch / batches : 0;
   std::string bar(filled, '#');
   bar.resize(width, '.');
-  std::fprintf(stderr, "\r  epoch %d/%d [%s] %d/%d loss %.4f %.1f img/s ETA %d:%02d   ", epoch + 1, epochs, bar.c_str(),
-               batch, batches, loss, ips, static_cast<int>(eta_s) / 60, static_cast<int>(eta_s) % 60);
+  const double left_epoch = (batches - batch) * seconds_per_batch;
+  const double left_run = left_epoch + static_cast<double>(epochs - epoch - 1) * batches * seconds_per_batch;
+  std::fprintf(stderr, "\r  epoch %d/%d [%s] %d/%d loss %.4f %.1f img/s ETA %s, run <= %s   ", epoch + 1, epochs,
+               bar.c_str(), batch, batches, loss, ips, clock_text(left_epoch).c_str(), clock_text(left_run).c_str());
   std::fflush(stderr);
 }
 
@@ -328,6 +345,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       loader.next(batch);
     }
     const auto epoch_start = Clock::now();
+    const int first_batch = st.batch;
     const double seconds_before = st.seconds;
     const long images_before = st.images;
     while (st.batch < batches_per_epoch) {
@@ -364,9 +382,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       const double elapsed = std::chrono::duration<double>(Clock::now() - epoch_start).count();
       st.seconds = seconds_before + elapsed;
       const double ips = (st.images - images_before) / std::max(elapsed, 1e-9);
-      const double eta = (batches_per_epoch - st.batch) * cfg.train.batch_size / std::max(ips, 1e-9);
+      const int batches_now = st.batch - first_batch;  // steps taken by this process in this epoch
       draw_progress(tty, st.epoch, cfg.train.epochs, st.batch, batches_per_epoch, st.sums[0] / std::max<long>(st.images, 1),
-                    ips, eta);
+                    ips, elapsed / std::max(batches_now, 1));
     }
     if (tty) std::fprintf(stderr, "\n");
     EpochMetrics m;

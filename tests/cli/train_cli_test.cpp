@@ -87,3 +87,30 @@ TEST(TrainCli, BadConfigsFailWithOneLineNamingFileLineAndKey) {
   EXPECT_NE(missing.code, 0);
   EXPECT_NE(missing.err.find("nope.yaml: cannot open configuration file"), std::string::npos) << missing.err;
 }
+
+TEST(TrainCli, ProgressBarOnATerminalOnlyAndNotWithQuiet) {
+  const Scratch s("train_progress");
+  const fs::path data = s.dir / "data";
+  ASSERT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 4 --seed 2").code, 0);
+  const fs::path cfg = write_file(s, "tiny.yaml",
+                                  "model: {arch: ginnet, channel_size: 4}\n"
+                                  "data: {root: '" + data.string() + "', dataset: synthetic, output_size: 32}\n"
+                                  "train: {epochs: 2, batch_size: 2, steps_per_epoch: 3, seed: 1}\n");
+  const std::string train = std::string(GRASP_BINARY) + " train " + cfg.string() + " --out ";
+  // On a terminal (util-linux `script` gives the command a pseudo-terminal): one line redrawn per step.
+  const CliRun tty = grasp::testing::run_command(s, "script -qec \"" + train + (s.dir / "a").string() + "\" /dev/null");
+  ASSERT_EQ(tty.code, 0) << tty.out << tty.err;
+  for (const char* part : {"\r  epoch 1/2 [########", "] 3/3 loss ", " img/s ETA 0:00, run <= ", "\r  epoch 2/2 ["})
+    EXPECT_NE(tty.out.find(part), std::string::npos) << "'" << part << "' not in\n" << tty.out;
+  EXPECT_NE(tty.out.find("epoch 2/2: loss "), std::string::npos) << tty.out;  // the per-epoch summary stays
+  // --quiet on a terminal, and any run whose stderr is a file or a pipe: the summaries only.
+  const CliRun quiet =
+      grasp::testing::run_command(s, "script -qec \"" + train + (s.dir / "b").string() + " --quiet\" /dev/null");
+  const CliRun logged = grasp::testing::run_command(s, train + (s.dir / "c").string());
+  for (const CliRun* r : {&quiet, &logged}) {
+    ASSERT_EQ(r->code, 0) << r->out << r->err;
+    const std::string all = r->out + r->err;
+    EXPECT_EQ(all.find("ETA"), std::string::npos) << all;
+    EXPECT_NE(all.find("epoch 2/2: loss "), std::string::npos) << all;
+  }
+}
