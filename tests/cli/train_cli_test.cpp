@@ -1,9 +1,12 @@
-// Runs `grasp train` on bad input and with --print-config (no training): what a user sees.
+// Runs `grasp train` as a user does: bad input, --print-config, the progress bar, the reference protocol.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "support/cli_run.h"
 
@@ -113,4 +116,53 @@ TEST(TrainCli, ProgressBarOnATerminalOnlyAndNotWithQuiet) {
     EXPECT_EQ(all.find("ETA"), std::string::npos) << all;
     EXPECT_NE(all.find("epoch 2/2: loss "), std::string::npos) << all;
   }
+}
+
+TEST(TrainCli, SelectingOnTheTestSplitIsTheReferenceProtocolAndSaysSo) {
+  const Scratch s("train_select_on_test");
+  const fs::path data = s.dir / "data";
+  ASSERT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 6 --seed 4").code, 0);
+  const fs::path cfg = write_file(s, "tiny.yaml",
+                                  "model: {arch: ginnet, channel_size: 4}\n"
+                                  "data: {root: '" + data.string() + "', dataset: synthetic, output_size: 32,"
+                                  " split: 'seq:0.5', val_fraction: 0.34}\n"
+                                  "train: {epochs: 1, batch_size: 2, steps_per_epoch: 1, seed: 1}\n");
+  auto ids_after = [](const std::string& text, const std::string& tag) {  // "train X" / "test X" lines
+    std::vector<std::string> ids;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind(tag + " ", 0) == 0) ids.push_back(line.substr(tag.size() + 1));
+    return ids;
+  };
+  auto val_ids = [](const fs::path& run) {
+    std::vector<std::string> ids;
+    std::istringstream in(grasp::testing::slurp(run / "val_ids.txt"));
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty() && line[0] != '#') ids.push_back(line);
+    return ids;
+  };
+
+  // Honest (the default): validation images come out of the training half, and the table says so.
+  const fs::path honest = s.dir / "honest";
+  const CliRun h = grasp::testing::run_grasp(s, "train " + cfg.string() + " --quiet --out " + honest.string());
+  ASSERT_EQ(h.code, 0) << h.err;
+  const std::string split = grasp::testing::slurp(honest / "split.txt");
+  const auto test_ids = ids_after(split, "test");
+  ASSERT_EQ(test_ids.size(), 3u) << split;
+  for (const auto& v : val_ids(honest))
+    EXPECT_EQ(std::find(test_ids.begin(), test_ids.end(), v), test_ids.end()) << v << " is a test image";
+  EXPECT_NE(h.out.find("best (selected on val)"), std::string::npos) << h.out;
+
+  // train.select_on=test: the test images are the validation images, and every output says so.
+  const fs::path ref = s.dir / "reference";
+  const CliRun r = grasp::testing::run_grasp(
+      s, "train " + cfg.string() + " --quiet --set train.select_on=test --out " + ref.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(val_ids(ref), test_ids);
+  EXPECT_EQ(ids_after(grasp::testing::slurp(ref / "split.txt"), "train").size(), 3u) << "all of the training half trains";
+  EXPECT_NE(grasp::testing::slurp(ref / "val_ids.txt").find("the TEST split: reference protocol"), std::string::npos);
+  for (const std::string& text : {r.out, grasp::testing::slurp(ref / "test_eval.md")})
+    EXPECT_NE(text.find("best (selected on TEST: reference protocol)"), std::string::npos) << text;
+  EXPECT_NE(grasp::testing::slurp(ref / "train.log").find("validation = TEST split (reference protocol)"),
+            std::string::npos);
 }
