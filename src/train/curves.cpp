@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <opencv2/imgproc.hpp>
 
 #include "eval/visualize.h"
@@ -16,10 +18,26 @@ struct Series {
   std::vector<std::pair<double, double>> points;  // (epoch, value)
 };
 
+// A round tick spacing (1, 2 or 5 times a power of ten) giving at most about `ticks` ticks over [0, span].
+double nice_step(double span, int ticks) {
+  const double raw = std::max(span / ticks, 1.0);
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * p >= raw) return m * p;
+  return 10 * p;
+}
+
+void text(cv::Mat& canvas, const std::string& s, cv::Point at, double scale, cv::Scalar color) {
+  cv::putText(canvas, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, color, 1, cv::LINE_AA);
+}
+
+// One panel: `series` against the epoch in `area`, y ticks at the left, epoch ticks below, the
+// legend in a white box at the top right, and a dashed line at `best_epoch` (1-based; 0 = none).
 void plot(cv::Mat& canvas, cv::Rect area, const std::vector<Series>& series, const std::string& title, bool log_y,
-          double y_min_fixed, double y_max_fixed) {
+          double y_min_fixed, double y_max_fixed, int best_epoch) {
+  const cv::Scalar grid(235, 235, 235), ink(80, 80, 80);
   cv::rectangle(canvas, area, cv::Scalar(200, 200, 200), 1);
-  cv::putText(canvas, title, {area.x + 5, area.y - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
+  text(canvas, title, {area.x + 5, area.y - 8}, 0.55, cv::Scalar(30, 30, 30));
   double x_max = 1, y_min = 1e300, y_max = -1e300;
   for (const auto& s : series)
     for (auto [x, y] : s.points) {
@@ -33,35 +51,58 @@ void plot(cv::Mat& canvas, cv::Rect area, const std::vector<Series>& series, con
   if (!std::isnan(y_max_fixed)) y_max = y_max_fixed;
   if (y_min > y_max) y_min = 0, y_max = 1;
   if (y_max - y_min < 1e-9) y_max = y_min + 1;
+  auto px_x = [&](double x) { return area.x + static_cast<int>(std::lround(x / x_max * (area.width - 1))); };
   auto px = [&](double x, double y) {
     const double v = log_y ? std::log10(std::max(y, 1e-12)) : y;
-    return cv::Point(area.x + static_cast<int>((x / x_max) * (area.width - 1)),
-                     area.y + area.height - 1 - static_cast<int>((v - y_min) / (y_max - y_min) * (area.height - 1)));
+    return cv::Point(px_x(x), area.y + area.height - 1 -
+                                  static_cast<int>(std::lround((v - y_min) / (y_max - y_min) * (area.height - 1))));
   };
   for (int i = 0; i <= 4; ++i) {
     const double v = y_min + (y_max - y_min) * i / 4.0;
-    const int yy = area.y + area.height - 1 - static_cast<int>(i / 4.0 * (area.height - 1));
-    cv::line(canvas, {area.x, yy}, {area.x + area.width, yy}, cv::Scalar(235, 235, 235), 1);
+    const int yy = area.y + area.height - 1 - static_cast<int>(std::lround(i / 4.0 * (area.height - 1)));
+    cv::line(canvas, {area.x, yy}, {area.x + area.width, yy}, grid, 1);
     char label[32];
     std::snprintf(label, sizeof label, log_y ? "%.3g" : "%.2f", log_y ? std::pow(10.0, v) : v);
-    cv::putText(canvas, label, {area.x - 58, yy + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(80, 80, 80), 1, cv::LINE_AA);
+    text(canvas, label, {area.x - 58, yy + 4}, 0.4, ink);
   }
-  int legend_y = area.y + 16;
+  const double step = nice_step(x_max, 6);
+  const int bottom = area.y + area.height;
+  for (double t = step; t <= x_max + 1e-9; t += step) {
+    const int xx = px_x(t);
+    cv::line(canvas, {xx, bottom}, {xx, bottom + 4}, ink, 1);
+    const std::string label = std::to_string(static_cast<long>(t));
+    text(canvas, label, {xx - 4 * static_cast<int>(label.size()), bottom + 17}, 0.4, ink);
+  }
+  if (best_epoch > 0) {
+    const int xx = px_x(best_epoch);
+    for (int y = area.y; y < bottom; y += 8) cv::line(canvas, {xx, y}, {xx, std::min(y + 4, bottom)}, ink, 1);
+    const std::string label = "best " + std::to_string(best_epoch);
+    int baseline = 0;
+    const int w = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &baseline).width;
+    const bool left_of_line = xx + 4 + w > area.x + area.width;  // keep the label inside the panel
+    text(canvas, label, {left_of_line ? xx - 4 - w : xx + 4, bottom - 6}, 0.4, ink);
+  }
   for (const auto& s : series) {
     for (size_t i = 1; i < s.points.size(); ++i)
       cv::line(canvas, px(s.points[i - 1].first, s.points[i - 1].second), px(s.points[i].first, s.points[i].second),
                s.color, 2, cv::LINE_AA);
     for (auto [x, y] : s.points) cv::circle(canvas, px(x, y), 2, s.color, cv::FILLED, cv::LINE_AA);
-    cv::putText(canvas, s.name, {area.x + area.width - 110, legend_y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, s.color, 1, cv::LINE_AA);
-    legend_y += 16;
   }
-  cv::putText(canvas, "epoch", {area.x + area.width / 2 - 20, area.y + area.height + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-              cv::Scalar(80, 80, 80), 1, cv::LINE_AA);
+  // Legend over the curves, on white, so that no line runs through its text.
+  const cv::Rect box(area.x + area.width - 112, area.y + 4, 108, 8 + 16 * static_cast<int>(series.size()));
+  cv::rectangle(canvas, box, cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::rectangle(canvas, box, cv::Scalar(200, 200, 200), 1);
+  for (size_t i = 0; i < series.size(); ++i) {
+    const int yy = box.y + 16 + 16 * static_cast<int>(i);
+    cv::line(canvas, {box.x + 6, yy - 4}, {box.x + 24, yy - 4}, series[i].color, 2, cv::LINE_AA);
+    text(canvas, series[i].name, {box.x + 30, yy}, 0.45, series[i].color);
+  }
+  text(canvas, "epoch", {area.x + area.width / 2 - 20, bottom + 34}, 0.45, ink);
 }
 }  // namespace
 
-void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem::path& png) {
-  cv::Mat canvas(360, 900, CV_8UC3, cv::Scalar(255, 255, 255));
+void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem::path& png, int best_epoch) {
+  cv::Mat canvas(375, 900, CV_8UC3, cv::Scalar(255, 255, 255));
   std::vector<Series> loss = {{"total", {40, 40, 40}, {}}, {"pos", {200, 80, 30}, {}}, {"cos", {40, 160, 40}, {}},
                               {"sin", {30, 30, 200}, {}}, {"width", {160, 40, 160}, {}},
                               {"val loss", {150, 150, 0}, {}}};  // BGR teal
@@ -76,8 +117,8 @@ void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem
     if (m.val_accuracy >= 0) acc.points.emplace_back(x, m.val_accuracy);
     if (m.val_loss > 0) loss[5].points.emplace_back(x, m.val_loss);
   }
-  plot(canvas, {70, 30, 360, 290}, loss, "loss (log): training terms, validation total", true, NAN, NAN);
-  plot(canvas, {520, 30, 360, 290}, {acc}, "validation accuracy", false, 0.0, 1.0);
+  plot(canvas, {70, 30, 360, 290}, loss, "loss (log): training terms, validation total", true, NAN, NAN, best_epoch + 1);
+  plot(canvas, {520, 30, 360, 290}, {acc}, "validation accuracy", false, 0.0, 1.0, best_epoch + 1);
   eval::write_image(png, canvas);
 }
 

@@ -17,7 +17,8 @@ struct EpochMetrics {
   double seconds = 0;
 };
 
-// Two panels: training loss terms and the validation loss per epoch (log scale), and validation accuracy.
-void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem::path& png);
+// Two panels: training loss terms and the validation loss per epoch (log scale), and validation
+// accuracy; epochs on the x axis, a dashed line at `best_epoch` (0-based; -1: none).
+void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem::path& png, int best_epoch = -1);
 
 }  // namespace grasp::train

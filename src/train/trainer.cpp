@@ -427,7 +427,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     }
     const std::string csv = metrics_csv(st.history);
     write_file_atomic(opt.run_dir / "metrics.csv", csv.data(), csv.size());
-    draw_curves(st.history, opt.run_dir / "curves.png");
+    draw_curves(st.history, opt.run_dir / "curves.png", st.best_epoch);
     std::fprintf(stderr, "epoch %d/%d: loss %.4f (pos %.4f cos %.4f sin %.4f width %.4f) lr %.2g %s%.1f img/s%s\n",
                  st.epoch + 1, cfg.train.epochs, m.loss, m.loss_pos, m.loss_cos, m.loss_sin, m.loss_width, m.lr,
                  m.val_accuracy >= 0
