@@ -47,6 +47,8 @@ done
 {
   echo "# Cross-validation of $config ($folds folds, split seed $SPLIT_SEED)"
   echo
+  # What was passed to `grasp train` beyond the fold's split (e.g. train.select_on=test).
+  if [[ ${#extra[@]} -gt 0 ]]; then echo "grasp train options: ${extra[*]}"; echo; fi
   echo "| fold | test images | correct | accuracy | best epoch | epochs run | training min |"
   echo "|---:|---:|---:|---:|---:|---:|---:|"
   for k in $(seq 1 "$folds"); do

@@ -43,6 +43,7 @@ TEST(CrossValidateScript, RunsFoldsSummarisesAndSkipsFinishedFolds) {
   for (int k : {1, 2}) ASSERT_TRUE(fs::exists(out / ("fold" + std::to_string(k)) / "test_eval.json")) << k;
   EXPECT_FALSE(fs::exists(out / "fold3"));
   EXPECT_NE(first.out.find("2 of 3 folds"), std::string::npos) << first.out;
+  EXPECT_NE(first.out.find("grasp train options: --quiet\n"), std::string::npos) << first.out;
   // Each fold of 6 images holds out 2, and its row reads the epochs it ran from metrics.csv.
   EXPECT_NE(first.out.find("| 1 | 2 | " + std::to_string(correct_of(out / "fold1" / "test_eval.json")) + " | "),
             std::string::npos)
