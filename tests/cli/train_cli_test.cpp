@@ -30,6 +30,17 @@ int lines(const std::string& text) {
   return n + (!text.empty() && text.back() != '\n');
 }
 
+// `n` synthetic 32 px scenes in `s` and a tiny GI-NNet config over them; `data_keys` and
+// `train_keys` are appended to its data and train maps.
+fs::path tiny_synthetic_config(const Scratch& s, int n, const std::string& data_keys, const std::string& train_keys) {
+  const fs::path data = s.dir / "data";
+  EXPECT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n " + std::to_string(n) + " --seed 2").code, 0);
+  return write_file(s, "tiny.yaml",
+                    "model: {arch: ginnet, channel_size: 4}\n"
+                    "data: {root: '" + data.string() + "', dataset: synthetic, output_size: 32" + data_keys + "}\n"
+                    "train: {batch_size: 2, seed: 1, " + train_keys + "}\n");
+}
+
 }  // namespace
 
 TEST(TrainCli, PrintConfigShowsEveryKeyWithOverridesAndTrainsNothing) {
@@ -93,12 +104,7 @@ TEST(TrainCli, BadConfigsFailWithOneLineNamingFileLineAndKey) {
 
 TEST(TrainCli, ProgressBarOnATerminalOnlyAndNotWithQuiet) {
   const Scratch s("train_progress");
-  const fs::path data = s.dir / "data";
-  ASSERT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 4 --seed 2").code, 0);
-  const fs::path cfg = write_file(s, "tiny.yaml",
-                                  "model: {arch: ginnet, channel_size: 4}\n"
-                                  "data: {root: '" + data.string() + "', dataset: synthetic, output_size: 32}\n"
-                                  "train: {epochs: 2, batch_size: 2, steps_per_epoch: 3, seed: 1}\n");
+  const fs::path cfg = tiny_synthetic_config(s, 4, "", "epochs: 2, steps_per_epoch: 3");
   const std::string train = std::string(GRASP_BINARY) + " train " + cfg.string() + " --out ";
   // On a terminal (util-linux `script` gives the command a pseudo-terminal): one line redrawn per step.
   const CliRun tty = grasp::testing::run_command(s, "script -qec \"" + train + (s.dir / "a").string() + "\" /dev/null");
@@ -120,13 +126,7 @@ TEST(TrainCli, ProgressBarOnATerminalOnlyAndNotWithQuiet) {
 
 TEST(TrainCli, SelectingOnTheTestSplitIsTheReferenceProtocolAndSaysSo) {
   const Scratch s("train_select_on_test");
-  const fs::path data = s.dir / "data";
-  ASSERT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 6 --seed 4").code, 0);
-  const fs::path cfg = write_file(s, "tiny.yaml",
-                                  "model: {arch: ginnet, channel_size: 4}\n"
-                                  "data: {root: '" + data.string() + "', dataset: synthetic, output_size: 32,"
-                                  " split: 'seq:0.5', val_fraction: 0.34}\n"
-                                  "train: {epochs: 1, batch_size: 2, steps_per_epoch: 1, seed: 1}\n");
+  const fs::path cfg = tiny_synthetic_config(s, 6, ", split: 'seq:0.5', val_fraction: 0.34", "epochs: 1, steps_per_epoch: 1");
   auto ids_after = [](const std::string& text, const std::string& tag) {  // "train X" / "test X" lines
     std::vector<std::string> ids;
     std::istringstream in(text);
