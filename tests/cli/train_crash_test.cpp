@@ -130,10 +130,10 @@ TEST(TrainCrash, AKillHalfWayThroughAWriteLeavesThePreviousFileAndTheRunResumesE
 
 TEST(TrainCrash, SigintAndSigtermSaveTheStateExitCleanlyAndResumeExactly) {
   const Scratch s("train_signal");
+  const fs::path cfg = tiny_setup(s, 100000);  // far more epochs than it will run
   for (int sig : {SIGINT, SIGTERM}) {
     SCOPED_TRACE(strsignal(sig));
     const fs::path run = s.dir / ("signalled_" + std::to_string(sig));
-    const fs::path cfg = tiny_setup(s, 100000);  // far more epochs than it will run
     const pid_t pid = spawn_grasp(s, {"train", cfg.string(), "--quiet", "--out", run.string()});
     ASSERT_GT(pid, 0);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
