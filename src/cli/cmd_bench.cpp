@@ -25,7 +25,7 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--warmup", o.warmup, "Untimed runs before each case")->capture_default_str();
        sub.add_option("--repeats", o.repeats, "Timed runs per case (median reported)")->capture_default_str();
        sub.add_option("--gemm-size", o.gemm_size, "Side n of the n x n x n reference SGEMM")->capture_default_str();
-       sub.add_option("--only", o.only, "Cases to run: gemm ginnet_train ginnet_infer grconvnet_train vqvae_train")
+       sub.add_option("--only", o.only, "Cases to run: gemm ginnet_train ginnet_infer grconvnet_train vqvae_train rginnet_train")
            ->delimiter(',');
        sub.add_option("--json", a->json_path, "Also write the results as JSON to this file");
        sub.add_flag("--quick", a->quick, "Smoke run: no warm-up, 1 repeat, 512^3 SGEMM (numbers not meaningful)");

@@ -8,6 +8,7 @@
 #include "common/check.h"
 #include "data/augment.h"
 #include "data/cornell.h"
+#include "data/open_dataset.h"
 #include "data/jacquard.h"
 #include "data/loader.h"
 #include "data/split.h"
@@ -21,13 +22,12 @@ struct DataInfoArgs {
 };
 
 std::unique_ptr<grasp::data::Dataset> open_dataset(const DataInfoArgs& a) {
-  using namespace grasp::data;
-  if (a.dataset == "cornell") return std::make_unique<CornellDataset>(a.data);
-  GRASP_CHECK(a.dataset == "jacquard", "--dataset: expected cornell or jacquard, got \"", a.dataset, "\"");
-  GRASP_CHECK(a.depth == "perfect" || a.depth == "stereo", "--depth: expected perfect or stereo, got \"", a.depth, "\"");
-  JacquardOptions o;
-  o.depth = a.depth == "perfect" ? JacquardDepth::kPerfect : JacquardDepth::kStereo;
-  return std::make_unique<JacquardDataset>(a.data, o);
+  grasp::data::DatasetSpec spec;
+  spec.root = a.data;
+  spec.kind = a.dataset;
+  spec.jacquard_depth = a.depth;
+  spec.cache_bytes = 0;
+  return grasp::data::open_dataset(spec);
 }
 
 double ms_since(std::chrono::steady_clock::time_point t0) {

@@ -8,8 +8,7 @@
 #include "cli/command.h"
 #include "cli/progress_line.h"
 #include "common/check.h"
-#include "data/cornell.h"
-#include "data/jacquard.h"
+#include "data/open_dataset.h"
 #include "data/split.h"
 #include "eval/eval_run.h"
 #include "eval/visualize.h"
@@ -31,24 +30,10 @@ struct EvalArgs {
 
 // Opens --data as the named dataset, or guesses it from the layout ("auto").
 std::unique_ptr<data::Dataset> open_dataset(const fs::path& root, const std::string& kind) {
-  GRASP_CHECK(fs::is_directory(root), "--data: expected a dataset folder, got '", root.string(), "'");
-  std::string k = kind;
-  if (k == "auto") k = data::find_cornell_label_files(root).empty() ? "jacquard" : "cornell";
-  std::unique_ptr<data::Dataset> ds;
-  if (k == "cornell") {
-    data::CornellOptions o;
-    o.cache_bytes = size_t(1) << 30;
-    ds = std::make_unique<data::CornellDataset>(root, o);
-  } else if (k == "jacquard") {
-    data::JacquardOptions o;
-    o.cache_bytes = size_t(1) << 30;
-    ds = std::make_unique<data::JacquardDataset>(root, o);
-  } else {
-    GRASP_FAIL("--dataset: expected cornell, jacquard or auto, got '", kind, "'");
-  }
-  GRASP_CHECK(ds->size() > 0, "--data: expected ", k, " images under '", root.string(),
-              "' (Cornell: DIR/*/pcd*cpos.txt, Jacquard: DIR/*/*_grasps.txt), found none");
-  return ds;
+  data::DatasetSpec spec;
+  spec.root = root;
+  spec.kind = kind;
+  return data::open_dataset(spec);
 }
 
 // The value of a per-checkpoint option for checkpoint m: none given, one for all, or one each.

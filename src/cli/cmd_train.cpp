@@ -50,10 +50,13 @@ int run_train(const TrainArgs& a) {
   o.stop = &stop_requested;
   const train::RunSummary s = train::run_training(cfg, o);
   if (s.interrupted) return 130;
-  char selection[96] = "no validation images: the last epoch is kept as best";
-  if (s.best_val_accuracy >= 0)
+  char selection[128] = "no validation images: the last epoch is kept as best";
+  if (s.validated && s.best_values.count("val_accuracy"))
     std::snprintf(selection, sizeof selection, "best epoch %d (validation accuracy %.2f%%)", s.best_epoch + 1,
-                  100.0 * s.best_val_accuracy);
+                  100.0 * s.best_values.at("val_accuracy"));
+  else if (s.validated && s.best_values.count("val_psnr"))
+    std::snprintf(selection, sizeof selection, "best epoch %d (validation PSNR %.2f dB)", s.best_epoch + 1,
+                  s.best_values.at("val_psnr"));
   std::printf("run: %s\nepochs: %d%s, %s\n", run_dir.c_str(), s.epochs_done, s.early_stopped ? " (early stop)" : "",
               selection);
   if (!s.test_table.empty()) std::printf("\n%s", s.test_table.c_str());
@@ -61,7 +64,7 @@ int run_train(const TrainArgs& a) {
 }
 
 const bool registered = grasp::cli::register_command(
-    {"train", "Train a grasp network from a YAML configuration (checkpoints, resume, metrics, curves)",
+    {"train", "Train a grasp network, an RGI-NNet or a VQ-VAE from a YAML configuration (checkpoints, resume, metrics, curves)",
      [](CLI::App& sub) {
        auto a = std::make_shared<TrainArgs>();
        sub.add_option("config", a->config, "Configuration file (YAML); optional with --resume");

@@ -160,19 +160,23 @@ std::vector<size_t> select_labelled(const std::vector<std::string>& ids, const s
                   "\": expected labelled ids from the training set, got \"", ids[i], "\"");
     return f.labelled;
   }
-  const bool shuffle = parts[0] == "shuffle";
-  const char* form = "all, F, seq:F, shuffle:F:SEED or ids:FILE";
+  const bool shuffle = parts[0] == "shuffle", of_train = parts[0] == "train";
+  const char* form = "all, F, seq:F, shuffle:F:SEED, train:F:SEED or ids:FILE";
   std::string fraction;
   if (parts.size() == 1) fraction = parts[0];
   else if (parts[0] == "seq" && parts.size() == 2) fraction = parts[1];
-  else if (shuffle && parts.size() == 3) fraction = parts[1];
+  else if ((shuffle || of_train) && parts.size() == 3) fraction = parts[1];
   else GRASP_FAIL("label spec \"", spec, "\": expected ", form);
   const double f = parse_fraction(fraction, spec, form);
-  const size_t count = fraction_count(f, ids.size());
+  GRASP_CHECK(f > 0, "label spec \"", spec, "\": expected a label fraction in (0, 1], got ", f);
+  const size_t base = of_train ? train.size() : ids.size();
+  const size_t count = fraction_count(f, base);
   GRASP_CHECK(count <= train.size(), "label spec \"", spec, "\": expected at most ", train.size(),
               " labelled training images, got floor(", f, " * ", ids.size(), ") = ", count);
-  if (!shuffle) return {train.begin(), train.begin() + count};
-  const auto order = numpy_permutation(train.size(), parse_seed(parts[2], spec, "shuffle:F:SEED"));
+  GRASP_CHECK(count > 0, "label spec \"", spec, "\": leaves no labelled image (floor(", f, " * ", base, ") = 0 of ",
+              train.size(), " training images)");
+  if (!shuffle && !of_train) return {train.begin(), train.begin() + count};
+  const auto order = numpy_permutation(train.size(), parse_seed(parts[2], spec, of_train ? "train:F:SEED" : "shuffle:F:SEED"));
   for (size_t i = 0; i < count; ++i) chosen.push_back(train[order[i]]);
   return sorted(chosen);
 }

@@ -30,8 +30,12 @@ Split make_split(const std::vector<std::string>& ids, const std::string& spec);
 //   F or seq:F       the first floor(F * dataset_size) training images (ascending), F in [0, 1] —
 //                    F is a fraction of the whole dataset, as the reference's --split
 //   shuffle:F:SEED   floor(F * dataset_size) training images drawn by numpy's SEED shuffle
+//   train:F:SEED     floor(F * training images) drawn by numpy's SEED shuffle of the training ids:
+//                    the same seed gives nested sets (0.1 within 0.3 ...) and the same images to
+//                    every method, whatever the dataset size; F in (0, 1]
 //   ids:FILE         the `labelled ID` lines of FILE
-// Returns ascending dataset indices, a subset of `train`; throws when more are asked than exist.
+// Returns ascending dataset indices, a subset of `train`; throws when more are asked than exist,
+// for F = 0 and when no image is left.
 std::vector<size_t> select_labelled(const std::vector<std::string>& ids, const std::vector<size_t>& train,
                                     const std::string& spec);
 

@@ -39,7 +39,7 @@ class EvalModeScope {
 
 // One forward pass on n stacked [C, S, S] inputs ([n, C, S, S]); returns the four [S, S] planes of each.
 std::vector<RawOutputs> forward_batch(nn::GraspModel& model, const std::vector<float>& input, int n, int channels,
-                                      int size) {
+                                      int size, const std::function<void(const nn::GraspOutput&)>& seen) {
   GRASP_CHECK(channels == model.config.input_channels, "forward: model '", model.config.arch, "' expects ",
               model.config.input_channels, " input channels, got ", channels);
   ag::Tensor x = ag::Tensor::from_vector({n, channels, size, size}, input);  // [n, C, S, S]
@@ -47,6 +47,7 @@ std::vector<RawOutputs> forward_batch(nn::GraspModel& model, const std::vector<f
   for (const auto& [t, name] : {std::pair{&y.pos, "pos"}, {&y.cos, "cos"}, {&y.sin, "sin"}, {&y.width, "width"}})
     GRASP_CHECK(t->shape() == (ag::Shape{n, 1, size, size}), "forward: expected the ", name, " output [", n, ", 1, ",
                 size, ", ", size, "], got ", t->shape());
+  if (seen) seen(y);
   const size_t plane = size_t(size) * size;
   std::vector<RawOutputs> out;
   for (int i = 0; i < n; ++i) {
@@ -64,6 +65,7 @@ EvalResult evaluate_model(nn::GraspModel& model, const data::Dataset& dataset, c
   data::SampleOptions sample_options;
   sample_options.output_size = options.output_size;
   sample_options.channels = options.channels ? *options.channels : input_channels_for(model.config);
+  sample_options.target = options.target;
   const int channels = data::channel_count(sample_options.channels);
   GRASP_CHECK(channels == model.config.input_channels, "evaluate_model: model '", model.config.arch, "' expects ",
               model.config.input_channels, " input channels, but the data gives ", channels, " (",
@@ -98,7 +100,9 @@ EvalResult evaluate_model(nn::GraspModel& model, const data::Dataset& dataset, c
       load_ms.push_back(load.ms());
     }
     Stopwatch forward;
-    const std::vector<RawOutputs> raw = forward_batch(model, input, int(n), channels, size);
+    std::function<void(const nn::GraspOutput&)> seen;
+    if (options.on_batch) seen = [&](const nn::GraspOutput& y) { options.on_batch(y, samples); };
+    const std::vector<RawOutputs> raw = forward_batch(model, input, int(n), channels, size, seen);
     const double forward_ms = forward.ms() / double(n);  // the batch's forward time, shared equally
     for (size_t k = 0; k < n; ++k) {
       Stopwatch metric;
@@ -171,7 +175,7 @@ PredictResult predict_grasps(nn::GraspModel& model, const cv::Mat& rgb, const cv
   EvalModeScope eval_mode(model);
   ag::NoGradGuard no_grad;
   Stopwatch forward;
-  const RawOutputs raw = forward_batch(model, out.crop.input, 1, out.crop.channels, size).front();
+  const RawOutputs raw = forward_batch(model, out.crop.input, 1, out.crop.channels, size, {}).front();
   out.forward_ms = forward.ms();
   out.maps = post_process(raw.pos, raw.cos, raw.sin, raw.width, options.post);
   out.grasps = detect_grasps(out.maps, options.detect);

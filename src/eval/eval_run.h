@@ -28,6 +28,10 @@ struct EvalRunOptions {
   std::optional<data::InputChannels> channels;  // default: input_channels_for(model.config)
   std::string label;       // EvalResult::checkpoint (the table's row label)
   std::string split;       // EvalResult::split (the split spec, for the table)
+  data::TargetOptions target;  // how the samples' target maps are drawn (seen by on_batch)
+  // Called after each forward pass with the raw outputs ([n, 1, S, S] each) and the n samples (their
+  // input and target maps): a validation loss from the same forward.
+  std::function<void(const nn::GraspOutput&, const std::vector<data::Sample>&)> on_batch;
 };
 
 // What the per-image callback sees, after each image (progress, visualisation).

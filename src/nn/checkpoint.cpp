@@ -15,12 +15,24 @@ constexpr const char* kFormat = "ginnet.cpp/checkpoint-1";
 }
 
 std::string model_config_json(const ModelConfig& c) {
-  return nlohmann::json{{"arch", c.arch},
-                        {"input_channels", c.input_channels},
-                        {"channel_size", c.channel_size},
-                        {"dropout", c.dropout},
-                        {"dropout_prob", c.dropout_prob}}
-      .dump();
+  nlohmann::json j{{"arch", c.arch},
+                   {"input_channels", c.input_channels},
+                   {"channel_size", c.channel_size},
+                   {"dropout", c.dropout},
+                   {"dropout_prob", c.dropout_prob}};
+  if (c.uses_vqvae()) {
+    const VQVAEConfig& v = c.vqvae;
+    j["vqvae"] = {{"in_channels", v.in_channels},       {"num_hiddens", v.num_hiddens},
+                  {"num_residual_hiddens", v.num_residual_hiddens}, {"num_residual_layers", v.num_residual_layers},
+                  {"embedding_dim", v.embedding_dim},   {"num_embeddings", v.num_embeddings},
+                  {"commitment_cost", v.commitment_cost}, {"decay", v.decay},
+                  {"epsilon", v.epsilon},               {"data_variance", v.data_variance}};
+  }
+  if (c.arch == "rginnet") {
+    j["vqvae_checkpoint"] = c.vqvae_checkpoint;
+    j["decoder_init"] = c.decoder_init;
+  }
+  return j.dump();
 }
 
 ModelConfig model_config_from_json(const std::string& text, const std::string& source) {
@@ -32,13 +44,28 @@ ModelConfig model_config_from_json(const std::string& text, const std::string& s
     c.channel_size = j.at("channel_size").get<int>();
     c.dropout = j.value("dropout", true);
     c.dropout_prob = j.value("dropout_prob", 0.1f);
+    if (j.contains("vqvae")) {
+      const auto& v = j.at("vqvae");
+      c.vqvae.in_channels = v.at("in_channels");
+      c.vqvae.num_hiddens = v.at("num_hiddens");
+      c.vqvae.num_residual_hiddens = v.at("num_residual_hiddens");
+      c.vqvae.num_residual_layers = v.at("num_residual_layers");
+      c.vqvae.embedding_dim = v.at("embedding_dim");
+      c.vqvae.num_embeddings = v.at("num_embeddings");
+      c.vqvae.commitment_cost = v.at("commitment_cost");
+      c.vqvae.decay = v.at("decay");
+      c.vqvae.epsilon = v.at("epsilon");
+      c.vqvae.data_variance = v.value("data_variance", 1.f);
+    }
+    c.vqvae_checkpoint = j.value("vqvae_checkpoint", "");
+    c.decoder_init = j.value("decoder_init", "reinit");
     return c;
   } catch (const std::exception& e) {
     GRASP_FAIL(source, ": invalid model metadata (", e.what(), ")");
   }
 }
 
-void save_checkpoint(const std::filesystem::path& path, const GraspModel& model, const Optimizer* optimizer,
+void save_checkpoint(const std::filesystem::path& path, const Module& model, const Optimizer* optimizer,
                      const CheckpointMeta& meta) {
   SafeTensorsFile file;
   file.tensors = stored_state(model);
@@ -123,6 +150,48 @@ std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const 
   }
   if (meta_out) meta_out->model = c;
   return model;
+}
+
+VQVAEConfig read_vqvae_config(const SafeTensorsFile& file) {
+  if (auto meta = read_checkpoint_meta(file)) {
+    GRASP_CHECK(meta->model.arch == "vqvae", file.source, ": expected a VQ-VAE checkpoint (model.arch vqvae), got a '",
+                meta->model.arch, "' checkpoint");
+    return meta->model.vqvae;
+  }
+  const char* key = file.contains("_encoder._conv_1.weight") ? "_encoder._conv_1.weight"
+                    : file.contains("vqvae._encoder._conv_1.weight") ? "vqvae._encoder._conv_1.weight"
+                                                                      : nullptr;
+  GRASP_CHECK(key != nullptr, file.source,
+              ": expected a VQ-VAE checkpoint (a grasp train vqvae run, or a state dict with _encoder.* keys), got "
+              "neither");
+  const std::string prefix = std::string(key).substr(0, std::string(key).find("_encoder"));
+  auto dims = [&](const std::string& name) {
+    GRASP_CHECK(file.contains(prefix + name) && file.at(prefix + name).shape.size() >= 2, file.source,
+                ": expected the VQ-VAE tensor ", prefix + name, ", got none");
+    return file.at(prefix + name).shape;
+  };
+  VQVAEConfig c;
+  c.in_channels = static_cast<int>(dims("_encoder._conv_1.weight")[1]);
+  c.num_hiddens = static_cast<int>(dims("_encoder._conv_2.weight")[0]);
+  c.num_residual_hiddens = static_cast<int>(dims("_encoder._residual_stack._layers.0._block.1.weight")[0]);
+  int layers = 0;
+  while (file.contains(prefix + "_encoder._residual_stack._layers." + std::to_string(layers) + "._block.1.weight")) ++layers;
+  c.num_residual_layers = layers;
+  const auto codebook = dims("_vq_vae._embedding.weight");
+  c.num_embeddings = static_cast<int>(codebook[0]);
+  c.embedding_dim = static_cast<int>(codebook[1]);
+  return c;
+}
+
+std::shared_ptr<VQVAE> load_vqvae(const std::filesystem::path& path) {
+  const SafeTensorsFile file = read_safetensors(path);
+  auto vqvae = std::make_shared<VQVAE>(read_vqvae_config(file));
+  try {
+    vqvae->load_state_dict(vqvae_state(file), /*strict=*/true);
+  } catch (const Error& e) {
+    GRASP_FAIL(path.string(), ": does not fit its VQ-VAE settings: ", e.what());
+  }
+  return vqvae;
 }
 
 void restore_generator(const SafeTensorsFile& file) {

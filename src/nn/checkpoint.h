@@ -6,6 +6,7 @@
 #include <string>
 
 #include "nn/models/grasp_model.h"
+#include "nn/models/vqvae.h"
 #include "nn/optim.h"
 
 namespace grasp::nn {
@@ -20,7 +21,7 @@ struct CheckpointMeta {
 
 // Writes model tensors under their state-dict names, the optimizer state under "optim.", the
 // nn::generator() state and the metadata; atomically (temporary file, fsync, rename).
-void save_checkpoint(const std::filesystem::path& path, const GraspModel& model, const Optimizer* optimizer,
+void save_checkpoint(const std::filesystem::path& path, const Module& model, const Optimizer* optimizer,
                      const CheckpointMeta& meta);
 
 // Metadata of a checkpoint written here; std::nullopt for foreign files (e.g. converted PyTorch weights).
@@ -42,6 +43,13 @@ std::string architecture_from_keys(const std::vector<std::string>& keys);
 // Builds the model described by a checkpoint (or by the overrides) and loads its weights strictly.
 std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const ModelOverrides& overrides = {},
                                        CheckpointMeta* meta_out = nullptr);
+
+// The VQ-VAE settings of a VQ-VAE checkpoint: a file written by `grasp train` with model.arch vqvae
+// (from its metadata), or a PyTorch VQ-VAE state dict (`_encoder.*` keys; shape from the tensors,
+// quantiser settings the reference's). Throws naming the file when it is neither (e.g. a grasp model).
+VQVAEConfig read_vqvae_config(const SafeTensorsFile& file);
+// The VQ-VAE of such a file, its weights and codebook loaded strictly.
+std::shared_ptr<VQVAE> load_vqvae(const std::filesystem::path& path);
 
 // Restores optimizer state and the generator from a checkpoint written by save_checkpoint.
 void load_optimizer_state(const std::filesystem::path& path, Optimizer& optimizer);

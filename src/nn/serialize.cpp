@@ -19,6 +19,15 @@ StoredTensor to_stored(const ag::Tensor& t, bool as_int64) {
   return StoredTensor::from_i64(shape, v.data());
 }
 
+std::map<std::string, ag::Tensor> vqvae_state(const SafeTensorsFile& file) {
+  bool prefixed = false;
+  for (const auto& [name, t] : file.tensors) prefixed = prefixed || name.rfind("vqvae.", 0) == 0;
+  std::map<std::string, ag::Tensor> state;
+  for (auto& [name, t] : tensors_with_prefix(file, prefixed ? "vqvae." : ""))
+    if (name.rfind("optim.", 0) != 0) state.emplace(name, t);
+  return state;
+}
+
 std::map<std::string, ag::Tensor> tensors_with_prefix(const SafeTensorsFile& file, const std::string& prefix) {
   std::map<std::string, ag::Tensor> out;
   for (const auto& [name, t] : file.tensors)

@@ -55,6 +55,7 @@ class Section {
     if constexpr (std::is_same_v<T, bool>) return "true or false";
     else if constexpr (std::is_integral_v<T>) return "an integer";
     else if constexpr (std::is_floating_point_v<T>) return "a number";
+    else if constexpr (std::is_same_v<T, std::vector<std::string>>) return "a list of strings";
     else return "a string";
   }
   static std::string scalar(const YAML::Node& v) { return v.IsScalar() ? v.Scalar() : "<a list or mapping>"; }
@@ -80,6 +81,8 @@ void visit_keys(C& c, Visitor& v) {
   v.key("channel_size", c.model.channel_size);
   v.key("dropout", c.model.dropout);
   v.key("dropout_prob", c.model.dropout_prob);
+  v.key("vqvae_checkpoint", c.model.vqvae_checkpoint);
+  v.key("decoder_init", c.model.decoder_init);
   v.section("data");
   v.key("root", c.data.root);
   v.key("dataset", c.data.dataset);
@@ -91,6 +94,9 @@ void visit_keys(C& c, Visitor& v) {
   v.key("output_size", c.data.output_size);
   v.key("target_quality", c.data.target_quality);
   v.key("target_width_scale", c.data.target_width_scale);
+  v.key("unlabelled", c.data.unlabelled);
+  v.key("unlabelled_include_test", c.data.unlabelled_include_test);
+  v.key("unlabelled_roots", c.data.unlabelled_roots);
   v.augment(c.augment);
   v.section("train");
   v.key("epochs", c.train.epochs);
@@ -125,6 +131,17 @@ void visit_keys(C& c, Visitor& v) {
   v.section("eval");
   v.key("iou_threshold", c.eval.iou_threshold);
   v.key("top_k", c.eval.top_k);
+  v.section("vqvae");
+  v.key("num_hiddens", c.model.vqvae.num_hiddens);
+  v.key("num_residual_hiddens", c.model.vqvae.num_residual_hiddens);
+  v.key("num_residual_layers", c.model.vqvae.num_residual_layers);
+  v.key("embedding_dim", c.model.vqvae.embedding_dim);
+  v.key("num_embeddings", c.model.vqvae.num_embeddings);
+  v.key("commitment_cost", c.model.vqvae.commitment_cost);
+  v.key("decay", c.model.vqvae.decay);
+  v.key("epsilon", c.model.vqvae.epsilon);
+  v.key("restart_dead_codes", c.vqvae.restart_dead_codes);
+  v.key("dead_code_threshold", c.vqvae.dead_code_threshold);
 }
 
 // Collects the section names in file order.
@@ -212,6 +229,25 @@ void validate(const TrainConfig& c) {
         "model.input_channels", "1 (depth), 3 (RGB) or 4 (RGB-D)");
   check(c.model.channel_size > 0, c, "model.channel_size", "a positive integer");
   check(c.model.dropout_prob >= 0 && c.model.dropout_prob < 1, c, "model.dropout_prob", "a value in [0, 1)");
+  check(c.model.decoder_init == "reinit" || c.model.decoder_init == "vqvae", c, "model.decoder_init",
+        "reinit (the paper: a fresh decoder) or vqvae (fine-tune the pretrained one)");
+  if (c.model.arch == "rginnet")
+    check(!c.model.vqvae_checkpoint.empty(), c, "model.vqvae_checkpoint",
+          "the pretrained VQ-VAE checkpoint (an rginnet is trained through a frozen, pretrained VQ-VAE; train one "
+          "with model.arch: vqvae, e.g. configs/vqvae_cornell.yaml)");
+  if (c.model.uses_vqvae())
+    check(c.model.input_channels == 3, c, "model.input_channels", "3 for " + c.model.arch + " (the VQ-VAE reads RGB)");
+  const nn::VQVAEConfig& vq = c.model.vqvae;
+  check(vq.num_hiddens >= 2 && vq.num_hiddens % 2 == 0, c, "vqvae.num_hiddens", "an even integer >= 2");
+  check(vq.num_residual_hiddens >= 1, c, "vqvae.num_residual_hiddens", "a positive integer");
+  check(vq.num_residual_layers >= 0, c, "vqvae.num_residual_layers", ">= 0");
+  check(vq.embedding_dim >= 1, c, "vqvae.embedding_dim", "a positive integer");
+  check(vq.num_embeddings >= 1, c, "vqvae.num_embeddings", "a positive integer");
+  check(vq.commitment_cost >= 0 && std::isfinite(vq.commitment_cost), c, "vqvae.commitment_cost", "a number >= 0");
+  check(vq.decay >= 0 && vq.decay < 1, c, "vqvae.decay", "a value in [0, 1)");
+  check(vq.epsilon > 0 && std::isfinite(vq.epsilon), c, "vqvae.epsilon", "a positive number");
+  check(c.vqvae.dead_code_threshold >= 0, c, "vqvae.dead_code_threshold", "a number >= 0");
+
   check(!c.data.root.empty(), c, "data.root", "the dataset folder");
   check(c.data.dataset == "cornell" || c.data.dataset == "jacquard" || c.data.dataset == "synthetic", c, "data.dataset",
         "cornell, jacquard or synthetic");

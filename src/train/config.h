@@ -24,6 +24,20 @@ struct DataConfig {
   // (which post-processing then multiplies by 150: REFERENCE.md known bug 4), 150 = consistent.
   std::string target_quality = "box";
   double target_width_scale = 0;
+  // VQ-VAE pretraining (model.arch vqvae): which images it sees, without their labels. A split spec
+  // over data.root (data/split.h: its train side is used), or "" = every image but the test split;
+  // unlabelled_include_test adds the test images (the original did: "reference protocol").
+  std::string unlabelled;
+  bool unlabelled_include_test = false;
+  std::vector<std::string> unlabelled_roots;  // extra folders of the same layout, every image used
+};
+
+// VQ-VAE training options (the architecture is model.vqvae).
+struct VQVAETrainConfig {
+  // Codes whose EMA cluster size falls below dead_code_threshold are dead (counted every
+  // validation); with restart_dead_codes they are moved onto encoder outputs of the current batch.
+  bool restart_dead_codes = false;
+  double dead_code_threshold = 1e-3;
 };
 
 struct TrainLoopConfig {
@@ -74,6 +88,7 @@ struct TrainConfig {
   ScheduleConfig schedule;
   LossConfig loss;
   EvalConfig eval;
+  VQVAETrainConfig vqvae;
   std::string source;  // file it came from
 };
 

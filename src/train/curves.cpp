@@ -101,24 +101,24 @@ void plot(cv::Mat& canvas, cv::Rect area, const std::vector<Series>& series, con
 }
 }  // namespace
 
-void draw_curves(const std::vector<EpochMetrics>& history, const std::filesystem::path& png, int best_epoch) {
-  cv::Mat canvas(375, 900, CV_8UC3, cv::Scalar(255, 255, 255));
-  std::vector<Series> loss = {{"total", {40, 40, 40}, {}}, {"pos", {200, 80, 30}, {}}, {"cos", {40, 160, 40}, {}},
-                              {"sin", {30, 30, 200}, {}}, {"width", {160, 40, 160}, {}},
-                              {"val loss", {150, 150, 0}, {}}};  // BGR teal
-  Series acc{"val acc", {30, 120, 220}, {}};
-  for (const auto& m : history) {
-    const double x = m.epoch + 1;
-    loss[0].points.emplace_back(x, m.loss);
-    loss[1].points.emplace_back(x, m.loss_pos);
-    loss[2].points.emplace_back(x, m.loss_cos);
-    loss[3].points.emplace_back(x, m.loss_sin);
-    loss[4].points.emplace_back(x, m.loss_width);
-    if (m.val_accuracy >= 0) acc.points.emplace_back(x, m.val_accuracy);
-    if (m.val_loss > 0) loss[5].points.emplace_back(x, m.val_loss);
+void draw_curves(const MetricSchema& schema, const std::vector<EpochMetrics>& history, const std::filesystem::path& png,
+                 int best_epoch) {
+  const int panels = static_cast<int>(std::max<size_t>(schema.panels.size(), 1));
+  cv::Mat canvas(375, 450 * panels, CV_8UC3, cv::Scalar(255, 255, 255));
+  std::vector<std::vector<Series>> series(schema.panels.size());
+  for (const auto* group : {&schema.train, &schema.val})
+    for (const auto& spec : *group) {
+      if (spec.panel < 0 || spec.panel >= static_cast<int>(series.size())) continue;
+      Series s{spec.legend, cv::Scalar(spec.bgr[0], spec.bgr[1], spec.bgr[2]), {}};
+      for (const auto& m : history)
+        if (m.has(spec.name) && std::isfinite(m.get(spec.name))) s.points.emplace_back(m.epoch + 1, m.get(spec.name));
+      series[spec.panel].push_back(std::move(s));
+    }
+  for (size_t p = 0; p < schema.panels.size(); ++p) {
+    const CurvePanel& panel = schema.panels[p];
+    plot(canvas, {70 + 450 * static_cast<int>(p), 30, 360, 290}, series[p], panel.title, panel.log_y, panel.y_min,
+         panel.y_max, best_epoch + 1);
   }
-  plot(canvas, {70, 30, 360, 290}, loss, "loss (log): training terms, validation total", true, NAN, NAN, best_epoch + 1);
-  plot(canvas, {520, 30, 360, 290}, {acc}, "validation accuracy", false, 0.0, 1.0, best_epoch + 1);
   eval::write_image(png, canvas);
 }
 

@@ -110,6 +110,7 @@ BenchCase grasp_train_case(const std::string& name, const std::string& arch, con
   nn::manual_seed(0);
   nn::ModelConfig mc;
   mc.arch = arch;
+  if (arch == "rginnet") mc.input_channels = 3;  // RGB through the (frozen) VQ-VAE front end
   auto model = nn::make_model(mc);
   model->train();
   nn::Adam adam(nn::trainable_parameters(*model), nn::AdamOptions{});
@@ -167,10 +168,10 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {
   GRASP_CHECK(o.warmup >= 0, "bench: --warmup must be >= 0, got ", o.warmup);
   GRASP_CHECK(o.repeats >= 1, "bench: --repeats must be >= 1, got ", o.repeats);
   GRASP_CHECK(o.gemm_size >= 16, "bench: --gemm-size must be >= 16, got ", o.gemm_size);
-  const std::vector<std::string> known = {"gemm", "ginnet_train", "ginnet_infer", "grconvnet_train", "vqvae_train"};
+  const std::vector<std::string> known = {"gemm", "ginnet_train", "ginnet_infer", "grconvnet_train", "vqvae_train", "rginnet_train"};
   for (const auto& n : o.only)
     GRASP_CHECK(std::find(known.begin(), known.end(), n) != known.end(), "bench: unknown case '", n,
-                "' (known: gemm, ginnet_train, ginnet_infer, grconvnet_train, vqvae_train)");
+                "' (known: gemm, ginnet_train, ginnet_infer, grconvnet_train, vqvae_train, rginnet_train)");
   SpeedBenchResult r;
   r.options = o;
   r.threads = omp_get_max_threads();
@@ -180,6 +181,7 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {
   if (wanted(o, "ginnet_infer")) r.cases.push_back(ginnet_infer_case(o));
   if (wanted(o, "grconvnet_train")) r.cases.push_back(grasp_train_case("grconvnet_train", "grconvnet", o));
   if (wanted(o, "vqvae_train")) r.cases.push_back(vqvae_train_case(o));
+  if (wanted(o, "rginnet_train")) r.cases.push_back(grasp_train_case("rginnet_train", "rginnet", o));
   return r;
 }
 
@@ -219,6 +221,7 @@ std::string format_bench_json(const SpeedBenchResult& r) {
   put("ginnet_infer_gflops", "ginnet_infer", [](const BenchCase& c) { return c.gflops(); });
   put("grconvnet_train_step_s", "grconvnet_train", [](const BenchCase& c) { return c.median_s; });
   put("vqvae_train_step_s", "vqvae_train", [](const BenchCase& c) { return c.median_s; });
+  put("rginnet_train_step_s", "rginnet_train", [](const BenchCase& c) { return c.median_s; });
   j["threads"] = r.threads;
   j["cpu"] = r.cpu;
   j["batch"] = r.options.batch;

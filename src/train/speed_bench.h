@@ -11,7 +11,8 @@ struct SpeedBenchOptions {
   int warmup = 1;        // untimed runs before each case
   int repeats = 5;       // timed runs per case; the median is reported
   int gemm_size = 2048;  // Eigen SGEMM n x n x n, measured in the same run as the reference rate
-  // Cases to run (empty: all): gemm, ginnet_train, ginnet_infer, grconvnet_train, vqvae_train.
+  // Cases to run (empty: all): gemm, ginnet_train, ginnet_infer, grconvnet_train, vqvae_train,
+  // rginnet_train (frozen VQ-VAE encoder + decoder + GI-NNet RGB).
   std::vector<std::string> only;
 };
 

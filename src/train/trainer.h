@@ -2,6 +2,7 @@
 #pragma once
 #include <atomic>
 #include <filesystem>
+#include <map>
 #include <string>
 
 #include "train/config.h"
@@ -18,16 +19,21 @@ struct RunOptions {
 struct RunSummary {
   int epochs_done = 0;
   int best_epoch = -1;          // 0-based epoch of the best checkpoint
-  double best_val_accuracy = 0;
-  int test_images = 0, test_correct = 0;
+  bool validated = false;       // false: no validation images, the last epoch is kept as best
+  std::map<std::string, double> best_values;  // the best epoch's metrics (train/metrics.h names)
+  int test_images = 0;
+  int test_correct = -1;        // grasp objectives; -1 for the VQ-VAE
   bool interrupted = false;
+  int stopped_at_batch = 0;     // when interrupted: batches done in the epoch it stopped in
   bool early_stopped = false;
-  std::string test_table;       // Markdown accuracy table of the best checkpoint on the test split
+  std::string test_table;       // Markdown table of the best checkpoint on the test split
 };
 
-// Runs (or resumes) training as configured. Writes into run_dir: config.yaml (resolved),
+// Runs (or resumes) training as configured, for every objective (train/objective.h: grasp models,
+// RGI-NNet, the VQ-VAE). Writes into run_dir: config.yaml (resolved),
 // split.txt (train/test/labelled ids) and val_ids.txt, metrics.csv, train.log,
-// checkpoints/{last,best}.safetensors (with optimizer state), curves.png, test_eval.{md,json}.
+// checkpoints/{last,best}.safetensors (with optimizer state), curves.png, test_eval.{md,json},
+// test_sheet.jpg.
 RunSummary run_training(const TrainConfig& config, const RunOptions& options);
 
 }  // namespace grasp::train

@@ -1,5 +1,6 @@
 // curves.png: each series lands where its values say, with the best epoch marked.
 #include "train/curves.h"
+#include "train/grasp_objective.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -29,13 +30,14 @@ TEST(Curves, SeriesAreDrawnAtTheirValuesAndTheBestEpochIsMarked) {
   for (int e = 0; e < 20; ++e) {
     EpochMetrics& m = history[e];
     m.epoch = e;
-    m.loss = 1.0 * std::pow(0.8, e);  // falls over a decade and a half on the log axis
-    m.loss_pos = m.loss_cos = m.loss_sin = m.loss_width = m.loss / 4;
-    m.val_accuracy = 0.5;  // a flat line half-way up the accuracy panel
-    m.val_loss = 0.5;
+    const double loss = 1.0 * std::pow(0.8, e);  // falls over a decade and a half on the log axis
+    m.values = {{"loss", loss},          {"loss_pos", loss / 4}, {"loss_cos", loss / 4},
+                {"loss_sin", loss / 4},  {"loss_width", loss / 4},
+                {"val_accuracy", 0.5},  // a flat line half-way up the accuracy panel
+                {"val_loss", 0.5}};
   }
   const auto png = std::filesystem::temp_directory_path() / ("grasp_curves_" + std::to_string(::getpid()) + ".png");
-  draw_curves(history, png, 9);
+  draw_curves(grasp_metric_schema(), history, png, 9);
   const cv::Mat img = cv::imread(png.string());
   std::filesystem::remove(png);
   ASSERT_FALSE(img.empty());
@@ -53,9 +55,9 @@ TEST(Curves, SeriesAreDrawnAtTheirValuesAndTheBestEpochIsMarked) {
   // Loss panel (x 70..430, y 30..320), log axis from the smallest value (the last epoch's terms,
   // loss / 4) to the largest (the first total, 1): the total at epochs 1, 10 and 20 where log10 puts it.
   const cv::Vec3b total_colour(40, 40, 40);
-  const double lo = std::log10(history.back().loss / 4), hi = 0.0;
+  const double lo = std::log10(history.back().get("loss") / 4), hi = 0.0;
   for (int epoch : {1, 10, 20}) {
-    const double v = std::log10(history[epoch - 1].loss);
+    const double v = std::log10(history[epoch - 1].get("loss"));
     const int xx = 70 + static_cast<int>(std::lround(epoch / 20.0 * 359));
     const int expected = 30 + 289 - static_cast<int>(std::lround((v - lo) / (hi - lo) * 289));
     int found = -1;

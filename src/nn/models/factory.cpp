@@ -19,7 +19,10 @@ const std::map<std::string, Builder>& builders() {
       {"ginnet", [](const ModelConfig& c) { return std::make_shared<GINNet>(c); }},
       {"grconvnet", [](const ModelConfig& c) { return std::make_shared<GRConvNet>(c); }},
       {"ggcnn", [](const ModelConfig& c) { return std::make_shared<GGCNN>(c); }},
-      {"rginnet", [](const ModelConfig& c) { return std::make_shared<RGINNet>(c); }},
+      {"rginnet",
+       [](const ModelConfig& c) {
+         return std::make_shared<RGINNet>(c, RGINNetOptions{c.vqvae, c.decoder_init != "vqvae"});
+       }},
   };
   return table;
 }

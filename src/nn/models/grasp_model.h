@@ -3,6 +3,7 @@
 #include <string>
 
 #include "nn/layers.h"
+#include "nn/models/vqvae_config.h"
 
 namespace grasp::nn {
 
@@ -12,11 +13,15 @@ struct GraspOutput {
 };
 
 struct ModelConfig {
-  std::string arch = "ginnet";  // ginnet | grconvnet | ggcnn | rginnet
+  std::string arch = "ginnet";  // ginnet | grconvnet | ggcnn | rginnet | vqvae (not a grasp model)
   int input_channels = 4;       // 1 depth, 3 RGB, 4 RGB-D (depth first)
   int channel_size = 32;
   bool dropout = true;          // head dropout
   float dropout_prob = 0.1f;
+  VQVAEConfig vqvae;            // vqvae and rginnet: the VQ-VAE's shape and quantiser
+  std::string vqvae_checkpoint;         // rginnet: the pretrained VQ-VAE (encoder, pre-VQ conv, codebook frozen)
+  std::string decoder_init = "reinit";  // rginnet: reinit (the paper's text) | vqvae (fine-tune the pretrained decoder)
+  bool uses_vqvae() const { return arch == "vqvae" || arch == "rginnet"; }
 };
 
 class GraspModel : public Module {

@@ -44,14 +44,8 @@ void RGINNet::reinitialise_decoder() {
 }
 
 void RGINNet::load_pretrained_vqvae(const std::filesystem::path& path) {
-  const SafeTensorsFile file = read_safetensors(path);
-  bool prefixed = false;
-  for (const auto& [name, t] : file.tensors) prefixed = prefixed || name.rfind("vqvae.", 0) == 0;
-  std::map<std::string, Tensor> state;
-  for (auto& [name, t] : tensors_with_prefix(file, prefixed ? "vqvae." : ""))
-    if (name.rfind("optim.", 0) != 0) state.emplace(name, t);
   try {
-    vqvae->load_state_dict(state, /*strict=*/true);
+    vqvae->load_state_dict(vqvae_state(read_safetensors(path)), /*strict=*/true);
   } catch (const Error& e) {
     GRASP_FAIL(path.string(), ": ", e.what());
   }

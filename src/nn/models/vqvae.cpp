@@ -152,6 +152,35 @@ std::string VectorQuantizerEMA::describe() const {
   return str_cat("VectorQuantizerEMA(K=", num_embeddings, ", D=", embedding_dim, ", beta=", commitment_cost, ", decay=", decay, ", codebook in buffers)");
 }
 
+int VectorQuantizerEMA::count_dead_codes(double threshold) const {
+  const float* sizes = ema_cluster_size.data();
+  int dead = 0;
+  for (int64_t j = 0; j < num_embeddings; ++j) dead += sizes[j] < threshold;
+  return dead;
+}
+
+int VectorQuantizerEMA::restart_dead_codes(const Tensor& z, double threshold, std::mt19937_64& gen) {
+  GRASP_CHECK(z.dim() == 4 && z.size(1) == embedding_dim, "VectorQuantizerEMA::restart_dead_codes: expected z [N, ",
+              embedding_dim, ", h, w], got ", z.shape());
+  const int64_t d = embedding_dim;
+  const Tensor flat = ag::permute(z.detach(), {0, 2, 3, 1}).reshape({z.size(0) * z.size(2) * z.size(3), d});  // [M, D]
+  const int64_t m = flat.size(0);
+  std::uniform_int_distribution<int64_t> pick(0, m - 1);
+  float* sizes = ema_cluster_size.data();
+  float* ew = ema_w.data();
+  float* codebook = embedding->weight.data();
+  const float* zf = flat.data();
+  int moved = 0;
+  for (int64_t j = 0; j < num_embeddings; ++j) {
+    if (sizes[j] >= threshold) continue;
+    const int64_t r = pick(gen);
+    for (int64_t c = 0; c < d; ++c) codebook[j * d + c] = ew[j * d + c] = zf[r * d + c];
+    sizes[j] = 1.f;
+    ++moved;
+  }
+  return moved;
+}
+
 VQVAE::VQVAE(VQVAEConfig c) : Module("VQVAE"), config(c) {
   encoder = register_module("_encoder", std::make_shared<VQEncoder>(config));
   pre_vq_conv = register_module("_pre_vq_conv", std::make_shared<Conv2d>(Conv2dConfig{config.num_hiddens, config.embedding_dim, 1}));
@@ -166,6 +195,7 @@ VQVAEOutput VQVAE::forward(const Tensor& x) {
   Tensor q = (*vq)(z);
   QuantizerOutput qo = vq->take_last_output();
   VQVAEOutput out;
+  out.z = z;
   out.vq_loss = qo.loss;
   out.reconstruction = (*decoder)(q);  // [N, C_in, H, W]
   out.perplexity = qo.perplexity;

@@ -1,24 +1,12 @@
 // VQ-VAE with an EMA codebook (REFERENCE.md §3.2; the PyTorch VQ-VAE tutorial layout and key names).
 #pragma once
+#include <random>
 #include <vector>
 
 #include "nn/layers.h"
+#include "nn/models/vqvae_config.h"
 
 namespace grasp::nn {
-
-// Letters: K = codebook size (num_embeddings), D = code dimension (embedding_dim), M = N * H/4 * W/4.
-struct VQVAEConfig {
-  int in_channels = 3;  // RGB only in the reference
-  int num_hiddens = 128;
-  int num_residual_hiddens = 32;
-  int num_residual_layers = 2;
-  int embedding_dim = 64;    // D
-  int num_embeddings = 512;  // K
-  float commitment_cost = 0.25f;
-  float decay = 0.99f;     // EMA decay of cluster sizes and code sums
-  float epsilon = 1e-5f;   // Laplace smoothing of cluster sizes
-  float data_variance = 1.f;  // reconstruction MSE is divided by it in VQVAE::loss
-};
 
 // x + _block(x), _block = Sequential(ReLU, conv3x3 C->R no bias, ReLU, conv1x1 R->C no bias).
 class Residual : public Layer {
@@ -90,6 +78,11 @@ class VectorQuantizerEMA : public Layer {
   Tensor forward(const Tensor& z) override;
   QuantizerOutput take_last_output();
   std::string describe() const override;
+  // Dead-code restart: every code whose EMA cluster size is below `threshold` moves onto a row of
+  // z ([N, D, h, w], rows drawn uniformly with `gen`): codebook = _ema_w = that row, size 1.
+  // Returns how many codes moved.
+  int restart_dead_codes(const Tensor& z, double threshold, std::mt19937_64& gen);
+  int count_dead_codes(double threshold) const;  // EMA cluster size below threshold
 
   const int num_embeddings, embedding_dim;
   const float commitment_cost, decay, epsilon;
@@ -104,6 +97,7 @@ class VectorQuantizerEMA : public Layer {
 };
 
 struct VQVAEOutput {
+  Tensor z;               // [N, D, H/4, W/4] the pre-VQ encoding
   Tensor vq_loss;         // []
   Tensor reconstruction;  // [N, C_in, H, W]
   Tensor perplexity;      // []

@@ -1,0 +1,34 @@
+// Defaults shared by the objectives, and the choice of objective by architecture.
+#include "train/objective.h"
+
+#include "data/open_dataset.h"
+#include "nn/info.h"
+#include "train/grasp_objective.h"
+#include "train/vqvae_objective.h"
+
+namespace grasp::train {
+
+std::unique_ptr<data::Dataset> Objective::open_data() const {
+  data::DatasetSpec s;
+  s.root = cfg_.data.root;
+  s.kind = cfg_.data.dataset;
+  s.jacquard_depth = cfg_.data.jacquard_depth;
+  return data::open_dataset(s);
+}
+
+data::Split Objective::split(const data::Dataset& dataset) const { return data::make_split(dataset.ids(), cfg_.data.split); }
+
+std::string Objective::reference_protocol() const {
+  return cfg_.train.select_on == "test" ? "validation = TEST split" : "";
+}
+
+std::string Objective::describe() {
+  return str_cat(cfg_.model.arch, " (", nn::num_trainable_parameters(model()), " trainable parameters)");
+}
+
+std::unique_ptr<Objective> make_objective(const TrainConfig& cfg) {
+  if (cfg.model.arch == "vqvae") return make_vqvae_objective(cfg);
+  return make_grasp_objective(cfg);
+}
+
+}  // namespace grasp::train

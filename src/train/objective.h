@@ -1,0 +1,74 @@
+// What one kind of training adds to the shared loop: its model and images, the loss of a batch,
+// validation, and the final test (PyTorch Lightning's training_step / validation_step split).
+#pragma once
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "autograd/tensor.h"
+#include "data/dataset.h"
+#include "data/loader.h"
+#include "data/split.h"
+#include "nn/module.h"
+#include "train/config.h"
+#include "train/metrics.h"
+#include "train/run_files.h"
+
+namespace grasp::train {
+
+// The loss of one training batch: `total` is optimised; terms[i] is the batch mean of
+// metrics().train[i] (terms[0] = total), averaged over the epoch's images by the loop.
+struct BatchLoss {
+  ag::Tensor total;
+  std::vector<double> terms;
+};
+
+struct Validation {
+  std::map<std::string, double> values;  // by metrics().val names
+  std::pair<double, double> score;       // higher is better, compared in order (e.g. accuracy, then -loss)
+};
+
+struct TestReport {
+  int images = 0;
+  int correct = -1;      // grasp objectives: images whose grasp was right; -1 where it does not apply
+  std::string table;     // Markdown table (also in test_eval.md)
+  std::string summary;   // one line for train.log
+};
+
+class Objective {
+ public:
+  virtual ~Objective() = default;
+  virtual const MetricSchema& metrics() const = 0;
+  virtual nn::Module& model() = 0;
+  virtual const nn::ModelConfig& model_config() const = 0;  // checkpoint metadata
+  virtual data::SampleOptions sample_options() const = 0;
+  // The images the run reads (default: data.root as data.dataset).
+  virtual std::unique_ptr<data::Dataset> open_data() const;
+  // The train/test split of the dataset (default: data.split over every image).
+  virtual data::Split split(const data::Dataset& dataset) const;
+  // Which images it trains on (validation is carved from them), given data.split over the dataset.
+  virtual std::vector<size_t> training_images(const data::Dataset& dataset, const data::Split& split) const = 0;
+  // Non-empty when the run reproduces the original's leak ("the TEST split is validation", ...).
+  virtual std::string reference_protocol() const;
+  // split.txt's "labelled" lines (grasp objectives with a label fraction); empty: none written.
+  virtual bool writes_labelled() const { return false; }
+  virtual std::string describe();  // for train.log, e.g. "ginnet (592300 trainable parameters)"
+
+  virtual BatchLoss batch_loss(const data::Batch& batch) = 0;  // model in training mode, gradients on
+  virtual Validation validate(const data::Dataset& dataset, const std::vector<size_t>& val) = 0;
+  // The checkpoint at `best` on the test images, once at the end; writes test_eval.* and test_sheet.jpg.
+  virtual TestReport test(const std::filesystem::path& best, const data::Dataset& dataset,
+                          const std::vector<size_t>& test, const std::string& label, const RunFiles& files) = 0;
+
+ protected:
+  explicit Objective(const TrainConfig& cfg) : cfg_(cfg) {}
+  const TrainConfig& cfg_;
+};
+
+// The objective of cfg.model.arch: grasp models (ginnet, grconvnet, ggcnn, rginnet) or the VQ-VAE.
+// Builds the model (seeded before by the loop); an rginnet loads and freezes its VQ-VAE here.
+std::unique_ptr<Objective> make_objective(const TrainConfig& cfg);
+
+}  // namespace grasp::train

@@ -1,0 +1,61 @@
+// The one owner of a run's outputs: every file of the run directory, train.log and the terminal lines.
+#pragma once
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "common/check.h"
+#include "nn/checkpoint.h"
+#include "train/metrics.h"
+
+namespace grasp::train {
+
+class RunFiles {
+ public:
+  // Creates run_dir/checkpoints and removes the half-written temporaries of a killed run
+  // (stale_temporaries() counts them). progress: draw the progress bar when stderr is a TTY.
+  RunFiles(std::filesystem::path run_dir, bool progress);
+
+  const std::filesystem::path& dir() const { return dir_; }
+  std::filesystem::path checkpoint(const std::string& name) const { return dir_ / "checkpoints" / (name + ".safetensors"); }
+  int stale_temporaries() const { return stale_; }
+
+  // One line appended to train.log (flushed).
+  template <typename... A>
+  void log(const A&... args) {
+    log_ << str_cat(args...) << "\n";
+    log_.flush();
+  }
+  // One line on stderr (ends a progress bar first).
+  template <typename... A>
+  void say(const A&... args) {
+    end_progress();
+    std::fprintf(stderr, "%s\n", str_cat(args...).c_str());
+  }
+  // Redraws the progress line: the epoch's bar, the running loss, the speed and the time left in this
+  // epoch and (at this speed) in the whole schedule ("<=": early stopping can end it sooner).
+  void progress(int epoch, int epochs, int batch, int batches, double loss, double images_per_s,
+                double seconds_per_batch);
+  void end_progress();
+
+  // Files of the run directory, each written atomically (temporary, fsync, rename).
+  void write_text(const std::string& name, const std::string& text) const;
+  void write_image(const std::string& name, const cv::Mat& bgr) const;
+  void write_metrics(const MetricSchema& schema, const std::vector<EpochMetrics>& history, int best_epoch) const;
+  void save_checkpoint(const std::string& name, const nn::Module& model, const nn::Optimizer* optimizer,
+                       const nn::CheckpointMeta& meta) const;
+
+ private:
+  std::filesystem::path dir_;
+  int stale_ = 0;
+  bool tty_ = false, bar_open_ = false;
+  std::ofstream log_;
+};
+
+// "m:ss", or "h:mm:ss" from an hour on.
+std::string clock_text(double seconds);
+
+}  // namespace grasp::train
