@@ -8,13 +8,15 @@
 
 namespace grasp::train {
 
-std::unique_ptr<data::Dataset> Objective::open_data() const {
+data::DatasetSpec Objective::dataset_spec(const std::string& root) const {
   data::DatasetSpec s;
-  s.root = cfg_.data.root;
+  s.root = root;
   s.kind = cfg_.data.dataset;
   s.jacquard_depth = cfg_.data.jacquard_depth;
-  return data::open_dataset(s);
+  return s;
 }
+
+std::unique_ptr<data::Dataset> Objective::open_data() const { return data::open_dataset(dataset_spec(cfg_.data.root)); }
 
 data::Split Objective::split(const data::Dataset& dataset) const { return data::make_split(dataset.ids(), cfg_.data.split); }
 

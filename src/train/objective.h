@@ -10,6 +10,7 @@
 #include "autograd/tensor.h"
 #include "data/dataset.h"
 #include "data/loader.h"
+#include "data/open_dataset.h"
 #include "data/split.h"
 #include "nn/module.h"
 #include "train/config.h"
@@ -64,6 +65,7 @@ class Objective {
 
  protected:
   explicit Objective(const TrainConfig& cfg) : cfg_(cfg) {}
+  data::DatasetSpec dataset_spec(const std::string& root) const;  // root as data.dataset / jacquard_depth
   const TrainConfig& cfg_;
 };
 

@@ -51,17 +51,10 @@ class VQVAEObjective : public Objective {
   }
 
   std::unique_ptr<data::Dataset> open_data() const override {
-    auto spec = [&](const std::string& root) {
-      data::DatasetSpec s;
-      s.root = root;
-      s.kind = cfg_.data.dataset;
-      s.jacquard_depth = cfg_.data.jacquard_depth;
-      return s;
-    };
-    if (cfg_.data.unlabelled_roots.empty()) return data::open_dataset(spec(cfg_.data.root));
+    if (cfg_.data.unlabelled_roots.empty()) return data::open_dataset(dataset_spec(cfg_.data.root));
     std::vector<std::unique_ptr<data::Dataset>> parts;
-    parts.push_back(data::open_dataset(spec(cfg_.data.root)));
-    for (const auto& r : cfg_.data.unlabelled_roots) parts.push_back(data::open_dataset(spec(r)));
+    parts.push_back(data::open_dataset(dataset_spec(cfg_.data.root)));
+    for (const auto& r : cfg_.data.unlabelled_roots) parts.push_back(data::open_dataset(dataset_spec(r)));
     return std::make_unique<data::CombinedDataset>(std::move(parts));
   }
 
