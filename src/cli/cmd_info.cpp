@@ -1,4 +1,4 @@
-// `grasp info`: per-layer output shapes and parameter counts of an architecture (one traced forward on zeros).
+// `grasp info`: per-layer output shapes and parameter counts of an architecture or a checkpoint (one traced forward on zeros).
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -18,7 +18,8 @@ const bool registered = grasp::cli::register_command(
        auto a = std::make_shared<Args>();
        std::string archs;
        for (const auto& n : grasp::nn::info_architectures()) archs += (archs.empty() ? "" : " | ") + n;
-       sub.add_option("--arch", a->options.arch, "Architecture: " + archs)->required();
+       sub.add_option("--arch", a->options.arch, "Architecture: " + archs + " (default: that of --checkpoint)");
+       sub.add_option("--checkpoint", a->options.checkpoint, "Describe the model of this checkpoint (frozen parts included)");
        sub.add_option("--channel-size", a->options.channel_size, "Base channel count (GI-NNet, GR-ConvNet, GG-CNN, RGI-NNet's GI-NNet)")
            ->capture_default_str();
        sub.add_option("--input-channels", a->options.input_channels,
@@ -27,7 +28,8 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--depth", a->options.max_depth, "Also list nested layers down to this depth")->capture_default_str();
        sub.add_flag("--json", a->json, "Print JSON instead of a table");
        return [a] {
-         std::fprintf(stderr, "info: building %s and running one forward on zeros\n", a->options.arch.c_str());
+         const std::string& what = a->options.checkpoint.empty() ? a->options.arch : a->options.checkpoint;
+         std::fprintf(stderr, "info: building %s and running one forward on zeros\n", what.c_str());
          const grasp::nn::ModelInfo info = grasp::nn::model_info(a->options);
          const std::string text = a->json ? grasp::nn::format_json(info) + "\n" : grasp::nn::format_table(info);
          std::fputs(text.c_str(), stdout);

@@ -1,4 +1,5 @@
-// `grasp predict`: the best grasps on one RGB-D image in full-image pixels, optionally planned for the arm.
+// `grasp predict`: the best grasps on one RGB-D (or, for RGB-only models, RGB) image in full-image pixels,
+// optionally planned for the arm.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -61,7 +62,8 @@ nlohmann::ordered_json grasp_json(const Grasp& g) {
 
 int run_predict(const PredictArgs& a) {
   for (const auto& [flag, file] : {std::pair{"--checkpoint", a.checkpoint}, {"--rgb", a.rgb}, {"--depth", a.depth}})
-    GRASP_CHECK(fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'");
+    GRASP_CHECK(fs::is_regular_file(file) || (flag == std::string("--depth") && file.empty()), flag,
+                ": expected an existing file, got '", file, "'");
   GRASP_CHECK(a.top_k >= 1, "--top-k: expected at least 1, got ", a.top_k);
   GRASP_CHECK(a.min_distance >= 1, "--min-distance: expected at least 1 pixel, got ", a.min_distance);
   GRASP_CHECK(a.camera.empty() == a.robot.empty(), "--camera and --robot: expected both or neither, got only ",
@@ -72,6 +74,11 @@ int run_predict(const PredictArgs& a) {
   if (a.channel_size > 0) overrides.channel_size = a.channel_size;
   if (a.input_channels > 0) overrides.input_channels = a.input_channels;
   const auto model = nn::load_model(a.checkpoint, overrides);
+  // An RGB-only model (RGI-NNet, GI-NNet RGB) predicts from colour alone; the 3-D plan needs depth.
+  GRASP_CHECK(!a.depth.empty() || model->config.input_channels == 3, "--depth: model '", model->config.arch, "' of ",
+              a.checkpoint, " takes ", model->config.input_channels, " input channels (",
+              model->config.input_channels == 1 ? "depth" : "RGB-D", "), so it needs a depth image; got none");
+  GRASP_CHECK(!a.depth.empty() || a.robot.empty(), "--camera/--robot: planning the 3-D grasp needs --depth, got none");
   // Robot files are read before the network runs, so a bad YAML fails at once.
   std::optional<robot::RobotModel> robot_model;
   std::optional<robot::Camera> camera;
@@ -81,8 +88,8 @@ int run_predict(const PredictArgs& a) {
   }
 
   const cv::Mat rgb = data::read_rgb_image(a.rgb);
-  const cv::Mat depth = data::read_depth_image(a.depth);
-  GRASP_CHECK(rgb.size() == depth.size(), "--rgb ", a.rgb, " and --depth ", a.depth, ": expected the same size, got ",
+  const cv::Mat depth = a.depth.empty() ? cv::Mat() : data::read_depth_image(a.depth);
+  GRASP_CHECK(depth.empty() || rgb.size() == depth.size(), "--rgb ", a.rgb, " and --depth ", a.depth, ": expected the same size, got ",
               rgb.cols, " x ", rgb.rows, " and ", depth.cols, " x ", depth.rows);
   const PointRC center = parse_crop_center(a.crop, rgb.rows, rgb.cols);
 
@@ -112,7 +119,7 @@ int run_predict(const PredictArgs& a) {
   j["arch"] = model->config.arch;
   j["input_channels"] = model->config.input_channels;
   j["rgb"] = a.rgb;
-  j["depth"] = a.depth;
+  j["depth"] = a.depth.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(a.depth);
   j["image_size"] = {{"rows", rgb.rows}, {"cols", rgb.cols}};
   j["crop"] = {{"top", p.crop.top}, {"left", p.crop.left}, {"size", p.crop.size}};
   j["forward_ms"] = p.forward_ms;
@@ -164,7 +171,9 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--channel-size", a->channel_size, "Channel size (default: from the weights)");
        sub.add_option("--input-channels", a->input_channels, "Input channels 1/3/4 (default: from the weights)");
        sub.add_option("--rgb", a->rgb, "RGB image (PNG)")->required();
-       sub.add_option("--depth", a->depth, "Depth image (float32 TIFF in metres, or 16-bit PNG in mm)")->required();
+       sub.add_option("--depth", a->depth,
+                      "Depth image (float32 TIFF in metres, or 16-bit PNG in mm); not needed by RGB-only models "
+                      "unless --robot plans the grasp");
        sub.add_option("--crop", a->crop, "224 crop centred at the image centre ('center') or at pixel 'x,y'")
            ->capture_default_str();
        sub.add_option("--top-k", a->top_k, "Number of grasps to report")->capture_default_str();

@@ -121,26 +121,31 @@ EvalResult evaluate_model(nn::GraspModel& model, const data::Dataset& dataset, c
 CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, PointRC center, int size,
                         data::InputChannels channels) {
   GRASP_CHECK(rgb.type() == CV_8UC3, "crop_input: expected an 8-bit 3-channel RGB image, got OpenCV type ", rgb.type());
-  GRASP_CHECK(depth.type() == CV_32FC1, "crop_input: expected a float32 depth image, got OpenCV type ", depth.type());
-  GRASP_CHECK(rgb.size() == depth.size(), "crop_input: expected RGB and depth of the same size, got ", rgb.cols, " x ",
-              rgb.rows, " and ", depth.cols, " x ", depth.rows);
-  GRASP_CHECK(size > 0 && depth.rows >= size && depth.cols >= size, "crop_input: expected an image of at least ", size,
-              " x ", size, ", got ", depth.cols, " x ", depth.rows);
+  const bool needs_depth = channels != data::InputChannels::kRgb;
+  GRASP_CHECK(!needs_depth || !depth.empty(), "crop_input: a ", data::to_string(channels),
+              " model needs a depth image, got none");
+  if (!depth.empty()) {
+    GRASP_CHECK(depth.type() == CV_32FC1, "crop_input: expected a float32 depth image, got OpenCV type ", depth.type());
+    GRASP_CHECK(rgb.size() == depth.size(), "crop_input: expected RGB and depth of the same size, got ", rgb.cols, " x ",
+                rgb.rows, " and ", depth.cols, " x ", depth.rows);
+  }
+  GRASP_CHECK(size > 0 && rgb.rows >= size && rgb.cols >= size, "crop_input: expected an image of at least ", size,
+              " x ", size, ", got ", rgb.cols, " x ", rgb.rows);
   GRASP_CHECK(std::isfinite(center.r) && std::isfinite(center.c), "crop_input: expected a finite crop centre, got (",
               center.r, ", ", center.c, ")");
   CroppedInput out;
   out.size = size;
   out.channels = data::channel_count(channels);
   const int cr = static_cast<int>(std::trunc(center.r)), cc = static_cast<int>(std::trunc(center.c));
-  out.left = std::max(0, std::min(cc - size / 2, depth.cols - size));
-  out.top = std::max(0, std::min(cr - size / 2, depth.rows - size));
+  out.left = std::max(0, std::min(cc - size / 2, rgb.cols - size));
+  out.top = std::max(0, std::min(cr - size / 2, rgb.rows - size));
   const cv::Rect window(out.left, out.top, size, size);
   out.rgb = rgb(window).clone();
 
   const size_t plane = static_cast<size_t>(size) * size;
   out.input.assign(out.channels * plane, 0.0f);
   size_t ch = 0;
-  if (channels != data::InputChannels::kRgb) {  // depth - crop mean, clipped to [-1, 1]
+  if (needs_depth) {  // depth - crop mean, clipped to [-1, 1]
     const cv::Mat d = depth(window);
     double sum = 0;
     for (int r = 0; r < size; ++r)

@@ -65,6 +65,7 @@ struct CroppedInput {
   cv::Mat rgb;               // [size, size, 3] uint8 RGB crop (for figures)
 };
 // rgb: CV_8UC3 RGB [H, W, 3]; depth: CV_32FC1 metres [H, W], the same size, at least size x size.
+// An RGB-only model (channels kRgb) needs no depth: pass an empty cv::Mat.
 CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, PointRC center, int size,
                         data::InputChannels channels);
 

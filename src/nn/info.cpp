@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "common/check.h"
+#include "common/safetensors.h"
+#include "nn/checkpoint.h"
 #include "nn/layers.h"
 #include "nn/models/factory.h"
 #include "nn/models/vqvae.h"
@@ -111,41 +113,67 @@ std::string frozen_note(const LayerInfo& l) {
 
 }  // namespace
 
-ModelInfo model_info(const InfoOptions& o) {
+namespace {
+
+// The VQ-VAE, or the grasp model, of InfoOptions: built fresh, or loaded from the checkpoint.
+std::shared_ptr<Module> build_for_info(const InfoOptions& o, std::string* arch, int* channels) {
+  if (!o.checkpoint.empty()) {
+    const SafeTensorsFile file = read_safetensors(o.checkpoint);
+    const auto meta = read_checkpoint_meta(file);
+    const bool is_vqvae = meta ? meta->model.arch == "vqvae" : file.contains("_encoder._conv_1.weight");
+    if (is_vqvae) {
+      auto vq = load_vqvae(o.checkpoint);
+      *arch = "vqvae";
+      *channels = vq->config.in_channels;
+      return vq;
+    }
+    ModelOverrides overrides;
+    if (!o.arch.empty()) overrides.arch = o.arch;
+    auto gm = load_model(o.checkpoint, overrides);
+    *arch = gm->config.arch;
+    *channels = gm->config.input_channels;
+    return gm;
+  }
   const auto known = info_architectures();
   GRASP_CHECK(std::find(known.begin(), known.end(), o.arch) != known.end(), "info: unknown architecture '", o.arch,
               "' (known: ", known, ")");
+  *arch = o.arch;
+  *channels = o.input_channels > 0 ? o.input_channels : default_input_channels(o.arch);
+  if (o.arch == "vqvae") {
+    VQVAEConfig c;
+    c.in_channels = *channels;
+    return std::make_shared<VQVAE>(c);
+  }
+  ModelConfig c;
+  c.arch = o.arch;
+  c.input_channels = *channels;
+  c.channel_size = o.channel_size;
+  return make_model(c);
+}
+
+}  // namespace
+
+ModelInfo model_info(const InfoOptions& o) {
   GRASP_CHECK(o.input_size > 0 && o.channel_size > 0 && o.input_channels >= 0 && o.max_depth >= 0,
               "info: expected positive input size and channel size, got ", o.input_size, " and ", o.channel_size);
+  GRASP_CHECK(!o.arch.empty() || !o.checkpoint.empty(), "info: expected --arch or --checkpoint, got neither");
   ModelInfo info;
-  info.arch = o.arch;
-  const int channels = o.input_channels > 0 ? o.input_channels : default_input_channels(o.arch);
+  int channels = 0;
+  const std::shared_ptr<Module> model = build_for_info(o, &info.arch, &channels);
   info.input_shape = {1, channels, o.input_size, o.input_size};
   const Tensor x = Tensor::zeros(info.input_shape);  // [1, C, S, S]
 
-  std::shared_ptr<Module> model;
   std::vector<TraceEntry> entries;
   {
     ag::NoGradGuard no_grad;
     LayerTrace trace;
-    if (o.arch == "vqvae") {
-      VQVAEConfig c;
-      c.in_channels = channels;
-      auto vq = std::make_shared<VQVAE>(c);
-      vq->eval();
+    model->eval();
+    if (auto* vq = dynamic_cast<VQVAE*>(model.get())) {
       VQVAEOutput out = vq->forward(x);
       info.outputs = {{"reconstruction", out.reconstruction.shape()}};
-      model = vq;
     } else {
-      ModelConfig c;
-      c.arch = o.arch;
-      c.input_channels = channels;
-      c.channel_size = o.channel_size;
-      auto gm = make_model(c);
-      gm->eval();
-      GraspOutput out = gm->forward(x);
+      GraspOutput out = dynamic_cast<GraspModel&>(*model).forward(x);
       info.outputs = {{"pos", out.pos.shape()}, {"cos", out.cos.shape()}, {"sin", out.sin.shape()}, {"width", out.width.shape()}};
-      model = gm;
     }
     entries = trace.entries;
   }

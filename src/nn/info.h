@@ -14,6 +14,7 @@ int64_t num_trainable_parameters(const Module& module);
 
 struct InfoOptions {
   std::string arch;         // ginnet | grconvnet | ggcnn | rginnet (grasp models) | vqvae
+  std::string checkpoint;   // describe the model of this file instead (arch, channels from the file)
   int channel_size = 32;
   int input_channels = 0;   // 0: the architecture's default (ggcnn 1, vqvae/rginnet 3, others 4)
   int input_size = 224;     // the zero input is [1, C, S, S]
@@ -42,7 +43,8 @@ struct ModelInfo {
 int default_input_channels(const std::string& arch);
 std::vector<std::string> info_architectures();
 
-// Builds the model, runs one eval-mode forward under NoGradGuard on zeros with a LayerTrace alive.
+// Builds the model (or loads options.checkpoint: a grasp model or a VQ-VAE, frozen parts included),
+// runs one eval-mode forward under NoGradGuard on zeros with a LayerTrace alive.
 ModelInfo model_info(const InfoOptions& options);
 
 std::string format_table(const ModelInfo& info);

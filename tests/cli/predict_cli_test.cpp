@@ -190,6 +190,8 @@ TEST(PredictCli, BadInputsGiveOneLineAndExitOne) {
   expect_one_line_error(run_grasp(s, "predict" + w + images + " --crop left"), "--crop");
   expect_one_line_error(run_grasp(s, "predict" + w + images + " --crop 700,10"), "--crop");
   expect_one_line_error(run_grasp(s, "predict" + w + images + " --camera x.yaml"), "--robot");
+  // The authors' GI-NNet takes RGB-D: without --depth it is refused, naming the option and the model.
+  expect_one_line_error(run_grasp(s, "predict" + w + " --rgb " + rgb.string()), "--depth: model 'ginnet'");
   fs::path other_depth;
   for (const auto& e : fs::recursive_directory_iterator(jacquard))
     if (e.path().string().find("_perfect_depth.tiff") != std::string::npos) other_depth = e.path();

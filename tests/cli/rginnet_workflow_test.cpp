@@ -172,6 +172,39 @@ TEST(RginnetWorkflow, RginnetTrainsThroughTheFrozenVqvaeAndIsSelfContained) {
                            w.data.string() + " --split fold:1/4");
   ASSERT_EQ(e.code, 0) << e.err;
   EXPECT_NE(e.out.find("| 3 |"), std::string::npos) << e.out;
+  const std::string ckpt = (run / "checkpoints/best.safetensors").string();
+  // grasp info describes the checkpoint's model: the frozen VQ-VAE parts counted apart.
+  const CliRun info = w.grasp("info --checkpoint " + ckpt + " --input-size 64");
+  ASSERT_EQ(info.code, 0) << info.err;
+  EXPECT_EQ(info.out.rfind("rginnet: input [1, 3, 64, 64]", 0), 0u) << info.out;
+  EXPECT_NE(info.out.find("frozen parameters: "), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("(frozen)"), std::string::npos) << info.out;
+  // An RGB-only model predicts without a depth image; planning the 3-D grasp still needs one.
+  std::string rgb;
+  for (const auto& f : fs::recursive_directory_iterator(w.data))
+    if (rgb.empty() && f.path().string().size() > 5 && f.path().string().rfind("r.png") == f.path().string().size() - 5)
+      rgb = f.path().string();
+  ASSERT_FALSE(rgb.empty());
+  const CliRun p = w.grasp("predict --checkpoint " + ckpt + " --rgb " + rgb + " --json " + (w.s.dir / "p.json").string());
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_NE(slurp(w.s.dir / "p.json").find("\"depth\": null"), std::string::npos);
+  EXPECT_NE(slurp(w.s.dir / "p.json").find("\"arch\": \"rginnet\""), std::string::npos);
+  const CliRun plan = w.grasp("predict --checkpoint " + ckpt + " --rgb " + rgb + " --camera c.yaml --robot r.yaml");
+  EXPECT_NE(plan.code, 0);
+  EXPECT_NE(plan.err.find("planning the 3-D grasp needs --depth"), std::string::npos) << plan.err;
+  // grasp forward on the checkpoint: [1, 3, 64, 64] in, four [1, 64, 64] maps out.
+  SafeTensorsFile in;
+  const std::vector<float> zeros(3 * 64 * 64, 0.f);
+  in.tensors.emplace("input", StoredTensor::from_f32({1, 3, 64, 64}, zeros.data()));
+  write_safetensors(w.s.dir / "x.safetensors", in);
+  const CliRun f = w.grasp("forward --checkpoint " + ckpt + " --input " + (w.s.dir / "x.safetensors").string() +
+                           " --out " + (w.s.dir / "y.safetensors").string());
+  ASSERT_EQ(f.code, 0) << f.err;
+  const SafeTensorsFile y = read_safetensors(w.s.dir / "y.safetensors");
+  for (const char* k : {"pos", "cos", "sin", "width"}) {
+    ASSERT_TRUE(y.contains(k)) << k;
+    EXPECT_EQ(y.at(k).shape, (std::vector<int64_t>{1, 64, 64})) << k;
+  }
 }
 
 TEST(RginnetWorkflow, BadInputsFailWithOneLineNamingTheKeyOrFile) {

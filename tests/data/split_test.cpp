@@ -132,6 +132,29 @@ TEST(Split, LabelFractionsFollowTheReferenceSplitRatio) {
   EXPECT_NE(error_of([&] { select_labelled(ids, s.train, "0.95"); }).find("at most 796"), std::string::npos);
 }
 
+// train:F:SEED (the sweep's labels): floor(F x training images) from numpy's SEED permutation of the
+// training side, so the same images for every method, nested across fractions, and another seed
+// gives another set. The sweep's test split: 60 of 75 training images, 6/18/30/42/54 labelled.
+TEST(Split, TrainFractionLabelsAreNumpyDrawnNestedAndSeeded) {
+  const auto ids = make_ids(75);
+  const Split s = make_split(ids, "fold:1/5:1");
+  ASSERT_EQ(s.train.size(), 60u);
+  const auto perm = numpy_permutation(60, 1);  // pinned against numpy in NumpyPermutationMatchesLegacyNumpy
+  std::vector<size_t> previous;
+  for (const auto& [f, n] : std::vector<std::pair<std::string, size_t>>{{"0.1", 6}, {"0.3", 18}, {"0.5", 30}, {"0.7", 42}, {"0.9", 54}}) {
+    const auto l = select_labelled(ids, s.train, "train:" + f + ":1");
+    ASSERT_EQ(l.size(), n) << f;
+    std::vector<size_t> want;
+    for (size_t i = 0; i < n; ++i) want.push_back(s.train[perm[i]]);
+    std::sort(want.begin(), want.end());
+    EXPECT_EQ(l, want) << f;
+    EXPECT_TRUE(std::includes(l.begin(), l.end(), previous.begin(), previous.end())) << f << " does not contain the smaller set";
+    previous = l;
+  }
+  EXPECT_NE(select_labelled(ids, s.train, "train:0.1:2"), select_labelled(ids, s.train, "train:0.1:1"));
+  EXPECT_EQ(select_labelled(ids, s.train, "train:1:5"), s.train);
+}
+
 TEST(Split, ParseErrorsNameTheSpecAndTheExpectedForm) {
   const auto ids = make_ids(20);
   const std::string seq = error_of([&] { make_split(ids, "seq:abc"); });

@@ -98,6 +98,14 @@ TEST(EvalRun, CropInputClampsInsideTheImageAndRejectsBadImages) {
                Error);
   cv::Mat depth16(300, 400, CV_16U, cv::Scalar(700));
   EXPECT_THROW(eval::crop_input(rgb, depth16, {100, 100}, 224, data::InputChannels::kRgbd), Error);
+  // An RGB-only input needs no depth image: the same crop and input as with one.
+  const auto with_depth = eval::crop_input(rgb, depth, {150, 200}, 224, data::InputChannels::kRgb);
+  const auto without = eval::crop_input(rgb, cv::Mat(), {150, 200}, 224, data::InputChannels::kRgb);
+  EXPECT_EQ(without.top, with_depth.top);
+  EXPECT_EQ(without.left, with_depth.left);
+  EXPECT_EQ(without.input, with_depth.input);
+  EXPECT_THROW(eval::crop_input(rgb, cv::Mat(), {150, 200}, 224, data::InputChannels::kRgbd), Error);
+  EXPECT_THROW(eval::crop_input(rgb, cv::Mat(), {150, 200}, 224, data::InputChannels::kDepth), Error);
 }
 
 // The library path gives the reference's top-1 decisions and grasps on real images.

@@ -161,10 +161,12 @@ TEST(RGINNet, FrozenPartsGetNoGradientDecoderAndGINNetDo) {
   for (const auto& [name, p] : m->vqvae->pre_vq_conv->named_parameters()) EXPECT_FALSE(p.grad().defined()) << name;
   for (const auto& [name, p] : m->vqvae->decoder->named_parameters()) EXPECT_TRUE(p.grad().defined()) << name;
   for (const auto& [name, p] : m->ginnet->named_parameters()) EXPECT_TRUE(p.grad().defined()) << name;
-  // The EMA codebook never moves, even in train mode, and the frozen parts report eval mode.
+  // The EMA codebook never moves in train mode (ema_updates_enabled is its only guard), and the
+  // frozen encoder reports eval mode.
+  EXPECT_TRUE(m->vqvae->vq->is_training());
   EXPECT_TRUE(all_equal(m->vqvae->vq->embedding->weight, codebook_before));
+  EXPECT_TRUE(all_equal(m->vqvae->vq->ema_cluster_size, Tensor::zeros({512})));
   EXPECT_FALSE(m->vqvae->encoder->is_training());
-  EXPECT_FALSE(m->vqvae->vq->is_training());
   EXPECT_TRUE(m->ginnet->is_training());
 }
 

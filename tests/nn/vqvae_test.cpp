@@ -209,3 +209,111 @@ TEST(VQVAE, PlainSgdStepsLowerTheLoss) {
   }
   EXPECT_LT(losses.back(), 0.7f * losses.front()) << "first " << losses.front() << ", last " << losses.back();
 }
+
+// Five EMA steps with decay 0.9 against a float64 recomputation that carries its own state: chosen
+// codes, cluster sizes, code sums and codebook stay within float rounding of the double path, and
+// the commitment loss and perplexity of every step match their formulas.
+TEST(VectorQuantizer, EmaStepsMatchAFloat64Recomputation) {
+  VQVAEConfig c = tiny_codebook(5, 3);
+  c.decay = 0.9f;
+  c.commitment_cost = 0.4f;
+  VectorQuantizerEMA vq(c);
+  vq.train();
+  const int k = 5, d = 3;
+  std::vector<double> n(k, 0.0), dw(vq.ema_w.to_vector().begin(), vq.ema_w.to_vector().end()),
+      e(vq.embedding->weight.to_vector().begin(), vq.embedding->weight.to_vector().end());
+  std::mt19937_64 gen(31);
+  for (int step = 0; step < 5; ++step) {
+    const Tensor z = Tensor::randn({2, d, 3, 2}, gen);  // M = 12 vectors
+    const int64_t hw = 6, m = 12;
+    const QuantizerOutput out = vq.quantize(z);
+    std::vector<double> counts(k, 0.0), sums(k * d, 0.0);
+    double sq = 0;
+    for (int64_t b = 0; b < 2; ++b)
+      for (int64_t p = 0; p < hw; ++p) {
+        double best = 1e300;
+        int bi = -1;
+        for (int j = 0; j < k; ++j) {
+          double dist = 0;
+          for (int ch = 0; ch < d; ++ch) dist += std::pow(z.data()[(b * d + ch) * hw + p] - e[j * d + ch], 2);
+          if (dist < best) best = dist, bi = j;
+        }
+        ASSERT_EQ(out.indices[b * hw + p], bi) << "step " << step;
+        counts[bi] += 1;
+        sq += best;
+        for (int ch = 0; ch < d; ++ch) sums[bi * d + ch] += z.data()[(b * d + ch) * hw + p];
+      }
+    EXPECT_NEAR(out.loss.item(), 0.4 * sq / (m * d), 1e-5) << "step " << step;  // beta * MSE(z, q before update)
+    double h = 0;
+    for (double cnt : counts)
+      if (cnt > 0) h -= cnt / m * std::log(cnt / m);
+    EXPECT_NEAR(out.perplexity.item(), std::exp(h), 1e-4) << "step " << step;
+    double total = 0;
+    for (int j = 0; j < k; ++j) total += (n[j] = 0.9 * n[j] + 0.1 * counts[j]);
+    for (int j = 0; j < k; ++j) {
+      n[j] = (n[j] + 1e-5) / (total + k * 1e-5) * total;
+      for (int ch = 0; ch < d; ++ch) {
+        dw[j * d + ch] = 0.9 * dw[j * d + ch] + 0.1 * sums[j * d + ch];
+        e[j * d + ch] = dw[j * d + ch] / n[j];
+      }
+    }
+    for (int j = 0; j < k; ++j) {
+      EXPECT_NEAR(vq.ema_cluster_size.data()[j], n[j], 1e-6 * std::max(1.0, n[j])) << "step " << step << " code " << j;
+      for (int ch = 0; ch < d; ++ch) {
+        EXPECT_NEAR(vq.ema_w.data()[j * d + ch], dw[j * d + ch], 1e-5 * std::max(1.0, std::fabs(dw[j * d + ch])));
+        // A code never chosen has a tiny smoothed size: its codebook row is large and float-relative.
+        EXPECT_NEAR(vq.embedding->weight.data()[j * d + ch], e[j * d + ch], 1e-4 * std::max(1.0, std::fabs(e[j * d + ch])))
+            << "step " << step << " code " << j;
+      }
+    }
+  }
+}
+
+// Codes whose EMA cluster size is below the threshold move onto rows of z (codebook = _ema_w = that
+// row, size 1); live codes are untouched; a zero threshold moves nothing; the count is returned.
+TEST(VectorQuantizer, DeadCodeRestartMovesOnlyDeadCodesOntoEncoderOutputs) {
+  VectorQuantizerEMA vq(tiny_codebook(6, 2));
+  float* sizes = vq.ema_cluster_size.data();
+  const std::vector<float> size0 = {5.f, 0.f, 2.f, 0.5f, 1.f, 0.99f};  // dead below 1: codes 1, 3, 5
+  std::copy(size0.begin(), size0.end(), sizes);
+  const std::vector<float> codebook0 = vq.embedding->weight.to_vector(), ema_w0 = vq.ema_w.to_vector();
+  EXPECT_EQ(vq.count_dead_codes(1.0), 3);
+  EXPECT_EQ(vq.count_dead_codes(0.0), 0);
+
+  std::mt19937_64 gen(41);
+  const Tensor z = Tensor::randn({1, 2, 2, 2}, gen);  // 4 rows (z[:, :, y, x])
+  std::mt19937_64 none(7);
+  EXPECT_EQ(vq.restart_dead_codes(z, 0.0, none), 0);
+  EXPECT_EQ(vq.embedding->weight.to_vector(), codebook0);
+
+  EXPECT_EQ(vq.restart_dead_codes(z, 1.0, gen), 3);
+  EXPECT_EQ(vq.count_dead_codes(1.0), 0);
+  auto is_row_of_z = [&](int j) {
+    for (int p = 0; p < 4; ++p)
+      if (vq.embedding->weight.data()[j * 2] == z.data()[p] && vq.embedding->weight.data()[j * 2 + 1] == z.data()[4 + p])
+        return true;
+    return false;
+  };
+  for (int j = 0; j < 6; ++j) {
+    const bool dead = size0[j] < 1.f;
+    for (int ch = 0; ch < 2; ++ch) {
+      const float now = vq.embedding->weight.data()[j * 2 + ch];
+      if (dead) {
+        EXPECT_EQ(vq.ema_w.data()[j * 2 + ch], now) << j;
+      } else {
+        EXPECT_EQ(now, codebook0[j * 2 + ch]) << "live code " << j << " moved";
+        EXPECT_EQ(vq.ema_w.data()[j * 2 + ch], ema_w0[j * 2 + ch]) << j;
+      }
+    }
+    EXPECT_EQ(is_row_of_z(j), dead) << j;
+    EXPECT_EQ(sizes[j], dead ? 1.f : size0[j]) << j;
+  }
+  // The moved codes are now the nearest codes of the rows they copied: they get used.
+  vq.eval();
+  const QuantizerOutput out = vq.quantize(z);
+  std::set<int64_t> used(out.indices.begin(), out.indices.end());
+  int restarted_in_use = 0;
+  for (int j : {1, 3, 5}) restarted_in_use += used.count(j);
+  EXPECT_GE(restarted_in_use, 1);
+  EXPECT_THROW(vq.restart_dead_codes(Tensor::zeros({1, 3, 2, 2}), 1.0, gen), Error);
+}

@@ -55,9 +55,8 @@ void RGINNet::load_pretrained_vqvae(const std::filesystem::path& path) {
 GraspOutput RGINNet::forward(const Tensor& x) {
   GRASP_CHECK(x.dim() == 4 && x.size(1) == config.input_channels, "RGINNet: input should be [N, ", config.input_channels,
               ", H, W], got ", x.shape());
-  vqvae->encoder->eval();  // frozen parts stay in eval mode even when the RGI-NNet trains
-  vqvae->pre_vq_conv->eval();
-  vqvae->vq->eval();
+  vqvae->encoder->eval();  // frozen parts stay in eval mode even when the RGI-NNet trains; the
+  vqvae->pre_vq_conv->eval();  // codebook is frozen by ema_updates_enabled = false alone
   VQVAEOutput v = vqvae->forward(x);  // reconstruction [N, 3, H, W]; the VQ loss is not used
   return ginnet->forward(v.reconstruction);
 }

@@ -18,9 +18,9 @@ struct RGINNetOptions {
 // Input: the 3-channel normalised RGB crop [N, 3, H, W] (H, W multiples of 4). Forward:
 // _encoder -> _pre_vq_conv -> _vq_vae (frozen) -> _decoder (trainable, no reconstruction loss)
 // -> GI-NNet(input_channels 3). State-dict keys: "vqvae." + the VQ-VAE tutorial names, "ginnet." +
-// the GI-NNet names. The encoder and pre-VQ conv parameters have requires_grad = false, the
-// quantiser never updates its EMA codebook, and the frozen parts are put in eval mode at every
-// forward, whatever train()/eval() was called on the RGI-NNet. Trainable: decoder + GI-NNet
+// the GI-NNet names. The encoder and pre-VQ conv parameters have requires_grad = false and are put
+// in eval mode at every forward, whatever train()/eval() was called on the RGI-NNet; the quantiser
+// never updates its EMA codebook (ema_updates_enabled = false). Trainable: decoder + GI-NNet
 // (879,695 at cs = 32); use trainable_parameters() (nn/info.h) to build an optimizer.
 class RGINNet : public GraspModel {
  public:
