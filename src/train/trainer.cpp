@@ -245,6 +245,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       for (size_t i = 0; i < st.sums.size(); ++i) st.sums[i] += loss.terms.at(i) * w;
       st.images += static_cast<long>(batch.n);
       ++st.batch;
+      if (opt.after_step) opt.after_step(st.epoch, st.batch);
       const double elapsed = std::chrono::duration<double>(Clock::now() - epoch_start).count();
       st.seconds = seconds_before + elapsed;
       files.progress(st.epoch, cfg.train.epochs, st.batch, batches_per_epoch, st.sums[0] / std::max<long>(st.images, 1),

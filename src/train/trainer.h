@@ -2,6 +2,7 @@
 #pragma once
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 
@@ -14,6 +15,9 @@ struct RunOptions {
   bool resume = false;            // continue from run_dir/checkpoints/last.safetensors
   bool progress = true;           // progress bar on stderr (only drawn when stderr is a TTY)
   const std::atomic<bool>* stop = nullptr;  // set asynchronously (SIGINT/SIGTERM): finish the step, save, return
+  // Called after every optimizer step with the 0-based epoch and the batches done in it (a hook:
+  // e.g. a test raising `stop` at a known batch inside an epoch).
+  std::function<void(int epoch, int batches_done)> after_step;
 };
 
 struct RunSummary {

@@ -87,6 +87,46 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   std::filesystem::remove_all(base);
 }
 
+// Interrupted after batch 2 of 3 in the second epoch (a known index inside an epoch): the summary
+// and train.log name that batch, the resumed run replays the epoch's first two batches (its next
+// step is batch 3 of epoch 2) and ends with the losses of the uninterrupted run.
+TEST(Training, ResumeInsideAnEpochReplaysItsBatchesExactly) {
+  GRASP_SHARED_FILE(root, "data/cornell");
+  grasp::testing::Scratch tmp("resume_mid_epoch");
+  const TrainConfig c = parse_config(to_yaml(tiny_config(root, 2)), "tiny.yaml", {"train.steps_per_epoch=3"});
+  RunOptions full;
+  full.run_dir = tmp.dir / "full";
+  full.progress = false;
+  run_training(c, full);
+
+  RunOptions mid;
+  mid.run_dir = tmp.dir / "mid";
+  mid.progress = false;
+  std::atomic<bool> stop{false};
+  mid.stop = &stop;
+  std::vector<std::pair<int, int>> steps;
+  mid.after_step = [&](int epoch, int done) {
+    steps.emplace_back(epoch, done);
+    if (epoch == 1 && done == 2) stop = true;
+  };
+  const RunSummary s = run_training(c, mid);
+  EXPECT_TRUE(s.interrupted);
+  EXPECT_EQ(s.epochs_done, 1);
+  EXPECT_EQ(s.stopped_at_batch, 2);
+  EXPECT_EQ(steps, (std::vector<std::pair<int, int>>{{0, 1}, {0, 2}, {0, 3}, {1, 1}, {1, 2}}));
+  EXPECT_NE(slurp(mid.run_dir / "train.log").find("interrupted at epoch 2 batch 2"), std::string::npos);
+  EXPECT_EQ(metrics_rows(mid.run_dir).size(), 1u);
+
+  steps.clear();
+  stop = false;
+  mid.resume = true;
+  const RunSummary done = run_training(c, mid);
+  EXPECT_FALSE(done.interrupted);
+  EXPECT_EQ(steps, (std::vector<std::pair<int, int>>{{1, 3}}));
+  EXPECT_NE(slurp(mid.run_dir / "train.log").find("at epoch 2, batch 2, step 5"), std::string::npos);
+  EXPECT_EQ(losses_of(mid.run_dir), losses_of(full.run_dir));
+}
+
 // The best epoch by validation loss alone, with the loss and target options of the Cornell-75
 // recipe switched on (they must train end to end: finite losses, a best checkpoint).
 TEST(Training, SelectOnValidationLossWithTheGraspLossOptions) {
