@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -44,11 +45,14 @@ TEST(CrossValidateScript, RunsFoldsSummarisesAndSkipsFinishedFolds) {
   EXPECT_FALSE(fs::exists(out / "fold3"));
   EXPECT_NE(first.out.find("2 of 3 folds"), std::string::npos) << first.out;
   EXPECT_NE(first.out.find("grasp train options: --quiet\n"), std::string::npos) << first.out;
-  // Each fold of 6 images holds out 2, and its row reads the epochs it ran from metrics.csv.
-  EXPECT_NE(first.out.find("| 1 | 2 | " + std::to_string(correct_of(out / "fold1" / "test_eval.json")) + " | "),
-            std::string::npos)
-      << first.out;
-  EXPECT_NE(first.out.find(" | 2 | "), std::string::npos) << first.out;
+  // Each fold of 6 images holds out 2; its row: fold, 2 images, its correct count and accuracy, a
+  // best epoch, the 2 epochs it ran (metrics.csv) and its training minutes.
+  for (int k : {1, 2}) {
+    const int c = correct_of(out / ("fold" + std::to_string(k)) / "test_eval.json");
+    const std::regex row("\\| " + std::to_string(k) + " \\| 2 \\| " + std::to_string(c) + " \\| " +
+                         std::to_string(50 * c) + "\\.0 % \\| [12] \\| 2 \\| [0-9]+\\.[0-9] \\|\n");
+    EXPECT_TRUE(std::regex_search(first.out, row)) << "fold " << k << "\n" << first.out;
+  }
 
   // The whole 3-fold run again: folds 1 and 2 are skipped (their results kept), fold 3 is trained.
   const auto fold1_eval = slurp(out / "fold1" / "test_eval.json");
