@@ -6,24 +6,23 @@
 #include <filesystem>
 
 #include "common/safetensors.h"
+#include "support/compare.h"
+#include "support/scratch.h"
 #include "support/shared.h"
 
 using namespace grasp;
-
-static double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
-  double m = a.size() == b.size() ? 0 : 1e9;
-  for (size_t i = 0; i < a.size() && i < b.size(); ++i) m = std::max(m, std::fabs(double(a[i]) - b[i]));
-  return m;
-}
+using grasp::testing::max_abs_diff;
 
 static void forward_matches(const std::string& weights, const std::string& golden, const std::string& args) {
   GRASP_SHARED_FILE(w, "weights/" + weights);
   GRASP_SHARED_FILE(g, "golden/" + golden);
   GRASP_SHARED_FILE(in, "golden/cornell_inputs_targets.safetensors");
-  const auto out = std::filesystem::temp_directory_path() / ("grasp_forward_" + weights);
+  const grasp::testing::Scratch scratch("forward");
+  const auto out = scratch / "forward.safetensors";
   const std::string cmd = std::string(GRASP_BINARY) + " forward --checkpoint " + w.string() + " " + args + " --input " +
                           in.string() + " --key pcd0101.input --out " + out.string() + " 2>/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  ASSERT_TRUE(std::filesystem::exists(out)) << cmd << " wrote nothing";
   const auto mine = read_safetensors(out), ref = read_safetensors(g);
   for (const std::string k : {"pos", "cos", "sin", "width"}) {
     EXPECT_EQ(mine.at(k).shape, (std::vector<int64_t>{224, 224}));

@@ -13,6 +13,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "robot/camera.h"
+#include "robot/robot_model.h"
 #include "support/cli_run.h"
 #include "support/shared.h"
 
@@ -145,9 +147,11 @@ TEST(PredictCli, CropAtTheGtCentreReproducesTheReferenceGrasp) {
   EXPECT_NEAR(j["grasps"][0]["opening_px"].get<double>(), want["length"].get<double>(), 1e-2);
 }
 
-// With --camera/--robot the best grasp is planned: "plan" in the JSON; exit 0 when reachable, else
-// 2 with a one-line reason on stderr.
-TEST(PredictCli, CameraAndRobotAddThePlan) {
+// With --camera/--robot the best grasp is planned: "plan" in the JSON. On pcd0100 the best grasp
+// opens about 76 px at about 1.03 m: 76 x 1.03 / fx = 0.126 m (pinhole), wider than the Baxter
+// gripper's 0.058 m maximum, so the plan fails with opening_out_of_range (exit 2, one stderr line)
+// while both arm poses, straight down at the back-projected point, are reachable.
+TEST(PredictCli, CameraAndRobotPlanTheBestGraspAndRejectItsOpening) {
   GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0100r.png");
   GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0100d.tiff");
   GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
@@ -159,20 +163,46 @@ TEST(PredictCli, CameraAndRobotAddThePlan) {
   const CliRun r = run_grasp(s, "predict --checkpoint " + ginnet.string() + " --rgb " + rgb.string() + " --depth " +
                                     depth.string() + " --camera " + camera.string() + " --robot " + robot.string() +
                                     " --json " + json.string());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(count_lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("plan failed: opening"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("plan: opening_out_of_range"), std::string::npos) << r.out;
   const auto j = nlohmann::json::parse(slurp(json));
   ASSERT_TRUE(j.contains("plan")) << j.dump();
-  ASSERT_TRUE(j["plan"].is_object()) << j.dump();
-  EXPECT_TRUE(j["plan"].contains("status"));
-  EXPECT_NE(r.out.find("plan: "), std::string::npos) << r.out;
-  if (j["plan"]["success"].get<bool>()) {
-    EXPECT_EQ(r.code, 0) << r.err;
-  } else {
-    EXPECT_EQ(r.code, 2) << r.err;
-    EXPECT_EQ(count_lines(r.err), 1u) << r.err;
-    EXPECT_NE(r.err.find("plan failed"), std::string::npos) << r.err;
-  }
+  const auto& plan = j["plan"];
+  ASSERT_TRUE(plan.is_object()) << j.dump();
+  EXPECT_FALSE(plan["success"].get<bool>());
+  EXPECT_EQ(plan["status"], "opening_out_of_range");
+
+  // The plan is made for the best grasp, at the depth image's value there.
   const auto& g = j["grasps"][0];
-  EXPECT_NEAR(j["plan"]["image_grasp"]["x"].get<double>(), g["center_xy"][0].get<double>(), 1e-9) << j["plan"].dump();
+  const double x = g["center_xy"][0], y = g["center_xy"][1], width_px = g["opening_px"];
+  EXPECT_NEAR(plan["image_grasp"]["x"].get<double>(), x, 1e-9);
+  EXPECT_NEAR(plan["image_grasp"]["y"].get<double>(), y, 1e-9);
+  EXPECT_NEAR(plan["image_grasp"]["width_px"].get<double>(), width_px, 1e-4);
+  const double d = plan["depth_m"];
+  const cv::Mat depth_image = cv::imread(depth.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(depth_image.type(), CV_32FC1);
+  EXPECT_NEAR(d, depth_image.at<float>(int(y), int(x)), 0.02);  // a median over a small window
+
+  // Pinhole back-projection into the base frame, and the opening in metres.
+  const grasp::robot::Camera cam = grasp::robot::Camera::load(camera.string());
+  const grasp::robot::RobotModel model = grasp::robot::RobotModel::load(robot.string());
+  const Eigen::Vector3d base = cam.T_base_camera * Eigen::Vector3d((x - cam.cx) / cam.fx * d, (y - cam.cy) / cam.fy * d, d);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(plan["target_pose"]["position"][i].get<double>(), base[i], 1e-9) << i;
+  const double width_m = width_px * d / cam.fx;
+  EXPECT_NEAR(plan["object_width_m"].get<double>(), width_m, 1e-6);
+  EXPECT_GT(width_m, model.gripper().max_opening_m);  // why the plan fails
+  EXPECT_DOUBLE_EQ(plan["gripper_opening_m"].get<double>(), model.gripper().max_opening_m);  // clipped
+  // The arm itself reaches both poses, within its joint limits.
+  for (const char* t : {"pregrasp", "grasp"}) {
+    const auto& target = plan["targets"][t];
+    ASSERT_TRUE(target["reachable"].get<bool>()) << t;
+    grasp::robot::JointVector q(model.dof());
+    for (int i = 0; i < model.dof(); ++i) q[i] = target["joints"][model.joint_names()[i]].get<double>();
+    EXPECT_TRUE(model.within_limits(q)) << t;
+    EXPECT_LE(target["position_error_m"].get<double>(), 1e-5) << t;
+  }
 }
 
 TEST(PredictCli, BadInputsGiveOneLineAndExitOne) {

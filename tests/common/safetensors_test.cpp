@@ -2,12 +2,12 @@
 #include "common/safetensors.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "common/check.h"
+#include "support/scratch.h"
 #include "support/shared.h"
 
 using namespace grasp;
@@ -61,9 +61,8 @@ TEST(SafeTensors, ReadsRealCheckpoint) {
 
 TEST(SafeTensors, AtomicWriteReplacesWholeAndStaleTemporariesAreRemoved) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("grasp_atomic_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const grasp::testing::Scratch scratch("atomic_write");
+  const fs::path& dir = scratch.dir;
   const std::string first = "first contents", second = "the second, longer contents";
   write_file_atomic(dir / "f.txt", first.data(), first.size());
   write_file_atomic(dir / "f.txt", second.data(), second.size());
@@ -77,5 +76,4 @@ TEST(SafeTensors, AtomicWriteReplacesWholeAndStaleTemporariesAreRemoved) {
   for (const char* gone : {"f.txt.tmp4242", "ckpt.safetensors.tmp17"}) EXPECT_FALSE(fs::exists(dir / gone)) << gone;
   for (const char* kept : {"f.txt", "notes.tmp", "x.tmpabc", ".tmp12"}) EXPECT_TRUE(fs::exists(dir / kept)) << kept;
   EXPECT_EQ(remove_stale_temporaries(dir / "missing"), 0);
-  fs::remove_all(dir);
 }

@@ -99,7 +99,7 @@ TEST(Augment, YamlBlockMapsOneToOne) {
 }
 
 TEST(Augment, RectanglesFollowEveryTransformOnSyntheticCornell) {
-  grasp::testing::TempDir tmp("follow");
+  grasp::testing::Scratch tmp("follow");
   grasp::testing::write_cornell_fixture(tmp.path(), 6);
   const CornellDataset ds(tmp.path());
   const AugmentOptions o = everything();
@@ -114,7 +114,7 @@ TEST(Augment, RectanglesFollowEveryTransformOnSyntheticCornell) {
 }
 
 TEST(Augment, RectanglesFollowEveryTransformOnSyntheticJacquard) {
-  grasp::testing::TempDir tmp("followj");
+  grasp::testing::Scratch tmp("followj");
   grasp::testing::write_jacquard_fixture(tmp.path());
   const JacquardDataset ds(tmp.path());
   AugmentOptions o = everything();

@@ -13,7 +13,7 @@
 
 using namespace grasp;
 using namespace grasp::data;
-using grasp::testing::TempDir;
+using grasp::testing::Scratch;
 using grasp::testing::write_text;
 
 namespace {
@@ -33,7 +33,7 @@ std::string error_of(F&& f) {
 }  // namespace
 
 TEST(BadInput, MissingImageFileIsNamedWhenTheDatasetOpens) {
-  TempDir tmp("missing");
+  Scratch tmp("missing");
   grasp::testing::write_cornell_fixture(tmp.path(), 2);
   const auto depth = tmp.path() / "02/pcd0101d.tiff";
   std::filesystem::remove(depth);
@@ -45,7 +45,7 @@ TEST(BadInput, MissingImageFileIsNamedWhenTheDatasetOpens) {
 }
 
 TEST(BadInput, TruncatedPngIsNamedWhenDecoded) {
-  TempDir tmp("truncated");
+  Scratch tmp("truncated");
   grasp::testing::write_cornell_fixture(tmp.path(), 2);
   const auto png = tmp.path() / "01/pcd0100r.png";
   const auto size = std::filesystem::file_size(png);
@@ -59,7 +59,7 @@ TEST(BadInput, TruncatedPngIsNamedWhenDecoded) {
 }
 
 TEST(BadInput, EmptyLabelFileIsNamed) {
-  TempDir tmp("empty");
+  Scratch tmp("empty");
   grasp::testing::write_cornell_fixture(tmp.path(), 2);
   const auto labels = tmp.path() / "02/pcd0101cpos.txt";
   write_text(labels, "");
@@ -73,7 +73,7 @@ TEST(BadInput, EmptyLabelFileIsNamed) {
 }
 
 TEST(BadInput, NonNumericLineIsNamedWithItsLineNumber) {
-  TempDir tmp("nonnumeric");
+  Scratch tmp("nonnumeric");
   const auto file = tmp.path() / "pcd0100cpos.txt";
   write_text(file, "253 319.7\n309 324\n307 350\n251 345.7\n255 324.8\n308 abc\n313 295\n260 287.8\n");
   const std::string msg = error_of([&] { read_cornell_rects(file); });
@@ -96,7 +96,7 @@ TEST(BadInput, NonNumericLineIsNamedWithItsLineNumber) {
 }
 
 TEST(BadInput, EmptyOrMislaidDatasetDirectories) {
-  TempDir tmp("nodata");
+  Scratch tmp("nodata");
   EXPECT_NE(error_of([&] { CornellDataset ds(tmp.path()); }).find("found none"), std::string::npos);
   EXPECT_NE(error_of([&] { JacquardDataset ds(tmp.path()); }).find("found none"), std::string::npos);
   EXPECT_NE(error_of([&] { CornellDataset ds(tmp.path() / "absent"); }).find("absent"), std::string::npos);

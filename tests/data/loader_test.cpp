@@ -78,7 +78,7 @@ TEST(Loader, EpochOrdersAreSeededPermutations) {
 }
 
 TEST(Loader, PrefetchingGivesTheSameBatchesAsSerialLoading) {
-  grasp::testing::TempDir tmp("prefetch");
+  grasp::testing::Scratch tmp("prefetch");
   grasp::testing::write_cornell_fixture(tmp.path(), 10);
   const CornellDataset ds(tmp.path());
   LoaderOptions o;
@@ -114,7 +114,7 @@ TEST(Loader, PrefetchingGivesTheSameBatchesAsSerialLoading) {
 }
 
 TEST(Loader, DropLastAndKeepSamples) {
-  grasp::testing::TempDir tmp("droplast");
+  grasp::testing::Scratch tmp("droplast");
   grasp::testing::write_cornell_fixture(tmp.path(), 5);
   const CornellDataset ds(tmp.path());
   LoaderOptions o;
@@ -133,7 +133,7 @@ TEST(Loader, DropLastAndKeepSamples) {
 }
 
 TEST(Loader, WorkerErrorsReachTheCallerWithTheFileName) {
-  grasp::testing::TempDir tmp("worker_error");
+  grasp::testing::Scratch tmp("worker_error");
   grasp::testing::write_cornell_fixture(tmp.path(), 4);
   const auto bad = tmp.path() / "02/pcd0103d.tiff";
   std::filesystem::resize_file(bad, 100);
@@ -167,7 +167,7 @@ TEST(Loader, ServesJacquardToo) {
 }
 
 TEST(Loader, RejectsBadOptions) {
-  grasp::testing::TempDir tmp("badopts");
+  grasp::testing::Scratch tmp("badopts");
   grasp::testing::write_cornell_fixture(tmp.path(), 2);
   const CornellDataset ds(tmp.path());
   LoaderOptions o;

@@ -6,26 +6,15 @@
 #include "common/safetensors.h"
 #include "data/cornell.h"
 #include "data/sample.h"
+#include "support/compare.h"
 #include "support/shared.h"
 
 using namespace grasp;
 using namespace grasp::data;
+using grasp::testing::index_of_max_abs_diff;
+using grasp::testing::max_abs_diff;
 
 namespace {
-
-struct Diff {
-  double max_abs = 0;
-  size_t max_at = 0;
-};
-
-Diff max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
-  Diff d;
-  for (size_t i = 0; i < a.size(); ++i) {
-    const double e = std::abs(static_cast<double>(a[i]) - b[i]);
-    if (e > d.max_abs) d = {e, i};
-  }
-  return d;
-}
 
 // Fraction of pixels where all four target maps agree within 1e-4.
 double target_agreement(const std::vector<float>& a, const std::vector<float>& b, size_t plane) {
@@ -49,10 +38,11 @@ void expect_parity(const CornellDataset& ds, const SafeTensorsFile& golden, cons
   for (int ch = 0; ch < 4; ++ch) {
     const std::vector<float> a(s.input.begin() + ch * plane, s.input.begin() + (ch + 1) * plane);
     const std::vector<float> b(want_input.begin() + ch * plane, want_input.begin() + (ch + 1) * plane);
-    const Diff d = max_abs_diff(a, b);
-    std::printf("%s channel %d: max |input - golden| = %.3g\n", key.c_str(), ch, d.max_abs);
-    EXPECT_LE(d.max_abs, 1e-3) << key << " channel " << ch << " worst at (" << d.max_at / 224 << ", " << d.max_at % 224
-                               << "): got " << a[d.max_at] << ", want " << b[d.max_at];
+    const double worst = max_abs_diff(a, b);
+    const size_t at = index_of_max_abs_diff(a, b);
+    std::printf("%s channel %d: max |input - golden| = %.3g\n", key.c_str(), ch, worst);
+    EXPECT_LE(worst, 1e-3) << key << " channel " << ch << " worst at (" << at / 224 << ", " << at % 224
+                           << "): got " << a[at] << ", want " << b[at];
   }
   const double agreement = target_agreement(s.target, want_target, plane);
   EXPECT_GE(agreement, 0.99) << key;

@@ -3,29 +3,25 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/check.h"
 #include "data/depth_fill.h"
+#include "support/cli_run.h"
 
 namespace fs = std::filesystem;
 using namespace grasp::data;
+using grasp::testing::CliRun;
+using grasp::testing::run_grasp;
+using grasp::testing::Scratch;
 
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("grasp_pcd_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 // A Cornell-like cloud: every pixel of a tilted plane except a hole pattern (every 7th index).
 void write_cloud(const fs::path& file, int* count_out = nullptr) {
@@ -58,7 +54,8 @@ std::string error_of(const fs::path& file) {
 }  // namespace
 
 TEST(PcdDepth, ParsesPointsAndMapsIndexToRowColNorm) {
-  const fs::path dir = fresh_dir("parse");
+  const Scratch scratch("pcd_parse");
+  const fs::path& dir = scratch.dir;
   const fs::path file = dir / "pcd0100.txt";
   {
     std::ofstream out(file);
@@ -84,7 +81,8 @@ TEST(PcdDepth, ParsesPointsAndMapsIndexToRowColNorm) {
 }
 
 TEST(PcdDepth, MalformedFilesNameFileAndLine) {
-  const fs::path dir = fresh_dir("bad");
+  const Scratch scratch("pcd_bad");
+  const fs::path& dir = scratch.dir;
   auto write = [&](const std::string& name, const std::string& text) {
     std::ofstream(dir / name) << text;
     return dir / name;
@@ -108,7 +106,8 @@ TEST(PcdDepth, MalformedFilesNameFileAndLine) {
 }
 
 TEST(PcdDepth, FindsCornellPointCloudsButNotLabelFiles) {
-  const fs::path dir = fresh_dir("find");
+  const Scratch scratch("pcd_find");
+  const fs::path& dir = scratch.dir;
   fs::create_directories(dir / "01");
   fs::create_directories(dir / "02");
   for (const auto* name : {"01/pcd0101.txt", "01/pcd0100.txt", "01/pcd0100cpos.txt", "01/pcd0100cneg.txt",
@@ -124,13 +123,17 @@ TEST(PcdDepth, FindsCornellPointCloudsButNotLabelFiles) {
 }
 
 TEST(PcdDepth, ConvertPcdCommandWritesFilledFloatTiff) {
-  const fs::path dir = fresh_dir("cli");
+  const Scratch scratch("pcd_cli");
+  const fs::path dir = scratch / "cornell";  // the tree convert-pcd walks; run_grasp's logs stay outside
   fs::create_directories(dir / "01");
   int count = 0;
   write_cloud(dir / "01" / "pcd0100.txt", &count);
-  const std::string cmd = std::string(GRASP_BINARY) + " convert-pcd " + dir.string() + " 2>/dev/null >/dev/null";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
-  const cv::Mat depth = cv::imread((dir / "01" / "pcd0100d.tiff").string(), cv::IMREAD_UNCHANGED);
+  const fs::path tiff = dir / "01" / "pcd0100d.tiff";
+  const CliRun first = run_grasp(scratch, "convert-pcd " + dir.string());
+  ASSERT_EQ(first.code, 0) << first.err;
+  EXPECT_NE(first.out.find("convert-pcd: 1 depth images written, 0 skipped (inpaint filler)"), std::string::npos)
+      << first.out;
+  const cv::Mat depth = cv::imread(tiff.string(), cv::IMREAD_UNCHANGED);
   ASSERT_EQ(depth.type(), CV_32FC1);
   ASSERT_EQ(depth.size(), cv::Size(640, 480));
   EXPECT_EQ(cv::countNonZero(missing_depth_mask(depth)), 0);
@@ -149,17 +152,27 @@ TEST(PcdDepth, ConvertPcdCommandWritesFilledFloatTiff) {
     }
   EXPECT_EQ(max_known_diff, 0.0);
   EXPECT_LT(max_hole_err, 0.005);
-  // A second run skips the existing file; colorization without the RGB image is an error.
-  EXPECT_EQ(std::system(cmd.c_str()), 0);
-  const std::string color = std::string(GRASP_BINARY) + " convert-pcd " + dir.string() +
-                            " --filler colorization --overwrite 2>/dev/null >/dev/null";
-  EXPECT_NE(std::system(color.c_str()), 0);
+  // A second run skips the existing file: it says so, and the file is not rewritten (its modification
+  // time, set an hour back first, stays exactly as it was).
+  const fs::file_time_type an_hour_ago = fs::last_write_time(tiff) - std::chrono::hours(1);
+  fs::last_write_time(tiff, an_hour_ago);
+  const CliRun second = run_grasp(scratch, "convert-pcd " + dir.string());
+  EXPECT_EQ(second.code, 0) << second.err;
+  EXPECT_NE(second.out.find("convert-pcd: 0 depth images written, 1 skipped"), std::string::npos) << second.out;
+  EXPECT_NE(second.err.find(tiff.string() + " exists, skipped"), std::string::npos) << second.err;
+  EXPECT_EQ(fs::last_write_time(tiff), an_hour_ago);
+  // Colorization without the RGB image is an error.
+  const std::string color = "convert-pcd " + dir.string() + " --filler colorization --overwrite";
+  const CliRun no_rgb = run_grasp(scratch, color);
+  EXPECT_NE(no_rgb.code, 0);
+  EXPECT_NE(no_rgb.err.find("pcd0100r.png"), std::string::npos) << no_rgb.err;
   cv::Mat guide(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
   ASSERT_TRUE(cv::imwrite((dir / "01" / "pcd0100r.png").string(), guide));
-  ASSERT_EQ(std::system(color.c_str()), 0);
-  const cv::Mat colorized = cv::imread((dir / "01" / "pcd0100d.tiff").string(), cv::IMREAD_UNCHANGED);
+  const CliRun colorize = run_grasp(scratch, color);
+  ASSERT_EQ(colorize.code, 0) << colorize.err;
+  EXPECT_NE(fs::last_write_time(tiff), an_hour_ago);  // --overwrite rewrites it
+  const cv::Mat colorized = cv::imread(tiff.string(), cv::IMREAD_UNCHANGED);
   ASSERT_EQ(colorized.type(), CV_32FC1);
   EXPECT_EQ(cv::countNonZero(missing_depth_mask(colorized)), 0);
   EXPECT_EQ(cv::countNonZero((colorized != raw) & (raw != 0)), 0);
-  fs::remove_all(dir);
 }

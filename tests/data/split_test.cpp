@@ -94,6 +94,35 @@ TEST(Split, FoldsCoverEveryImageExactlyOnce) {
   EXPECT_EQ(first.test, (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14}));
 }
 
+// fold:K/N:SEED, from its definition in split.h: take numpy's permutation of range(n) for SEED (pinned
+// against numpy above) and cut it into N contiguous chunks at floor(j n / N), j = 0..N; chunk K
+// (1-based) is the test side, the rest train. With n = 75 and N = 4 the cuts are 0, 18, 37, 56, 75:
+// chunk sizes 18, 19, 19, 19 (the short chunk first, unlike numpy.array_split's 19, 19, 19, 18).
+TEST(Split, SeededFoldIsTheKthContiguousChunkOfTheNumpyPermutation) {
+  const size_t n = 75, folds = 4;
+  const auto ids = make_ids(n);
+  for (const uint32_t seed : {0u, 5u, 123u}) {
+    const auto perm = numpy_permutation(n, seed);
+    std::vector<int> tested(n, 0);
+    for (size_t k = 1; k <= folds; ++k) {
+      const size_t begin = (k - 1) * n / folds, end = k * n / folds;
+      std::vector<size_t> want_test(perm.begin() + begin, perm.begin() + end), want_train;
+      want_train.insert(want_train.end(), perm.begin(), perm.begin() + begin);
+      want_train.insert(want_train.end(), perm.begin() + end, perm.end());
+      std::sort(want_test.begin(), want_test.end());
+      std::sort(want_train.begin(), want_train.end());
+      const std::string spec = "fold:" + std::to_string(k) + "/" + std::to_string(folds) + ":" + std::to_string(seed);
+      const Split s = make_split(ids, spec);
+      EXPECT_EQ(s.test, want_test) << spec;
+      EXPECT_EQ(s.train, want_train) << spec;
+      EXPECT_EQ(s.test.size(), k == 1 ? 18u : 19u) << spec;
+      for (size_t i : s.test) ++tested[i];
+    }
+    // The N test sides partition the ids: each id is tested in exactly one fold.
+    EXPECT_EQ(std::count(tested.begin(), tested.end(), 1), std::ptrdiff_t(n)) << "seed " << seed;
+  }
+}
+
 TEST(Split, AllUsesEveryImageOnBothSides) {
   const Split s = make_split(make_ids(10), "all");
   EXPECT_EQ(s.train.size(), 10u);
@@ -101,7 +130,7 @@ TEST(Split, AllUsesEveryImageOnBothSides) {
 }
 
 TEST(Split, IdsFileRoundTripsThroughWriteSplitFile) {
-  grasp::testing::TempDir tmp("split");
+  grasp::testing::Scratch tmp("split");
   const auto ids = make_ids(40);
   const Split s = make_split(ids, "shuffle:0.75:3");
   const auto labelled = select_labelled(ids, s.train, "shuffle:0.25:9");
@@ -169,7 +198,7 @@ TEST(Split, ParseErrorsNameTheSpecAndTheExpectedForm) {
   EXPECT_NE(error_of([&] { make_split(ids, "random"); }).find("expected all, seq:F"), std::string::npos);
   EXPECT_NE(error_of([&] { make_split(ids, "ids:/nonexistent/split.txt"); }).find("/nonexistent/split.txt"),
             std::string::npos);
-  grasp::testing::TempDir tmp("badids");
+  grasp::testing::Scratch tmp("badids");
   const auto file = tmp.path() / "ids.txt";
   grasp::testing::write_text(file, "# comment\ntrain pcd1000\ntest pcd9999\n");
   const std::string unknown = error_of([&] { make_split(ids, "ids:" + file.string()); });

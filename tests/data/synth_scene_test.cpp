@@ -3,8 +3,6 @@
 
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +13,7 @@
 
 #include "data/cornell.h"
 #include "data/synth_writer.h"
+#include "support/scratch.h"
 
 namespace fs = std::filesystem;
 using namespace grasp;
@@ -119,8 +118,8 @@ TEST(Synth, PositiveGraspsSitOnObjectsWithJawsBesideThem) {
 }
 
 TEST(Synth, CommandWritesTheCornellLayoutDeterministically) {
-  const fs::path root = fs::temp_directory_path() / ("grasp_synth_test_" + std::to_string(::getpid()));
-  fs::remove_all(root);
+  const grasp::testing::Scratch scratch("synth_command");
+  const fs::path& root = scratch.dir;
   const std::string cmd = std::string(GRASP_BINARY) + " synth --n 3 --seed 4 --out ";
   ASSERT_EQ(std::system((cmd + (root / "a").string() + " 2>/dev/null >/dev/null").c_str()), 0);
   ASSERT_EQ(std::system((cmd + (root / "b").string() + " --folder 07 2>/dev/null >/dev/null").c_str()), 0);
@@ -161,5 +160,4 @@ TEST(Synth, CommandWritesTheCornellLayoutDeterministically) {
   EXPECT_EQ(dataset.total_rects(), parse_rects(root / "a" / "01" / "pcd0100cpos.txt").size() +
                                        parse_rects(root / "a" / "01" / "pcd0101cpos.txt").size() +
                                        parse_rects(root / "a" / "01" / "pcd0102cpos.txt").size());
-  fs::remove_all(root);
 }

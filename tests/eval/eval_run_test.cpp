@@ -176,7 +176,7 @@ TEST(EvalRun, PredictGraspsReturnsFullImageCoordinates) {
 // On a synthetic tree: the data channels follow the model, the callback sees every image in order,
 // the model's training mode is restored, and bad indices / channel choices are rejected.
 TEST(EvalRun, EvaluateModelChannelsCallbackAndModeRestore) {
-  grasp::testing::TempDir dir("eval_run");
+  grasp::testing::Scratch dir("eval_run");
   grasp::testing::write_cornell_fixture(dir.path(), 3);
   const data::CornellDataset ds(dir.path());
   auto model = tiny_model(1);
@@ -219,7 +219,7 @@ TEST(EvalRun, EvaluateModelChannelsCallbackAndModeRestore) {
 
 // Batching changes nothing but float rounding: the same maps (within 1e-5) and decisions per image.
 TEST(EvalRun, BatchSizeDoesNotChangeResults) {
-  grasp::testing::TempDir dir("eval_batch");
+  grasp::testing::Scratch dir("eval_batch");
   grasp::testing::write_cornell_fixture(dir.path(), 3, 11);
   const data::CornellDataset ds(dir.path());
   auto model = tiny_model(4);

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "support/scratch.h"
+
 using namespace grasp;
 using namespace grasp::eval;
 
@@ -146,8 +148,8 @@ TEST(Evaluator, JsonHasTheDocumentedStructure) {
 }
 
 TEST(Evaluator, JsonAndCsvFilesRoundTrip) {
-  const auto dir = std::filesystem::path(::testing::TempDir()) / "grasp_eval_writers";
-  std::filesystem::create_directories(dir);
+  const grasp::testing::Scratch scratch("eval_writers");
+  const auto& dir = scratch.dir;
   write_json(dir / "one.json", {sample_result("a")});
   std::ifstream one(dir / "one.json");
   EXPECT_EQ(nlohmann::json::parse(one).at("checkpoint"), "a");
@@ -166,5 +168,4 @@ TEST(Evaluator, JsonAndCsvFilesRoundTrip) {
   EXPECT_EQ(lines[0], "checkpoint,id,success,max_iou,center_r,center_c,angle,length,width,quality,forward_ms,total_ms");
   EXPECT_EQ(lines[1].rfind("\"a,b\",pcd0100,1,0.41999999999999998,50,60,0.25,40,20,", 0), 0u) << lines[1];
   EXPECT_EQ(lines[3], "\"a,b\",pcd0102,0,0,,,,,,,30,40");
-  std::filesystem::remove_all(dir);
 }

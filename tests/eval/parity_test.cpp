@@ -9,11 +9,13 @@
 #include "common/safetensors.h"
 #include "eval/evaluator.h"
 #include "eval/cornell_gt.h"
+#include "support/compare.h"
 #include "support/shared.h"
 
 using namespace grasp;
 using namespace grasp::eval;
 using grasp::eval::testing::cornell_gt_in_crop;
+using grasp::testing::max_abs_diff;
 
 namespace {
 
@@ -25,13 +27,6 @@ Map plane(const SafeTensorsFile& f, const std::string& key) {
 
 RawOutputs raw_outputs(const SafeTensorsFile& f, const std::string& id) {
   return {plane(f, id + ".pos"), plane(f, id + ".cos"), plane(f, id + ".sin"), plane(f, id + ".width")};
-}
-
-float max_abs_diff(const Map& a, const Map& b) {
-  EXPECT_TRUE(a.same_shape(b));
-  float m = 0;
-  for (size_t i = 0; i < a.data.size(); ++i) m = std::max(m, std::abs(a.data[i] - b.data[i]));
-  return m;
 }
 
 const nlohmann::json& reference_entry(const nlohmann::json& ref, const std::string& id) {
@@ -79,9 +74,12 @@ TEST(Parity, PostProcessingMatchesFilteredReferenceMaps) {
     for (const std::string id : {"pcd0100", "pcd0101"}) {
       const RawOutputs raw = raw_outputs(f, id);
       const GraspMaps maps = post_process(raw.pos, raw.cos, raw.sin, raw.width);
-      EXPECT_LE(max_abs_diff(maps.q, plane(f, id + ".q_filtered")), 1e-4) << m.forward << " " << id;
-      EXPECT_LE(max_abs_diff(maps.angle, plane(f, id + ".angle_filtered")), 1e-4) << m.forward << " " << id;
-      EXPECT_LE(max_abs_diff(maps.width, plane(f, id + ".width_filtered")), 1e-4) << m.forward << " " << id;
+      const Map q = plane(f, id + ".q_filtered"), angle = plane(f, id + ".angle_filtered"),
+                width = plane(f, id + ".width_filtered");
+      EXPECT_TRUE(maps.q.same_shape(q) && maps.angle.same_shape(angle) && maps.width.same_shape(width));
+      EXPECT_LE(max_abs_diff(maps.q.data, q.data), 1e-4) << m.forward << " " << id;
+      EXPECT_LE(max_abs_diff(maps.angle.data, angle.data), 1e-4) << m.forward << " " << id;
+      EXPECT_LE(max_abs_diff(maps.width.data, width.data), 1e-4) << m.forward << " " << id;
     }
   }
 }

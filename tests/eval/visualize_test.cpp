@@ -1,16 +1,15 @@
 // Tests of the evaluation panel and contact sheet: layout, colours of GT, predicted rectangles and
-// success frames, PNG output.
+// success frames, PNG output. Images go to a Scratch folder (GRASP_KEEP_TEST_DIRS=1 keeps them to look at).
 #include "eval/visualize.h"
 
 #include <gtest/gtest.h>
-
-#include <cstdlib>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/safetensors.h"
 #include "eval/evaluator.h"
 #include "eval/cornell_gt.h"
+#include "support/scratch.h"
 #include "support/shared.h"
 
 using namespace grasp;
@@ -26,12 +25,6 @@ int count_colour(const cv::Mat& bgr, const cv::Rect& roi, bool (*pred)(const cv:
 }
 bool is_red(const cv::Vec3b& p) { return p[2] > 200 && p[1] < 60 && p[0] < 60; }
 bool is_green(const cv::Vec3b& p) { return p[1] > 150 && p[2] < 60 && p[0] < 60; }
-
-// The panel PNG path: $GRASP_EVAL_VIS_DIR when set (to look at it), else the test temp dir.
-std::filesystem::path panel_path(const std::string& name) {
-  const char* dir = std::getenv("GRASP_EVAL_VIS_DIR");
-  return std::filesystem::path(dir && *dir ? dir : ::testing::TempDir()) / name;
-}
 
 }  // namespace
 
@@ -54,9 +47,11 @@ TEST(Visualize, PanelHasFourTitledTilesWithGreenGtAndRedPrediction) {
   const cv::Rect q_tile(tile + 6, panel.rows - tile, tile, tile);
   EXPECT_EQ(count_colour(panel, q_tile, is_red), 0);
 
-  const auto path = panel_path("synthetic_panel.png");
+  const grasp::testing::Scratch scratch("visualize_panel");
+  const auto path = scratch / "synthetic_panel.png";
   write_panel_png(path, rgb, {gt}, {pred}, maps, opts);
   const cv::Mat back = cv::imread(path.string());
+  ASSERT_FALSE(back.empty()) << path;
   EXPECT_EQ(back.cols, panel.cols);
   EXPECT_EQ(back.rows, panel.rows);
   EXPECT_THROW(render_panel(rgb, {}, {}, GraspMaps{Map(10, 10), Map(10, 10), Map(10, 10)}), Error);
@@ -87,10 +82,11 @@ TEST(Visualize, SheetFramesSuccessesGreenAndMissesRedInAGrid) {
   EXPECT_EQ(render_sheet({hit}, 5, "").cols, hit.cols);        // never wider than the tiles need
   EXPECT_THROW(render_sheet({}, 3, ""), Error);
 
-  const auto jpg = panel_path("sheet.jpg");
+  const grasp::testing::Scratch scratch("visualize_sheet");
+  const auto jpg = scratch / "sheet.jpg";
   write_image(jpg, sheet);
   EXPECT_EQ(cv::imread(jpg.string()).size(), sheet.size());
-  EXPECT_THROW(write_image(panel_path("sheet.unknown_format"), sheet), Error);
+  EXPECT_THROW(write_image(scratch / "sheet.unknown_format", sheet), Error);
 }
 
 TEST(Visualize, RealImagePanelFromGoldenInputsAndForwardMaps) {
@@ -111,7 +107,8 @@ TEST(Visualize, RealImagePanelFromGoldenInputsAndForwardMaps) {
   ASSERT_TRUE(r.grasp.has_value());
   PanelOptions opts;
   opts.title = "pcd0100 ginnet_authors: top-1 grasp, max IoU " + std::to_string(r.max_iou);
-  const auto path = panel_path("pcd0100_panel.png");
+  const grasp::testing::Scratch scratch("visualize_real_panel");
+  const auto path = scratch / "pcd0100_panel.png";
   write_panel_png(path, rgb, gts, r.grasps, maps, opts);
   const cv::Mat back = cv::imread(path.string());
   ASSERT_FALSE(back.empty());

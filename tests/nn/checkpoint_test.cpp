@@ -10,15 +10,10 @@
 #include "nn/loss.h"
 #include "nn/models/factory.h"
 #include "nn/serialize.h"
+#include "support/scratch.h"
 
 using namespace grasp;
 using namespace grasp::nn;
-
-static std::filesystem::path temp_file(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("grasp_ckpt_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return dir / name;
-}
 
 static ModelConfig small_ginnet() {
   ModelConfig c;
@@ -40,7 +35,8 @@ TEST(Checkpoint, SaveLoadRoundTripIsBitExactWithOptimizerState) {
   meta.step = 1;
   meta.epoch = 0;
   meta.config_yaml = "train:\n  epochs: 1\n";
-  const auto path = temp_file("a.safetensors");
+  const grasp::testing::Scratch scratch("ckpt_roundtrip");
+  const auto path = scratch / "a.safetensors";
   save_checkpoint(path, *model, &adam, meta);
   CheckpointMeta back;
   auto loaded = load_model(path, {}, &back);
@@ -72,7 +68,8 @@ TEST(Checkpoint, StrictLoadNamesMissingUnexpectedAndMismatchedKeys) {
   std::vector<float> junk(3, 0.f);
   f.tensors["extra.weight"] = StoredTensor::from_f32({3}, junk.data());
   f.tensors["conv1.bias"] = StoredTensor::from_f32({3}, junk.data());
-  const auto path = temp_file("bad.safetensors");
+  const grasp::testing::Scratch scratch("ckpt_strict");
+  const auto path = scratch / "bad.safetensors";
   write_safetensors(path, f);
   try {
     load_model(path, {.arch = std::string("ginnet")});
@@ -87,7 +84,8 @@ TEST(Checkpoint, StrictLoadNamesMissingUnexpectedAndMismatchedKeys) {
 
 TEST(Checkpoint, TruncatedFileGivesAClearError) {
   auto model = make_model(small_ginnet());
-  const auto path = temp_file("trunc.safetensors");
+  const grasp::testing::Scratch scratch("ckpt_truncated");
+  const auto path = scratch / "trunc.safetensors";
   save_checkpoint(path, *model, nullptr, CheckpointMeta{.model = model->config});
   const auto size = std::filesystem::file_size(path);
   std::filesystem::resize_file(path, size / 2);

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <filesystem>
 #include <set>
-#include <unistd.h>
 
 #include "common/safetensors.h"
 #include "common/check.h"
@@ -13,6 +12,7 @@
 #include "nn/models/ggcnn.h"
 #include "nn/models/rginnet.h"
 #include "nn/serialize.h"
+#include "support/scratch.h"
 
 using namespace grasp;
 using namespace grasp::nn;
@@ -37,6 +37,16 @@ Tensor sum_of_heads(const GraspOutput& o) {
 }
 
 bool all_equal(const Tensor& a, const Tensor& b) { return a.to_vector() == b.to_vector(); }
+
+// Euclidean norm of a tensor's values in double; NaN when any value is not finite.
+double finite_norm(const Tensor& t) {
+  double sq = 0;
+  for (float v : t.to_vector()) {
+    if (!std::isfinite(v)) return NAN;
+    sq += double(v) * v;
+  }
+  return std::sqrt(sq);
+}
 
 Tensor parameter(const Module& m, const std::string& name) {
   for (const auto& [n, p] : m.named_parameters())
@@ -115,6 +125,13 @@ TEST(GGCNN, GradientReachesTheFirstLayerThroughThePadding) {
   ASSERT_TRUE(x.grad().defined());
   EXPECT_EQ(x.grad().shape(), x.shape());
   ASSERT_TRUE(m->conv1->weight.grad().defined());
+  // 40 is no multiple of 12, so the forward pads to 48 and crops back: a real gradient, finite and
+  // not zero, must still arrive at the input and the first layer's weights.
+  const double input_norm = finite_norm(x.grad()), conv1_norm = finite_norm(m->conv1->weight.grad());
+  EXPECT_TRUE(std::isfinite(input_norm)) << input_norm;
+  EXPECT_TRUE(std::isfinite(conv1_norm)) << conv1_norm;
+  EXPECT_GT(input_norm, 0.0);
+  EXPECT_GT(conv1_norm, 0.0);
 }
 
 TEST(Factory, KnowsAllArchitectures) {
@@ -183,7 +200,8 @@ TEST(RGINNet, DecoderIsReinitialisedStandardNormal) {
 
 TEST(RGINNet, LoadsPretrainedVQVAEAndOptionallyKeepsTheDecoder) {
   VQVAE pretrained;
-  const auto path = std::filesystem::temp_directory_path() / ("rginnet_vqvae_" + std::to_string(::getpid()) + ".safetensors");
+  const grasp::testing::Scratch scratch("rginnet_vqvae");
+  const auto path = scratch / "vqvae.safetensors";
   SafeTensorsFile file;
   file.tensors = stored_state(pretrained);
   write_safetensors(path, file);
@@ -210,5 +228,4 @@ TEST(RGINNet, LoadsPretrainedVQVAEAndOptionallyKeepsTheDecoder) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("_pre_vq_conv.bias"), std::string::npos) << e.what();
   }
-  std::filesystem::remove(path);
 }

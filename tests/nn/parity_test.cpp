@@ -6,10 +6,12 @@
 #include "common/safetensors.h"
 #include "nn/models/factory.h"
 #include "nn/serialize.h"
+#include "support/compare.h"
 #include "support/shared.h"
 
 using namespace grasp;
 using namespace grasp::nn;
+using grasp::testing::max_abs_diff;
 
 static ModelConfig cfg(const std::string& arch, int in, int cs) {
   ModelConfig c;
@@ -28,12 +30,6 @@ TEST(Models, ParameterCountsMatchThePapers) {
   EXPECT_EQ(make_model(cfg("grconvnet", 1, 32))->num_parameters(), 1893124);
 }
 
-static double max_abs_diff(const ag::Tensor& a, const std::vector<float>& b) {
-  double m = 0;
-  for (int64_t i = 0; i < a.numel(); ++i) m = std::max(m, std::fabs(static_cast<double>(a.data()[i]) - b[i]));
-  return m;
-}
-
 static void check_forward(const std::string& weights, const std::string& golden, const ModelConfig& c) {
   GRASP_SHARED_FILE(wpath, "weights/" + weights);
   GRASP_SHARED_FILE(gpath, "golden/" + golden);
@@ -47,10 +43,10 @@ static void check_forward(const std::string& weights, const std::string& golden,
     ag::Tensor x = to_tensor(inputs.at(id + ".input")).reshape({1, 4, 224, 224});
     ag::NoGradGuard ng;
     GraspOutput out = model->forward(x);
-    EXPECT_LT(max_abs_diff(out.pos, expected.at(id + ".pos").to_f32()), 1e-4) << id << " pos";
-    EXPECT_LT(max_abs_diff(out.cos, expected.at(id + ".cos").to_f32()), 1e-4) << id << " cos";
-    EXPECT_LT(max_abs_diff(out.sin, expected.at(id + ".sin").to_f32()), 1e-4) << id << " sin";
-    EXPECT_LT(max_abs_diff(out.width, expected.at(id + ".width").to_f32()), 1e-4) << id << " width";
+    EXPECT_LT(max_abs_diff(out.pos.to_vector(), expected.at(id + ".pos").to_f32()), 1e-4) << id << " pos";
+    EXPECT_LT(max_abs_diff(out.cos.to_vector(), expected.at(id + ".cos").to_f32()), 1e-4) << id << " cos";
+    EXPECT_LT(max_abs_diff(out.sin.to_vector(), expected.at(id + ".sin").to_f32()), 1e-4) << id << " sin";
+    EXPECT_LT(max_abs_diff(out.width.to_vector(), expected.at(id + ".width").to_f32()), 1e-4) << id << " width";
   }
 }
 

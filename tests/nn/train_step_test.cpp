@@ -10,10 +10,12 @@
 #include "nn/models/factory.h"
 #include "nn/optim.h"
 #include "nn/serialize.h"
+#include "support/compare.h"
 #include "support/shared.h"
 
 using namespace grasp;
 using namespace grasp::nn;
+using grasp::testing::max_abs_diff;
 
 static double rel_diff(const ag::Tensor& a, const std::vector<float>& b) {
   double num = 0, den = 0;
@@ -23,12 +25,6 @@ static double rel_diff(const ag::Tensor& a, const std::vector<float>& b) {
     den += static_cast<double>(b[i]) * b[i];
   }
   return std::sqrt(num) / std::max(std::sqrt(den), 1e-30);
-}
-
-static double max_abs(const ag::Tensor& a, const std::vector<float>& b) {
-  double m = 0;
-  for (int64_t i = 0; i < a.numel(); ++i) m = std::max(m, std::fabs(static_cast<double>(a.data()[i]) - b[i]));
-  return m;
 }
 
 TEST(Parity, GINNetTrainingStep) {
@@ -108,8 +104,8 @@ TEST(Parity, GINNetTrainingStep) {
   for (const auto& [name, b] : model->named_buffers()) {
     if (name.find("running_") == std::string::npos) continue;
     const auto expected = golden.at("after_step_buffer." + name).to_f32();
-    EXPECT_TRUE(max_abs(b, expected) < 1e-5 || rel_diff(b, expected) < 1e-5)
-        << name << ": max abs " << max_abs(b, expected) << ", rel " << rel_diff(b, expected);
+    EXPECT_TRUE(max_abs_diff(b.to_vector(), expected) < 1e-5 || rel_diff(b, expected) < 1e-5)
+        << name << ": max abs " << max_abs_diff(b.to_vector(), expected) << ", rel " << rel_diff(b, expected);
   }
   // The Adam update, applied to the golden gradients (a first Adam step moves every weight by
   // about lr * sign(g), so it is compared on identical gradients).
@@ -121,7 +117,7 @@ TEST(Parity, GINNetTrainingStep) {
   }
   adam.step();
   for (const auto& [name, p] : model->named_parameters())
-    EXPECT_LT(max_abs(p, golden.at("after_adam." + name).to_f32()), 1e-5) << "after_adam." << name;
+    EXPECT_LT(max_abs_diff(p.to_vector(), golden.at("after_adam." + name).to_f32()), 1e-5) << "after_adam." << name;
 }
 
 TEST(Optim, OptionsAreValidatedByName) {

@@ -220,8 +220,8 @@ TEST(VectorQuantizer, EmaStepsMatchAFloat64Recomputation) {
   VectorQuantizerEMA vq(c);
   vq.train();
   const int k = 5, d = 3;
-  std::vector<double> n(k, 0.0), dw(vq.ema_w.to_vector().begin(), vq.ema_w.to_vector().end()),
-      e(vq.embedding->weight.to_vector().begin(), vq.embedding->weight.to_vector().end());
+  const std::vector<float> ema_w0 = vq.ema_w.to_vector(), codebook0 = vq.embedding->weight.to_vector();
+  std::vector<double> n(k, 0.0), dw(ema_w0.begin(), ema_w0.end()), e(codebook0.begin(), codebook0.end());
   std::mt19937_64 gen(31);
   for (int step = 0; step < 5; ++step) {
     const Tensor z = Tensor::randn({2, d, 3, 2}, gen);  // M = 12 vectors

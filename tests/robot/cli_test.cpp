@@ -150,17 +150,31 @@ TEST_F(GraspCli, IkBenchSmallRunWritesJson) {
   const CliRun r = run("ik-bench --robot " + robot() + " --n 200 --seed 3 --json " + json.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(slurp(json));
-  EXPECT_EQ(j["n"].get<int>(), 200);
-  ASSERT_GE(j["solvers"].size(), 4u);
-  EXPECT_EQ(j["solvers"][0]["name"], "grasp_lm");
+  const int n = 200;
+  EXPECT_EQ(j["n"].get<int>(), n);
+  EXPECT_EQ(j["seed"].get<int>(), 3);
+  EXPECT_EQ(j["time_budget_ms"].get<double>(), 5.0);  // the default
+  EXPECT_EQ(j["budget_clock"], "thread_cpu");
+  std::vector<std::string> names;
   for (const auto& s : j["solvers"]) {
-    for (const char* k : {"name", "success_rate", "mean_ms", "median_ms", "p99_ms"}) EXPECT_TRUE(s.contains(k)) << k;
-    EXPECT_GE(s["success_rate"].get<double>(), 0.0);
-    EXPECT_LE(s["success_rate"].get<double>(), 1.0);
-    EXPECT_LE(s["median_ms"].get<double>(), s["p99_ms"].get<double>());
+    const std::string name = s["name"];
+    names.push_back(name);
+    const int successes = s["successes"].get<int>();
+    EXPECT_DOUBLE_EQ(s["success_rate"].get<double>(), successes / double(n)) << name;
+    EXPECT_GE(s["pose_reached_rate"].get<double>(), s["success_rate"].get<double>()) << name;  // success reaches the pose
+    EXPECT_GT(s["mean_ms"].get<double>(), 0.0) << name;
+    EXPECT_LE(s["median_ms"].get<double>(), s["p99_ms"].get<double>()) << name;
+    EXPECT_LE(s["p99_ms"].get<double>(), s["max_ms"].get<double>()) << name;
+    EXPECT_LE(s["mean_ms"].get<double>(), s["max_ms"].get<double>()) << name;
+    // The Markdown row on stdout shows the same count.
+    char row[128];
+    std::snprintf(row, sizeof row, "| %s | %.2f %% (%d/%d) |", name.c_str(), 100.0 * successes / n, successes, n);
+    EXPECT_NE(r.out.find(row), std::string::npos) << row << " not in\n" << r.out;
   }
-  EXPECT_NE(r.out.find("grasp_lm"), std::string::npos);
-  EXPECT_NE(r.out.find("kdl_nr_jl"), std::string::npos);
+  EXPECT_EQ(names, (std::vector<std::string>{"grasp_lm", "kdl_nr_jl", "kdl_lma", "kdl_lma_rr"}));
+  // Every target is the FK of joints within limits, so reachable: our solver must find nearly all
+  // (BaxterIk.EverySolutionReachesItsTargetWithinLimits allows 2 misses in 400).
+  EXPECT_GE(j["solvers"][0]["successes"].get<int>(), n - 2);
 }
 
 }  // namespace

@@ -1,7 +1,10 @@
 // IK property tests: every returned solution reaches its target within tolerance and within limits.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <limits>
 #include <random>
+#include <string>
 
 #include "common/check.h"
 #include "robot/ik_solver.h"
@@ -48,8 +51,11 @@ TEST(BaxterIk, EverySolutionReachesItsTargetWithinLimits) {
     EXPECT_LE(e.tail<3>().norm(), opt.orientation_tolerance_rad) << "target " << t;
     EXPECT_NEAR(r.position_error_m, e.head<3>().norm(), 1e-12);
     EXPECT_NEAR(r.orientation_error_rad, e.tail<3>().norm(), 1e-12);
-    EXPECT_GE(r.iterations, 0);
-    EXPECT_GE(r.time_ms, 0.0);
+    // The mid-range seed is not the target's joints, so the solver iterated, and no attempt ran
+    // past its iteration limit.
+    EXPECT_GT(r.iterations, 0) << "target " << t;
+    EXPECT_LE(r.iterations, (r.restarts + 1) * opt.iterations_per_attempt) << "target " << t;
+    EXPECT_GT(r.time_ms, 0.0) << "target " << t;
   }
   // Every target is reachable by construction; a handful of failures would mean a broken solver.
   EXPECT_GE(successes, n - 2);
@@ -98,6 +104,47 @@ TEST(BaxterIk, UnreachableTargetFailsWithinLimitsAndReportsTheError) {
   EXPECT_TRUE(model.within_limits(r.q));
   EXPECT_GT(r.position_error_m, 0.5);
   EXPECT_GT(r.restarts, 0);
+}
+
+// Milliseconds since t0 on the wall clock and on this thread's CPU clock.
+struct Stopwatch {
+  std::chrono::steady_clock::time_point wall0 = std::chrono::steady_clock::now();
+  double cpu0 = thread_cpu_ms();
+  double wall_ms() const {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count();
+  }
+  double cpu_ms() const { return thread_cpu_ms() - cpu0; }
+};
+
+// On a target out of reach only the budget ends the solve (restarts go on until it is spent; the
+// iteration cap is lifted): it fails with its best error, runs to the budget and stops soon after.
+// Bounds: at least the budget, at most the budget + 0.5 s (a loaded machine; one LM step is µs).
+TEST(BaxterIk, TimeBudgetEndsAnUnreachableSolveOnTime) {
+  const RobotModel model = RobotModel::load(testing::baxter_left_yaml());
+  const Eigen::Isometry3d target = top_down({2.0, 0.3, 0.0}, 0.0);  // 2 m away: beyond reach
+  for (const BudgetClock clock : {BudgetClock::kWall, BudgetClock::kThreadCpu}) {
+    for (const double budget_ms : {2.0, 40.0}) {
+      IkOptions opt;
+      opt.time_budget_ms = budget_ms;
+      opt.budget_clock = clock;
+      opt.max_total_iterations = std::numeric_limits<int>::max();
+      IkSolver solver(model, "", opt);
+      const Stopwatch watch;
+      const IkResult r = solver.solve(target, model.neutral());
+      const double wall_ms = watch.wall_ms(), cpu_ms = watch.cpu_ms();
+      const std::string what = (clock == BudgetClock::kWall ? "wall " : "cpu ") + std::to_string(budget_ms) + " ms";
+      EXPECT_FALSE(r.success) << what;
+      EXPECT_GT(r.position_error_m, 0.5) << what;
+      EXPECT_GT(r.restarts, 0) << what;
+      EXPECT_LE(r.time_ms, wall_ms) << what;
+      const double spent_ms = clock == BudgetClock::kWall ? r.time_ms : cpu_ms;  // what the budget counts
+      EXPECT_GE(spent_ms, budget_ms) << what;
+      EXPECT_LT(spent_ms, budget_ms + 500.0) << what;
+      if (clock == BudgetClock::kWall) {
+        EXPECT_LT(wall_ms, budget_ms + 500.0) << what;
+      }
+    }
+  }
 }
 
 TEST(BaxterIk, SeedOutsideLimitsIsClampedAndWrongSizeThrows) {

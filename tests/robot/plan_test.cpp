@@ -98,6 +98,7 @@ TEST(GraspPlan, ChosenFlipKeepsTheWristRollFartherFromItsLimits) {
   const RobotModel model = RobotModel::load(testing::baxter_left_yaml());
   const Camera cam = top_down_camera();
   const auto w2_margin = [&](const JointVector& q) { return std::min(q[6] - model.lower()[6], model.upper()[6] - q[6]); };
+  int compared = 0;  // anchors where both flips solve, so the margins are compared
   for (const Anchor& a : kAnchors) {
     const Eigen::Vector3d px = pixel_of(cam, a.p);
     const PlanResult r = plan_grasp(model, cam, flat_depth(cam, px.z()), {px.x(), px.y(), a.yaw, 30.0});
@@ -112,9 +113,11 @@ TEST(GraspPlan, ChosenFlipKeepsTheWristRollFartherFromItsLimits) {
     other.translation().z() += 0.10;
     const IkResult alt_pre = solver.solve(other, alt.q);
     if (!alt_pre.success) continue;
+    ++compared;
     EXPECT_GE(chosen, std::min(w2_margin(alt.q), w2_margin(alt_pre.q)) - 1e-9);
     EXPECT_GT(chosen, 0.0);
   }
+  EXPECT_GE(compared, 3) << "anchors with both flips solvable";
 }
 
 TEST(GraspPlan, UnreachableTargetIsReportedWithoutJoints) {
@@ -214,8 +217,16 @@ TEST(GraspPlan, CornellDepthImage) {
   EXPECT_LT((r.base_point - expected).norm(), 1e-9);
   EXPECT_GT(r.depth_m, 0.3);
   EXPECT_LT(r.depth_m, 2.0);
-  if (r.grasp.reachable) expect_reaches(model, r.grasp);
-  if (r.pregrasp.reachable) expect_reaches(model, r.pregrasp);
+  // The table under the camera is about 1.1 m away, so the target is (0.65, 0.35, 0.95 − d), a few
+  // cm below the first BAXTER.md top-down anchor (0.65, 0.35, −0.10): reachable straight down. The
+  // 25 px opening is 25 d / fx ≈ 0.046 m, inside the gripper's range: the whole plan succeeds.
+  EXPECT_LT(std::abs(cam.T_base_camera.translation().z() - r.depth_m - (-0.10)), 0.15) << r.depth_m;
+  EXPECT_NEAR(r.object_width_m, 25.0 * r.depth_m / cam.fx, 1e-12);
+  EXPECT_LT(r.object_width_m + 0.01, model.gripper().max_opening_m);
+  ASSERT_TRUE(r.ok()) << r.reason;
+  EXPECT_EQ(r.status, PlanStatus::kOk);
+  expect_reaches(model, r.grasp);
+  expect_reaches(model, r.pregrasp);
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// Test helpers for running the `grasp` binary: scratch folders and captured stdout/stderr/exit code.
+// Test helpers for running the `grasp` binary in a Scratch folder: captured stdout/stderr/exit code.
 #pragma once
 #include <sys/wait.h>
 #include <unistd.h>
@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+
+#include "support/scratch.h"
 
 namespace grasp::testing {
 
@@ -22,20 +24,6 @@ inline std::string slurp(const std::filesystem::path& p) {
   ss << in.rdbuf();
   return ss.str();
 }
-
-// A fresh scratch folder for one test, removed on destruction.
-struct Scratch {
-  std::filesystem::path dir;
-  explicit Scratch(const std::string& tag) {
-    dir = std::filesystem::temp_directory_path() / ("grasp_test_" + tag + "_" + std::to_string(::getpid()));
-    std::filesystem::remove_all(dir);
-    std::filesystem::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    std::filesystem::remove_all(dir, ec);
-  }
-};
 
 // Runs the shell command `command` with stdout and stderr captured in `s`.
 inline CliRun run_command(const Scratch& s, const std::string& command) {

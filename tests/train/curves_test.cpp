@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
+#include "support/scratch.h"
+
 using namespace grasp::train;
 
 namespace {
@@ -36,10 +38,10 @@ TEST(Curves, SeriesAreDrawnAtTheirValuesAndTheBestEpochIsMarked) {
                 {"val_accuracy", 0.5},  // a flat line half-way up the accuracy panel
                 {"val_loss", 0.5}};
   }
-  const auto png = std::filesystem::temp_directory_path() / ("grasp_curves_" + std::to_string(::getpid()) + ".png");
+  grasp::testing::Scratch tmp("curves");
+  const auto png = tmp.dir / "curves.png";
   draw_curves(grasp_metric_schema(), history, png, 9);
   const cv::Mat img = cv::imread(png.string());
-  std::filesystem::remove(png);
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 900);
   EXPECT_EQ(img.rows, 375);

@@ -30,8 +30,8 @@ using grasp::testing::slurp;
 
 TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   GRASP_SHARED_FILE(root, "data/cornell");
-  const auto base = std::filesystem::temp_directory_path() / ("grasp_resume_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(base);
+  grasp::testing::Scratch tmp("resume");
+  const auto& base = tmp.dir;
   RunOptions full;
   full.run_dir = base / "full";
   full.progress = false;
@@ -84,7 +84,6 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   const RunSummary done = run_training(tiny_config(root, 2), mid);
   EXPECT_FALSE(done.interrupted);
   EXPECT_EQ(losses_of(mid.run_dir), losses_of(full.run_dir));
-  std::filesystem::remove_all(base);
 }
 
 // Interrupted after batch 2 of 3 in the second epoch (a known index inside an epoch): the summary
@@ -131,8 +130,8 @@ TEST(Training, ResumeInsideAnEpochReplaysItsBatchesExactly) {
 // recipe switched on (they must train end to end: finite losses, a best checkpoint).
 TEST(Training, SelectOnValidationLossWithTheGraspLossOptions) {
   GRASP_SHARED_FILE(root, "data/cornell");
-  const auto base = std::filesystem::temp_directory_path() / ("grasp_select_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(base);
+  grasp::testing::Scratch tmp("select");
+  const auto& base = tmp.dir;
   TrainConfig c = tiny_config(root, 3);
   c = parse_config(to_yaml(c), "tiny.yaml",
                    {"train.select_metric=loss", "loss.grasp_pixel_weight=5", "loss.angle_width_on_grasps=true",
@@ -154,5 +153,4 @@ TEST(Training, SelectOnValidationLossWithTheGraspLossOptions) {
   EXPECT_EQ(s.best_epoch, best_epoch);
   EXPECT_NE(slurp(base / "config.yaml").find("select_metric: loss"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(base / "checkpoints/best.safetensors"));
-  std::filesystem::remove_all(base);
 }
