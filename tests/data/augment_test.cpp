@@ -134,7 +134,17 @@ TEST(Augment, QuarterTurnRotatesImageAndTargetsAboutTheGraspCentre) {
     t.rotation = M_PI / 2;
     const Sample rot = make_sample(ds, index, t);
     const double cy = plain.rotation_center.r, cx = plain.rotation_center.c;
-    size_t valid = 0, pos_agree = 0;
+    size_t valid = 0, grasp_pixels = 0, differ = 0, differ_inside = 0;
+    // True when the plain quality map is not constant in the 3 x 3 neighbourhood of (r, c).
+    auto on_edge = [&](int r, int c) {
+      const float v = plain.target[r * 224 + c];
+      for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+          const int rr = std::clamp(r + dr, 0, 223), cc = std::clamp(c + dc, 0, 223);
+          if (plain.target[rr * 224 + cc] != v) return true;
+        }
+      return false;
+    };
     double diff_min = 1e9, diff_max = -1e9;
     for (int r = 0; r < 224; ++r)
       for (int c = 0; c < 224; ++c) {
@@ -152,11 +162,22 @@ TEST(Augment, QuarterTurnRotatesImageAndTargetsAboutTheGraspCentre) {
         // RGB is rotated exactly up to the reference's uint8 truncation of float noise (1 level).
         for (int k = 0; k < 3; ++k)
           ASSERT_LE(std::abs(rot.rgb.at<cv::Vec3b>(r, c)[k] - plain.rgb.at<cv::Vec3b>(pr, pc)[k]), 1) << r << "," << c;
-        pos_agree += rot.target[r * 224 + c] == plain.target[pr * 224 + pc];
+        grasp_pixels += plain.target[pr * 224 + pc] > 0;
+        if (rot.target[r * 224 + c] != plain.target[pr * 224 + pc]) {
+          ++differ;
+          differ_inside += !on_edge(pr, pc);
+        }
       }
     ASSERT_GT(valid, 224u * 150);
     EXPECT_LT(diff_max - diff_min, 1e-5) << "depth differs by more than the crop-mean offset";
-    EXPECT_GE(static_cast<double>(pos_agree) / valid, 0.99) << ds.id(index);
+    // The quality map turns with the image: equal everywhere but on rectangle edges, where the
+    // grasp centre's fractional part moves a pixel centre across the rasterised edge (measured:
+    // 42 pixels on pcd0100, 148 on pcd0117, 37 on pcd0140, all on edges).
+    std::printf("%s: quality differs on %zu pixels (%zu grasp pixels), %zu of them off an edge\n", ds.id(index).c_str(),
+                differ, grasp_pixels, differ_inside);
+    EXPECT_GT(grasp_pixels, 500u) << ds.id(index);
+    EXPECT_EQ(differ_inside, 0u) << ds.id(index) << ": a quality pixel inside a region or the background moved";
+    EXPECT_LT(differ, grasp_pixels / 10) << ds.id(index);
   }
 }
 

@@ -16,15 +16,21 @@ using grasp::testing::max_abs_diff;
 
 namespace {
 
-// Fraction of pixels where all four target maps agree within 1e-4.
-double target_agreement(const std::vector<float>& a, const std::vector<float>& b, size_t plane) {
-  size_t agree = 0;
+// Pixels where some target map differs from the golden by more than 1e-4, counted apart on the
+// grasp pixels (golden quality > 0) and the background; `grasp` / `background` get the totals.
+struct TargetMismatch {
+  size_t grasp = 0, background = 0, grasp_pixels = 0, background_pixels = 0;
+};
+TargetMismatch target_mismatch(const std::vector<float>& a, const std::vector<float>& want, size_t plane) {
+  TargetMismatch m;
   for (size_t i = 0; i < plane; ++i) {
     bool same = true;
-    for (size_t k = 0; k < 4; ++k) same = same && std::abs(a[k * plane + i] - b[k * plane + i]) < 1e-4f;
-    agree += same;
+    for (size_t k = 0; k < 4; ++k) same = same && std::abs(a[k * plane + i] - want[k * plane + i]) <= 1e-4f;
+    const bool grasp = want[i] > 0;
+    (grasp ? m.grasp_pixels : m.background_pixels) += 1;
+    if (!same) (grasp ? m.grasp : m.background) += 1;
   }
-  return static_cast<double>(agree) / plane;
+  return m;
 }
 
 void expect_parity(const CornellDataset& ds, const SafeTensorsFile& golden, const std::string& key, const std::string& id,
@@ -44,9 +50,14 @@ void expect_parity(const CornellDataset& ds, const SafeTensorsFile& golden, cons
     EXPECT_LE(worst, 1e-3) << key << " channel " << ch << " worst at (" << at / 224 << ", " << at % 224
                            << "): got " << a[at] << ", want " << b[at];
   }
-  const double agreement = target_agreement(s.target, want_target, plane);
-  EXPECT_GE(agreement, 0.99) << key;
-  std::printf("%s: target agreement %.5f\n", key.c_str(), agreement);
+  // Every target pixel agrees, on the grasps and on the background (measured: 0 mismatches on
+  // each; a 99 % agreement would let a third of a grasp region be wrong).
+  const TargetMismatch m = target_mismatch(s.target, want_target, plane);
+  std::printf("%s: target mismatches %zu of %zu grasp pixels, %zu of %zu background pixels\n", key.c_str(), m.grasp,
+              m.grasp_pixels, m.background, m.background_pixels);
+  EXPECT_GT(m.grasp_pixels, 500u) << key << ": the golden target has grasp pixels";
+  EXPECT_EQ(m.grasp, 0u) << key;
+  EXPECT_EQ(m.background, 0u) << key;
 }
 
 }  // namespace
