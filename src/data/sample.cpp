@@ -8,6 +8,7 @@
 
 #include "common/check.h"
 #include "data/resample.h"
+#include "data/resize_reference.h"
 
 namespace grasp::data {
 
@@ -68,14 +69,19 @@ GraspRect transform_rect_reference(GraspRect rect, double angle, const Framing2D
   return rect;
 }
 
-// Jacquard rectangles through the continuous map of the image warp, zoom and resize.
-GraspRect transform_rect_continuous(GraspRect rect, double angle, const Framing2D& f, double zoom, int size) {
-  const int sr = zoom_margin(f.height, zoom), sc = zoom_margin(f.width, zoom);
-  const double scale_r = static_cast<double>(size) / (f.height - 2 * sr);
-  const double scale_c = static_cast<double>(size) / (f.width - 2 * sc);
+// Jacquard rectangles exactly as the reference's get_gtbb: corners scaled by size / image side
+// (GraspRectangles.load_from_jacquard_file, 224 / 1024), then GraspRectangles.rotate about
+// (size / 2, size / 2) and .zoom about the same point, each cast to int. The window shift (not in
+// the reference) is applied in output pixels between the two.
+GraspRect transform_rect_jacquard(GraspRect rect, double angle, const Framing2D& f, double zoom, int size) {
+  const double scale_r = static_cast<double>(size) / f.height, scale_c = static_cast<double>(size) / f.width;
+  const double half = size / 2;  // output_size // 2
+  const double inv = 1.0 / zoom;
+  const double off_r = f.top * scale_r, off_c = f.left * scale_c;
   for (auto& p : rect.pts) {
-    const PointRC q = rotate_point(p, angle, f.center_r, f.center_c);
-    p = {(q.r - f.top - sr + 0.5) * scale_r - 0.5, (q.c - f.left - sc + 0.5) * scale_c - 0.5};
+    PointRC q = rotate_point({p.r * scale_r, p.c * scale_c}, angle, half, half);
+    q = {std::trunc(q.r) - off_r, std::trunc(q.c) - off_c};
+    p = {std::trunc(inv * (q.r - half) + half), std::trunc(inv * (q.c - half) + half)};
   }
   return rect;
 }
@@ -158,10 +164,10 @@ Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& 
     depth = resize_to(depth, {size, size});
     rgb = resize_to(rgb, {size, size});
   } else {
-    const int sr = zoom_margin(f.height, t.zoom), sc = zoom_margin(f.width, t.zoom);
-    const cv::Rect centre(sc, sr, f.width - 2 * sc, f.height - 2 * sr);
-    depth = resize_to(depth(centre), {size, size});
-    rgb = resize_to(rgb(centre), {size, size});
+    // The reference's Jacquard order: zoom (crop the centre, resize back to full size), then
+    // skimage resize of the whole image to size x size (Gaussian anti-aliasing, 'reflect').
+    depth = resize_reference(zoom_center(depth, t.zoom), {size, size});
+    rgb = resize_reference(zoom_center(rgb, t.zoom), {size, size});
   }
   if (t.flip) {
     cv::flip(depth, depth, 1);
@@ -182,7 +188,7 @@ Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& 
 
   for (const auto& rect : rects)
     s.gt.push_back(crop ? transform_rect_reference(rect, t.rotation, f, t.zoom, size)
-                        : transform_rect_continuous(rect, t.rotation, f, t.zoom, size));
+                        : transform_rect_jacquard(rect, t.rotation, f, t.zoom, size));
   // Targets are drawn before the flip and mirrored with the image, so a flipped sample is the
   // exact mirror of the unflipped one (re-rasterising mirrored rectangles would move the compact
   // regions by the truncation of their centres).

@@ -57,8 +57,10 @@ struct Sample {
 // Builds sample `index` of `dataset` with `transform`. Cornell (framing kCropAroundGrasps) follows
 // the reference exactly: rotate the full image about the GT centre (skimage rotate, bilinear,
 // symmetric), crop, normalise depth, zoom; rectangles rotated/offset/zoomed with integer truncation.
-// Jacquard (kResizeWhole): rotate about the image centre, normalise, zoom and resize the whole image
-// (area averaging when shrinking); rectangles follow the same continuous map (no truncation).
+// Jacquard (kResizeWhole) follows the reference too: rotate about the image centre, normalise depth
+// at full size, zoom, then skimage-resize the whole image (resize_reference: Gaussian anti-aliasing,
+// bilinear, 'reflect'); rectangles scaled by size / image side, rotated and zoomed about
+// (size / 2, size / 2) with the reference's integer truncation.
 Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& transform = {},
                    const SampleOptions& options = {});
 

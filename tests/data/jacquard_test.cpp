@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 
 #include "data/rect_io.h"
@@ -49,13 +50,19 @@ TEST(Jacquard, SamplesResizeTheWholeImageAndScaleTheRectangles) {
   const Sample s = make_sample(ds, 0);
   ASSERT_EQ(s.input.size(), 4u * 224 * 224);
   ASSERT_EQ(s.gt.size(), ds.rects(0).size());
+  // The reference's GT: corners scaled by 224 / 1024, then truncated to integers (its rotate/zoom
+  // cast to int even for the identity), so within one pixel of the scaled corner.
   const double scale = 224.0 / 1024.0;
   const GraspRect& src = ds.rects(0)[0];
   const GraspRect& dst = s.gt[0];
-  EXPECT_NEAR(dst.length(), src.length() * scale, 1e-6);
-  EXPECT_NEAR(dst.angle(), src.angle(), 1e-9);
-  EXPECT_NEAR(dst.center().r, (src.center().r + 0.5) * scale - 0.5, 1e-6);
-  EXPECT_NEAR(dst.center().c, (src.center().c + 0.5) * scale - 0.5, 1e-6);
+  for (size_t j = 0; j < 4; ++j) {
+    EXPECT_EQ(dst.pts[j].r, std::trunc(dst.pts[j].r)) << j;
+    EXPECT_EQ(dst.pts[j].c, std::trunc(dst.pts[j].c)) << j;
+    EXPECT_NEAR(dst.pts[j].r, src.pts[j].r * scale - 0.5, 0.5) << j;
+    EXPECT_NEAR(dst.pts[j].c, src.pts[j].c * scale - 0.5, 0.5) << j;
+  }
+  EXPECT_NEAR(dst.length(), src.length() * scale, 1.5);
+  EXPECT_NEAR(dst.angle(), src.angle(), 0.05);
   double pos = 0, mean_rgb = 0;
   for (size_t k = 0; k < 224 * 224; ++k) pos += s.target[k];
   for (size_t k = 224 * 224; k < 4 * 224 * 224; ++k) mean_rgb += s.input[k];
