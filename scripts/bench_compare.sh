@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# GI-NNet training step (batch 8) and inference (batch 1): `grasp bench` next to PyTorch on this
+# GI-NNet and RGI-NNet training steps (batch 8) and GI-NNet inference (batch 1): `grasp bench` next to PyTorch on this
 # machine, with the same thread count, printed side by side with the ratio. A measurement tool,
 # not a test. Needs Debian's python3-torch (apt-get install python3-torch) for the PyTorch column.
 #
@@ -21,10 +21,10 @@ if ! "$PYTHON" -c "import torch" 2>/dev/null; then
 fi
 
 echo "bench_compare: grasp bench ($threads threads)" >&2
-OMP_NUM_THREADS=$threads OMP_WAIT_POLICY=passive "$GRASP" bench --only gemm,ginnet_train,ginnet_infer \
+OMP_NUM_THREADS=$threads OMP_WAIT_POLICY=passive "$GRASP" bench --only gemm,ginnet_train,ginnet_infer,rginnet_train \
   --json "$out/grasp.json" > "$out/grasp.md"
 echo "bench_compare: PyTorch ($threads threads, $torch_repeats training steps; about a minute each on 2 cores)" >&2
-OMP_NUM_THREADS=$threads "$PYTHON" scripts/bench_torch.py --threads "$threads" --repeats "$torch_repeats" > "$out/torch.json"
+OMP_NUM_THREADS=$threads "$PYTHON" scripts/bench_torch.py --threads "$threads" --repeats "$torch_repeats" --rginnet > "$out/torch.json"
 
 "$PYTHON" - "$out" <<'PY'
 import json, platform, sys
@@ -33,7 +33,8 @@ g = json.load(open(f"{out}/grasp.json"))
 t = json.load(open(f"{out}/torch.json"))
 rows = [("training step, batch 8 (s)", "ginnet_train_step_s", "{:.3f}"),
         ("inference, batch 1 (ms)", "ginnet_infer_ms", "{:.1f}"),
-        ("peak RSS, training (MiB)", "ginnet_train_peak_rss_mb", "{:.0f}")]
+        ("peak RSS, training (MiB)", "ginnet_train_peak_rss_mb", "{:.0f}"),
+        ("RGI-NNet RGB training step, batch 8 (s)", "rginnet_train_step_s", "{:.3f}")]
 lines = [f"CPU: {g['cpu']}; grasp {g['threads']} threads, PyTorch {t['torch_version']} {t['threads']} threads; "
          f"same-run Eigen SGEMM {g['gemm_gflops']:.1f} GFLOP/s", "",
          "| GI-NNet RGB-D 224x224 | grasp | PyTorch | PyTorch / grasp |", "|---|---:|---:|---:|"]
