@@ -205,6 +205,34 @@ TEST(RginnetWorkflow, RginnetTrainsThroughTheFrozenVqvaeAndIsSelfContained) {
     ASSERT_TRUE(y.contains(k)) << k;
     EXPECT_EQ(y.at(k).shape, (std::vector<int64_t>{1, 64, 64})) << k;
   }
+  // grasp export --weights: the model without optimizer state, the same outputs.
+  const fs::path weights = w.s.dir / "weights.safetensors";
+  const CliRun x = w.grasp("export --checkpoint " + ckpt + " --weights " + weights.string());
+  ASSERT_EQ(x.code, 0) << x.err;
+  const SafeTensorsFile exported = read_safetensors(weights), full = read_safetensors(ckpt);
+  size_t model_tensors = 0;
+  for (const auto& [name, t] : full.tensors) {
+    if (name.rfind("optim.", 0) == 0) {
+      EXPECT_FALSE(exported.contains(name)) << name;
+    } else {
+      ++model_tensors;
+      ASSERT_TRUE(exported.contains(name)) << name;
+      EXPECT_EQ(exported.at(name).bytes, t.bytes) << name;
+    }
+  }
+  EXPECT_EQ(exported.tensors.size(), model_tensors);
+  EXPECT_LT(model_tensors, full.tensors.size()) << "the checkpoint had optimizer state to drop";
+  EXPECT_EQ(exported.metadata.count("generator"), 0u);
+  ASSERT_EQ(w.grasp("forward --checkpoint " + weights.string() + " --input " + (w.s.dir / "x.safetensors").string() +
+                    " --out " + (w.s.dir / "y2.safetensors").string())
+                .code,
+            0);
+  const SafeTensorsFile y2 = read_safetensors(w.s.dir / "y2.safetensors");
+  for (const char* k : {"pos", "cos", "sin", "width"}) EXPECT_EQ(y2.at(k).bytes, y.at(k).bytes) << k;
+  const CliRun bad = w.grasp("export --checkpoint " + (w.s.dir / "x.safetensors").string() + " --weights " +
+                             (w.s.dir / "w2.safetensors").string());
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("expected a checkpoint written by grasp train"), std::string::npos) << bad.err;
 }
 
 TEST(RginnetWorkflow, BadInputsFailWithOneLineNamingTheKeyOrFile) {
