@@ -128,5 +128,6 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
   }
   eval::write_sweep_report(tmp.dir, eval::read_sweep_cells(tmp.dir));
   EXPECT_EQ(slurp(record / "sweep.csv"), slurp(tmp.dir / "sweep.csv"));
-  EXPECT_EQ(slurp(record / "sweep.md"), slurp(tmp.dir / "sweep.md"));
+  auto body = [](const std::string& md) { return md.substr(md.find('\n')); };  // the title names the folder
+  EXPECT_EQ(body(slurp(record / "sweep.md")), body(slurp(tmp.dir / "sweep.md")));
 }
