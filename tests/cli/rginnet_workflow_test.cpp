@@ -5,10 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "common/safetensors.h"
 #include "support/cli_run.h"
 #include "support/run_dir.h"
+#include "support/shared.h"
 
 using namespace grasp;
 using namespace grasp::testing;
@@ -294,4 +296,21 @@ TEST(RginnetWorkflow, SweepRunsEveryCellThenSkipsThemAll) {
   for (size_t at = 0; (at = second.out.find("already done", at)) != std::string::npos; ++at) ++skipped;
   EXPECT_EQ(skipped, 7) << second.out;  // the VQ-VAE and the 6 cells
   EXPECT_EQ(slurp(out / "sweep.csv"), csv);
+}
+
+// models/vqvae_cornell75.safetensors reproduces its recorded reconstruction of the 75 images
+// (models/vqvae_cornell75_reconstruct.json, written by the same command).
+TEST(RginnetWorkflow, CommittedVqvaeModelReproducesItsRecordedReconstruction) {
+  GRASP_SHARED_FILE(data, "data/cornell");
+  const fs::path model = fs::path(GRASP_SOURCE_DIR) / "models/vqvae_cornell75.safetensors";
+  const fs::path recorded = fs::path(GRASP_SOURCE_DIR) / "models/vqvae_cornell75_reconstruct.json";
+  Scratch s("vqvae75");
+  const fs::path json = s.dir / "rec.json";
+  const CliRun r = run_grasp(s, "reconstruct --checkpoint " + model.string() + " --data " + data.string() +
+                                    " --split all --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json mine = nlohmann::json::parse(slurp(json)), ref = nlohmann::json::parse(slurp(recorded));
+  EXPECT_EQ(mine["images"], 75);
+  EXPECT_NEAR(mine["mean_psnr"].get<double>(), ref["mean_psnr"].get<double>(), 1e-3);
+  EXPECT_GT(mine["mean_psnr"].get<double>(), 30.0) << "the 75 images it trained on reconstruct well";
 }

@@ -141,3 +141,20 @@ TEST(TrainConfig, CommittedCornell75ModelWasTrainedByItsConfig) {
   const TrainConfig recipe = load_config(root / "configs/ginnet_cornell75.yaml", {"data.split=all"});
   EXPECT_EQ(to_yaml(trained), to_yaml(recipe));
 }
+
+// models/vqvae_cornell75.safetensors (issue 17) is configs/vqvae_cornell.yaml on every image
+// (data.split=all, one thread), exported without optimizer state (grasp export --weights).
+TEST(TrainConfig, CommittedVqvaeModelWasTrainedByItsConfigAndHoldsWeightsOnly) {
+  const auto root = std::filesystem::path(GRASP_SOURCE_DIR);
+  const SafeTensorsFile file = read_safetensors(root / "models/vqvae_cornell75.safetensors");
+  const auto meta = nn::read_checkpoint_meta(file);
+  ASSERT_TRUE(meta.has_value());
+  EXPECT_EQ(meta->model.arch, "vqvae");
+  const TrainConfig trained = parse_config(meta->config_yaml, "models/vqvae_cornell75.safetensors");
+  const TrainConfig recipe =
+      load_config(root / "configs/vqvae_cornell.yaml", {"data.root=../shared/data/cornell", "data.split=all", "train.threads=1"});
+  EXPECT_EQ(to_yaml(trained), to_yaml(recipe));
+  for (const auto& [name, t] : file.tensors) EXPECT_NE(name.rfind("optim.", 0), 0u) << name;
+  EXPECT_EQ(file.metadata.count("generator"), 0u);
+  EXPECT_EQ(file.metadata.at("weights_only"), "true");
+}
