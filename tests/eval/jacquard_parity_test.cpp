@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -95,21 +96,37 @@ void expect_matches(const std::vector<eval::ImageResult>& results, const nlohman
   EXPECT_EQ(correct, ref.at("correct").get<int>());
 }
 
+// The shared views, the case's checkpoint and its reference file; `model` stays null when a shared
+// file is missing (the test is then skipped, or failed under GRASP_REQUIRE_SHARED).
+struct OpenCase {
+  nlohmann::json ref;
+  std::unique_ptr<data::JacquardDataset> ds;
+  std::shared_ptr<nn::GraspModel> model;
+};
+void open_case(const JacquardCase& c, OpenCase* out) {
+  GRASP_SHARED_FILE(root, "data/jacquard");
+  GRASP_SHARED_FILE(weights, c.weights);
+  GRASP_SHARED_FILE(ref_path, c.reference);
+  std::ifstream in(ref_path);
+  out->ref = nlohmann::json::parse(in);
+  out->ds = std::make_unique<data::JacquardDataset>(root);
+  nn::ModelOverrides o;
+  o.arch = c.arch;
+  out->model = nn::load_model(weights, o);
+}
+
 // `grasp eval`'s path (evaluate_model on make_sample): the reference's decision and top-1 centre on
 // every view. On the five views of object 2f48... the IoU, angle and length match to 1e-6 / 1e-4 /
 // 1e-3 as well; on object 1d78... (flat grey surfaces) the one-level RGB truncation flips of our
 // correctly rounded kernel move the top-1 grasp's angle by up to 1.4e-3 rad and its length by up to
 // 0.15 px, which changes its rasterised IoU by up to 4.9e-4 (measured on both models).
 void expect_reference_decisions(const JacquardCase& c) {
-  GRASP_SHARED_FILE(root, "data/jacquard");
-  GRASP_SHARED_FILE(weights, c.weights);
-  GRASP_SHARED_FILE(ref_path, c.reference);
-  std::ifstream in(ref_path);
-  const nlohmann::json ref = nlohmann::json::parse(in);
-  const data::JacquardDataset ds(root);
-  nn::ModelOverrides o;
-  o.arch = c.arch;
-  auto model = nn::load_model(weights, o);
+  OpenCase oc;
+  open_case(c, &oc);
+  if (!oc.model) return;
+  const nlohmann::json& ref = oc.ref;
+  const data::JacquardDataset& ds = *oc.ds;
+  auto& model = oc.model;
   std::vector<size_t> indices;
   for (const auto& e : ref.at("per_image")) indices.push_back(ds.index_of(e.at("id").get<std::string>()));
   ASSERT_EQ(indices.size(), 8u);
@@ -123,15 +140,12 @@ void expect_reference_decisions(const JacquardCase& c) {
 // With the golden kernel in the RGB resize, the whole path reproduces the reference on every view
 // to the tolerances of the Cornell parity tests.
 void expect_reference_evaluation_with_golden_kernel(const JacquardCase& c) {
-  GRASP_SHARED_FILE(root, "data/jacquard");
-  GRASP_SHARED_FILE(weights, c.weights);
-  GRASP_SHARED_FILE(ref_path, c.reference);
-  std::ifstream in(ref_path);
-  const nlohmann::json ref = nlohmann::json::parse(in);
-  const data::JacquardDataset ds(root);
-  nn::ModelOverrides o;
-  o.arch = c.arch;
-  auto model = nn::load_model(weights, o);
+  OpenCase oc;
+  open_case(c, &oc);
+  if (!oc.model) return;
+  const nlohmann::json& ref = oc.ref;
+  const data::JacquardDataset& ds = *oc.ds;
+  auto& model = oc.model;
   model->eval();
   ag::NoGradGuard no_grad;
   std::vector<eval::ImageResult> results;
