@@ -62,8 +62,7 @@ nlohmann::ordered_json grasp_json(const Grasp& g) {
 
 int run_predict(const PredictArgs& a) {
   for (const auto& [flag, file] : {std::pair{"--checkpoint", a.checkpoint}, {"--rgb", a.rgb}, {"--depth", a.depth}})
-    GRASP_CHECK(fs::is_regular_file(file) || (flag == std::string("--depth") && file.empty()), flag,
-                ": expected an existing file, got '", file, "'");
+    GRASP_CHECK(file.empty() || fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'");
   GRASP_CHECK(a.top_k >= 1, "--top-k: expected at least 1, got ", a.top_k);
   GRASP_CHECK(a.min_distance >= 1, "--min-distance: expected at least 1 pixel, got ", a.min_distance);
   GRASP_CHECK(a.camera.empty() == a.robot.empty(), "--camera and --robot: expected both or neither, got only ",
