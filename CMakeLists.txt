@@ -106,3 +106,6 @@ if(GRASP_BUILD_BENCH)
     endif()
   endforeach()
 endif()
+
+# --- fuzz targets (tests/fuzz, scripts/fuzz.sh) ---
+include(cmake/fuzz.cmake)

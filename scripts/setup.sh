@@ -9,6 +9,9 @@ PACKAGES=(
   libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   liborocos-kdl-dev
 )
+# Extra packages a caller needs on top (scripts/fuzz.sh: clang and its libFuzzer runtime).
+read -r -a extra <<< "${GRASP_EXTRA_PACKAGES:-}"
+PACKAGES+=("${extra[@]}")
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -23,6 +26,7 @@ else
   echo "setup: all ${#PACKAGES[@]} Debian packages already installed"
 fi
 
+[[ ${GRASP_SKIP_BUILD:-0} == 1 ]] && exit 0  # scripts/test.sh --sanitize builds its own folder
 BUILD_TYPE="${GRASP_BUILD_TYPE:-Release}"
 JOBS="${GRASP_JOBS:-$(nproc)}"
 cmake -S . -B build -DCMAKE_BUILD_TYPE="$BUILD_TYPE" ${GRASP_CMAKE_ARGS:-}

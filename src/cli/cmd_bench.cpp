@@ -36,9 +36,9 @@ const bool registered = grasp::cli::register_command(
          std::fputs(grasp::train::format_bench_table(r).c_str(), stdout);
          if (!a->json_path.empty()) {
            std::ofstream out(a->json_path);
-           GRASP_CHECK(static_cast<bool>(out), "bench: cannot write ", a->json_path);
+           GRASP_RUNTIME_CHECK(static_cast<bool>(out), "bench: cannot write ", a->json_path);
            out << grasp::train::format_bench_json(r) << "\n";
-           GRASP_CHECK(static_cast<bool>(out), "bench: writing ", a->json_path, " failed");
+           GRASP_RUNTIME_CHECK(static_cast<bool>(out), "bench: writing ", a->json_path, " failed");
            std::fprintf(stderr, "bench: wrote %s\n", a->json_path.c_str());
          }
          return 0;

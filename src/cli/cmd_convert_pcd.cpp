@@ -9,6 +9,7 @@
 
 #include "cli/command.h"
 #include "common/check.h"
+#include "common/image_header.h"
 #include "data/depth_fill.h"
 #include "data/pcd_depth.h"
 
@@ -39,12 +40,13 @@ int run(const Args& a) {
     cv::Mat guide;
     if (filler == grasp::data::DepthFiller::kColorization) {
       const fs::path rgb = grasp::data::pcd_sibling(files[k], "r.png");
+      grasp::check_image_size_before_decoding(rgb);
       guide = cv::imread(rgb.string(), cv::IMREAD_COLOR);
       GRASP_CHECK(!guide.empty(), "convert-pcd: the colorization filler needs the RGB image ", rgb.string(),
                   ", cannot read it");
     }
     const cv::Mat depth = grasp::data::fill_depth(raw, guide, filler);
-    GRASP_CHECK(cv::imwrite(out.string(), depth), "convert-pcd: cannot write ", out.string());
+    GRASP_RUNTIME_CHECK(cv::imwrite(out.string(), depth), "convert-pcd: cannot write ", out.string());
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::fprintf(stderr, "[%zu/%zu] %s: %.1f %% missing, %s fill, %.2f s\n", k + 1, files.size(), out.c_str(),
                  100 * missing, a.filler.c_str(), seconds);

@@ -78,7 +78,7 @@ int run(const Args& a) {
   }
   if (!a.json.empty()) {
     std::ofstream out(a.json);
-    GRASP_CHECK(out, "depth-fill-eval: cannot write ", a.json);
+    GRASP_RUNTIME_CHECK(out, "depth-fill-eval: cannot write ", a.json);
     out << report.dump(2) << "\n";
   }
   return 0;

@@ -24,16 +24,31 @@ struct EvalArgs {
   std::vector<int> channel_sizes, input_channels;
   std::string data, dataset = "auto", split = "all", json, csv, vis, sheet;
   int top_k = 1, min_distance = 20, batch_size = 8;
-  double iou = 0.25, threshold = 0.2;
+  double iou = 0.25, threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
   bool iou_sweep = false, smooth_angle = false;
 };
 
 // Opens --data as the named dataset, or guesses it from the layout ("auto").
-std::unique_ptr<data::Dataset> open_dataset(const fs::path& root, const std::string& kind) {
+std::unique_ptr<data::Dataset> open_dataset(const fs::path& root, const std::string& kind, double min_valid_depth) {
   data::DatasetSpec spec;
   spec.root = root;
   spec.kind = kind;
+  spec.min_valid_depth = min_valid_depth;
   return data::open_dataset(spec);
+}
+
+// One line on stderr when images were changed while decoding (their per_image[].warnings say how).
+void report_warnings(const eval::EvalResult& r, const std::string& json) {
+  size_t images = 0;
+  std::string first;
+  for (const eval::ImageResult& i : r.per_image) {
+    if (i.warnings.empty()) continue;
+    if (images++ == 0) first = i.warnings.front();
+  }
+  if (images == 0) return;
+  std::fprintf(stderr, "eval: warning: %zu of %zu images were changed while decoding (first: %s)%s\n", images,
+               r.per_image.size(), first.c_str(),
+               json.empty() ? "; --json lists them per image" : ("; see per_image[].warnings in " + json).c_str());
 }
 
 // The value of a per-checkpoint option for checkpoint m: none given, one for all, or one each.
@@ -76,6 +91,8 @@ int run_eval(const EvalArgs& a) {
   GRASP_CHECK(a.iou > 0 && a.iou < 1, "--iou: expected a threshold in (0, 1), got ", a.iou);
   GRASP_CHECK(a.batch_size >= 1, "--batch-size: expected at least 1, got ", a.batch_size);
   GRASP_CHECK(a.min_distance >= 1, "--min-distance: expected at least 1 pixel, got ", a.min_distance);
+  GRASP_CHECK(a.min_valid_depth >= 0 && a.min_valid_depth <= 1, "--min-valid-depth: expected a fraction in [0, 1], got ",
+              a.min_valid_depth);
 
   // Every model loads before the first image, so a wrong file or architecture fails at once.
   std::vector<std::shared_ptr<nn::GraspModel>> models;
@@ -88,7 +105,9 @@ int run_eval(const EvalArgs& a) {
     models.push_back(nn::load_model(a.checkpoints[m], o));
   }
 
-  const auto dataset = open_dataset(a.data, a.dataset);
+  bool reads_depth = false;  // an RGB-only model (3 input channels) ignores the depth images
+  for (const auto& m : models) reads_depth |= m->config.input_channels != 3;
+  const auto dataset = open_dataset(a.data, a.dataset, reads_depth ? a.min_valid_depth : 0.0);
   const data::Split split = data::make_split(dataset->ids(), a.split);
   GRASP_CHECK(!split.test.empty(), "--split ", a.split, ": expected at least one test image among ", dataset->size(),
               ", got none");
@@ -133,6 +152,7 @@ int run_eval(const EvalArgs& a) {
         sheet.add(e.sample.rgb, e.sample.gt, e.result.grasps, e.result.success, e.sample.id, e.result.max_iou);
     };
     results.push_back(eval::evaluate_model(*models[m], *dataset, split.test, run, on_image));
+    if (m == 0) report_warnings(results.back(), a.json);  // the images are the same for every checkpoint
     if (!a.sheet.empty())
       eval::write_image(sheet_path(a.sheet, models.size() == 1 ? "" : folder_name(labels[m])),
                         sheet.render(labels[m] + " on " + dataset->name() + " " + a.split));
@@ -173,6 +193,10 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--threshold", a->threshold, "Quality peak threshold (strict)")->capture_default_str();
        sub.add_flag("--smooth-angle", a->smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");
        sub.add_option("--batch-size", a->batch_size, "Images per forward pass (forward ms are per image)")
+           ->capture_default_str();
+       sub.add_option("--min-valid-depth", a->min_valid_depth,
+                      "Refuse a depth image with fewer valid pixels (finite, > 0) than this fraction; the missing "
+                      "pixels of the others are filled and reported")
            ->capture_default_str();
        sub.add_option("--json", a->json, "Write results with per-image decisions as JSON");
        sub.add_option("--csv", a->csv, "Write per-image results as CSV");

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.h"
+#include "common/check.h"
 #include "robot/ik_solver.h"
 #include "robot/pose_math.h"
 #include "robot/robot_model.h"
@@ -55,7 +56,7 @@ int run_ik(const IkArgs& a) {
   if (!ok) {
     std::fprintf(stderr, "grasp ik: unreachable within the joint limits: best position error %.3g m, orientation error %.3g rad after %d iterations (%.2f ms)\n",
                  r.position_error_m, r.orientation_error_rad, r.iterations, r.time_ms);
-    return 2;
+    return grasp::kExitRuntime;  // the target cannot be reached (README "Exit codes")
   }
   return 0;
 }

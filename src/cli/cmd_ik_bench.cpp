@@ -35,9 +35,9 @@ int run_bench(const BenchArgs& a) {
   std::printf("%s", to_table(report).c_str());
   if (!a.json.empty()) {
     std::ofstream out(a.json);
-    GRASP_CHECK(out.good(), "--json: expected a writable file, got '", a.json, "'");
+    GRASP_RUNTIME_CHECK(out.good(), "--json: expected a writable file, got '", a.json, "'");
     out << to_json(report).dump(2) << "\n";
-    GRASP_CHECK(out.good(), "--json: failed writing '", a.json, "'");
+    GRASP_RUNTIME_CHECK(out.good(), "--json: failed writing '", a.json, "'");
   }
   return 0;
 }

@@ -37,14 +37,14 @@ int run_plan(const PlanArgs& a) {
     std::printf("%s\n", text.c_str());
   } else {
     std::ofstream out(a.json);
-    GRASP_CHECK(out.good(), "--json: expected a writable file, got '", a.json, "'");
+    GRASP_RUNTIME_CHECK(out.good(), "--json: expected a writable file, got '", a.json, "'");
     out << text << "\n";
-    GRASP_CHECK(out.good(), "--json: failed writing '", a.json, "'");
+    GRASP_RUNTIME_CHECK(out.good(), "--json: failed writing '", a.json, "'");
     std::printf("plan: %s -> %s\n", to_string(r.status), a.json.c_str());
   }
   if (!r.ok()) {
     std::fprintf(stderr, "grasp plan: %s\n", r.reason.c_str());
-    return 2;
+    return grasp::kExitRuntime;  // the target cannot be reached (README "Exit codes")
   }
   return 0;
 }

@@ -11,6 +11,7 @@
 #include "cli/command.h"
 #include "common/check.h"
 #include "common/safetensors.h"
+#include "data/depth_validity.h"
 #include "data/image_io.h"
 #include "eval/eval_run.h"
 #include "eval/visualize.h"
@@ -28,7 +29,7 @@ struct PredictArgs {
   std::string checkpoint, arch, rgb, depth, crop = "center", vis, json, camera, robot;
   int channel_size = 0, input_channels = 0;
   int top_k = 1, min_distance = 20;
-  double threshold = 0.2;
+  double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
   bool smooth_angle = false;
 };
 
@@ -86,10 +87,20 @@ int run_predict(const PredictArgs& a) {
     camera = robot::Camera::load(a.camera);
   }
 
-  const cv::Mat rgb = data::read_rgb_image(a.rgb);
-  const cv::Mat depth = a.depth.empty() ? cv::Mat() : data::read_depth_image(a.depth);
-  GRASP_CHECK(depth.empty() || rgb.size() == depth.size(), "--rgb ", a.rgb, " and --depth ", a.depth, ": expected the same size, got ",
-              rgb.cols, " x ", rgb.rows, " and ", depth.cols, " x ", depth.rows);
+  std::vector<std::string> warnings;  // what decoding changed, on stderr and in the JSON
+  std::string note;
+  const cv::Mat rgb = data::read_rgb_image(a.rgb, &note);
+  if (!note.empty()) warnings.push_back(note);
+  cv::Mat depth = a.depth.empty() ? cv::Mat() : data::read_depth_image(a.depth);
+  GRASP_CHECK(depth.empty() || rgb.size() == depth.size(), "--rgb ", a.rgb, " and --depth ", a.depth,
+              ": expected the same size, got ", rgb.cols, " x ", rgb.rows, " and ", depth.cols, " x ", depth.rows);
+  if (model->config.input_channels == 3) {
+    depth = cv::Mat();  // an RGB-only network reads no depth (the plan reads the file itself)
+  } else {
+    note = data::repair_depth(depth, a.depth, a.min_valid_depth);
+    if (!note.empty()) warnings.push_back(note);
+  }
+  for (const auto& w : warnings) std::fprintf(stderr, "predict: warning: %s\n", w.c_str());
   const PointRC center = parse_crop_center(a.crop, rgb.rows, rgb.cols);
 
   eval::EvalOptions opts;
@@ -122,6 +133,7 @@ int run_predict(const PredictArgs& a) {
   j["image_size"] = {{"rows", rgb.rows}, {"cols", rgb.cols}};
   j["crop"] = {{"top", p.crop.top}, {"left", p.crop.left}, {"size", p.crop.size}};
   j["forward_ms"] = p.forward_ms;
+  if (!warnings.empty()) j["warnings"] = warnings;
   j["grasps"] = nlohmann::ordered_json::array();
   for (const Grasp& g : p.grasps) j["grasps"].push_back(grasp_json(g));
 
@@ -156,7 +168,7 @@ int run_predict(const PredictArgs& a) {
   }
   if (!plan_failure.empty()) {
     std::fprintf(stderr, "grasp predict: plan failed: %s\n", plan_failure.c_str());
-    return 2;
+    return kExitRuntime;  // the target cannot be reached (README "Exit codes")
   }
   return 0;
 }
@@ -179,6 +191,10 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--min-distance", a->min_distance, "Peak search window half-size and border (px)")
            ->capture_default_str();
        sub.add_option("--threshold", a->threshold, "Quality peak threshold (strict)")->capture_default_str();
+       sub.add_option("--min-valid-depth", a->min_valid_depth,
+                      "Refuse a depth image with fewer valid pixels (finite, > 0) than this fraction; missing pixels of "
+                      "another are filled (a warning says so)")
+           ->capture_default_str();
        sub.add_flag("--smooth-angle", a->smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");
        sub.add_option("--vis", a->vis, "Write a PNG of the crop with the grasps and the maps");
        sub.add_option("--json", a->json, "Write the grasps (and the plan) as JSON");

@@ -49,7 +49,7 @@ int run_train(const TrainArgs& a) {
   o.progress = !a.quiet;
   o.stop = &stop_requested;
   const train::RunSummary s = train::run_training(cfg, o);
-  if (s.interrupted) return 130;
+  if (s.interrupted) return grasp::kExitInterrupted;  // 130: the state is saved, --resume continues
   char selection[128] = "no validation images: the last epoch is kept as best";
   if (s.validated && s.best_values.count("val_accuracy"))
     std::snprintf(selection, sizeof selection, "best epoch %d (validation accuracy %.2f%%)", s.best_epoch + 1,

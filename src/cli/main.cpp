@@ -4,6 +4,7 @@
 #include <map>
 
 #include "cli/command.h"
+#include "common/check.h"
 
 namespace grasp::cli {
 
@@ -32,16 +33,25 @@ int main(int argc, char** argv) {
   }
   try {
     app.parse(argc, argv);
+  } catch (const CLI::ValidationError& e) {  // an option's value failed its check (a missing file...)
+    std::fprintf(stderr, "grasp: error: %s\n", e.what());
+    return grasp::kExitBadInput;
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    return app.exit(e) == 0 ? grasp::kExitOk : grasp::kExitUsage;  // --help and --version exit 0
   }
   try {
     for (auto& [sub, run] : runners)
       if (sub->parsed()) return run();
     std::fputs(app.help().c_str(), stdout);
     return 0;
+  } catch (const grasp::RuntimeFailure& e) {
+    std::fprintf(stderr, "grasp: error: %s\n", e.what());
+    return grasp::kExitRuntime;
+  } catch (const grasp::Error& e) {
+    std::fprintf(stderr, "grasp: error: %s\n", e.what());
+    return grasp::kExitBadInput;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "grasp: error: %s\n", e.what());
-    return 1;
+    return grasp::kExitRuntime;
   }
 }

@@ -8,12 +8,19 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "common/check.h"
 #include "common/fault.h"
 
 namespace grasp {
+
+bool is_known_dtype(const std::string& dtype) {
+  for (const char* d : {"F64", "I64", "U64", "F32", "I32", "U32", "F16", "BF16", "I16", "U16", "U8", "I8", "BOOL"})
+    if (dtype == d) return true;
+  return false;
+}
 
 int64_t dtype_size(const std::string& dtype) {
   if (dtype == "F64" || dtype == "I64" || dtype == "U64") return 8;
@@ -23,9 +30,19 @@ int64_t dtype_size(const std::string& dtype) {
   GRASP_FAIL("safetensors: unknown dtype '", dtype, "'");
 }
 
-int64_t StoredTensor::numel() const {
+namespace {
+// The element count of `shape`, or -1 when a dimension is negative or the product overflows int64.
+int64_t checked_numel(const std::vector<int64_t>& shape) {
   int64_t n = 1;
-  for (int64_t d : shape) n *= d;
+  for (int64_t d : shape)
+    if (d < 0 || __builtin_mul_overflow(n, d, &n)) return -1;
+  return n;
+}
+}  // namespace
+
+int64_t StoredTensor::numel() const {
+  const int64_t n = checked_numel(shape);
+  GRASP_CHECK(n >= 0, "safetensors: shape ", shape, " has a negative dimension or more than 2^63 elements");
   return n;
 }
 
@@ -90,15 +107,40 @@ SafeTensorsFile parse_safetensors(const std::vector<uint8_t>& bytes, const std::
   std::memcpy(&header_len, bytes.data(), 8);
   GRASP_CHECK(header_len <= bytes.size() - 8, source, ": truncated or corrupt: header length ", header_len,
               " exceeds the ", bytes.size() - 8, " bytes after it");
+  GRASP_CHECK(header_len <= kMaxSafetensorsHeaderBytes, source, ": header of ", header_len, " bytes exceeds the cap of ",
+              kMaxSafetensorsHeaderBytes, " bytes (not a checkpoint this program wrote or reads)");
   const size_t data_start = 8 + header_len;
-  const size_t data_len = bytes.size() - data_start;
+  const uint64_t data_len = bytes.size() - data_start;
+  // Duplicate keys: JSON allows them and a parser keeps one silently; here they are an error.
+  std::string duplicate;
+  std::vector<std::set<std::string>> keys_at_depth;
+  const nlohmann::json::parser_callback_t no_duplicates = [&](int depth, nlohmann::json::parse_event_t event,
+                                                              nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    if (event == E::object_start) {
+      if (keys_at_depth.size() <= size_t(depth)) keys_at_depth.resize(size_t(depth) + 1);
+      keys_at_depth[size_t(depth)].clear();
+    } else if (event == E::key && depth >= 1 && duplicate.empty()) {
+      auto& seen = keys_at_depth[size_t(depth) - 1];
+      if (!seen.insert(parsed.get<std::string>()).second) duplicate = parsed.get<std::string>();
+    }
+    return true;
+  };
   nlohmann::json header;
   try {
-    header = nlohmann::json::parse(bytes.begin() + 8, bytes.begin() + static_cast<long>(data_start));
+    header = nlohmann::json::parse(bytes.begin() + 8, bytes.begin() + static_cast<long>(data_start), no_duplicates);
   } catch (const std::exception& e) {
     GRASP_FAIL(source, ": corrupt safetensors header (invalid JSON: ", e.what(), ")");
   }
+  GRASP_CHECK(duplicate.empty(), source, ": corrupt safetensors header: the key '", duplicate, "' appears twice");
   GRASP_CHECK(header.is_object(), source, ": corrupt safetensors header (expected a JSON object)");
+
+  // Every entry is checked before any tensor byte is copied: no copy can exceed the file.
+  struct Span {
+    uint64_t begin, end;
+    std::string name;
+  };
+  std::vector<Span> spans;
   SafeTensorsFile file;
   file.source = source;
   for (auto it = header.begin(); it != header.end(); ++it) {
@@ -116,24 +158,49 @@ SafeTensorsFile parse_safetensors(const std::vector<uint8_t>& bytes, const std::
                     entry.contains("data_offsets"),
                 source, ": tensor '", name, "' needs dtype, shape and data_offsets");
     StoredTensor t;
+    std::vector<uint64_t> offsets;
     try {
       t.dtype = entry["dtype"].get<std::string>();
       t.shape = entry["shape"].get<std::vector<int64_t>>();
-      auto offsets = entry["data_offsets"].get<std::vector<uint64_t>>();
-      GRASP_CHECK(offsets.size() == 2, source, ": tensor '", name, "' data_offsets must have 2 entries");
-      GRASP_CHECK(offsets[0] <= offsets[1] && offsets[1] <= data_len, source, ": truncated or corrupt: tensor '",
-                  name, "' spans bytes [", offsets[0], ", ", offsets[1], ") but the data section has ", data_len);
-      for (int64_t d : t.shape) GRASP_CHECK(d >= 0, source, ": tensor '", name, "' has a negative dimension");
-      const uint64_t expected = static_cast<uint64_t>(t.numel()) * static_cast<uint64_t>(dtype_size(t.dtype));
-      GRASP_CHECK(offsets[1] - offsets[0] == expected, source, ": tensor '", name, "' of ", t.dtype, " shape ",
-                  t.shape, " needs ", expected, " bytes, the file gives ", offsets[1] - offsets[0]);
-      t.bytes.assign(bytes.begin() + static_cast<long>(data_start + offsets[0]),
-                     bytes.begin() + static_cast<long>(data_start + offsets[1]));
+      offsets = entry["data_offsets"].get<std::vector<uint64_t>>();
     } catch (const nlohmann::json::exception& e) {
       GRASP_FAIL(source, ": corrupt entry for tensor '", name, "': ", e.what());
     }
+    GRASP_CHECK(is_known_dtype(t.dtype), source, ": tensor '", name, "' has the unknown dtype '", t.dtype,
+                "' (known: F64 F32 F16 BF16 I64 I32 I16 I8 U64 U32 U16 U8 BOOL)");
+    GRASP_CHECK(offsets.size() == 2, source, ": tensor '", name, "' data_offsets must have 2 entries, got ",
+                offsets.size());
+    GRASP_CHECK(offsets[0] <= offsets[1] && offsets[1] <= data_len, source, ": truncated or corrupt: tensor '", name,
+                "' spans bytes [", offsets[0], ", ", offsets[1], ") but the data section has ", data_len);
+    const int64_t n = checked_numel(t.shape);
+    GRASP_CHECK(n >= 0, source, ": tensor '", name, "' has the shape ", t.shape,
+                ": a negative dimension or more than 2^63 elements");
+    uint64_t expected = 0;
+    GRASP_CHECK(!__builtin_mul_overflow(uint64_t(n), uint64_t(dtype_size(t.dtype)), &expected) &&
+                    offsets[1] - offsets[0] == expected,
+                source, ": tensor '", name, "' of ", t.dtype, " shape ", t.shape, " needs ", n, " x ",
+                dtype_size(t.dtype), " bytes, the file gives ", offsets[1] - offsets[0]);
+    spans.push_back({offsets[0], offsets[1], name});
     file.tensors.emplace(name, std::move(t));
   }
+  // The tensors tile the data section exactly (as the format's reference reader requires): sorted by
+  // offset, each starts where the previous one ends, and the last one ends with the file.
+  std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) {
+    return x.begin != y.begin ? x.begin < y.begin : x.end < y.end;
+  });
+  uint64_t at = 0;
+  for (const Span& sp : spans) {
+    GRASP_CHECK(sp.begin >= at, source, ": corrupt: tensor '", sp.name, "' at bytes [", sp.begin, ", ", sp.end,
+                ") overlaps the tensor before it (which ends at ", at, ")");
+    GRASP_CHECK(sp.begin == at, source, ": corrupt: ", sp.begin - at, " unused bytes before tensor '", sp.name,
+                "' (at ", at, ")");
+    at = sp.end;
+  }
+  GRASP_CHECK(at == data_len, source, ": corrupt: ", data_len - at, " bytes after the last tensor (the data section has ",
+              data_len, ", the tensors use ", at, ")");
+  for (const Span& sp : spans)
+    file.tensors[sp.name].bytes.assign(bytes.begin() + static_cast<long>(data_start + sp.begin),
+                                       bytes.begin() + static_cast<long>(data_start + sp.end));
   return file;
 }
 
@@ -145,11 +212,18 @@ SafeTensorsFile read_safetensors(const std::filesystem::path& path) {
 }
 
 std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file) {
+  // Data order: wider dtypes first, then by name (as the format's reference writer), so that every
+  // tensor starts at a multiple of its element size.
+  std::vector<const std::pair<const std::string, StoredTensor>*> order;
+  for (const auto& entry : file.tensors) order.push_back(&entry);
+  std::stable_sort(order.begin(), order.end(), [](const auto* a, const auto* b) {
+    return dtype_size(a->second.dtype) > dtype_size(b->second.dtype);
+  });
   nlohmann::json header = nlohmann::json::object();
   uint64_t offset = 0;
-  for (const auto& [name, t] : file.tensors) {
-    const uint64_t n = t.bytes.size();
-    header[name] = {{"dtype", t.dtype}, {"shape", t.shape}, {"data_offsets", {offset, offset + n}}};
+  for (const auto* entry : order) {
+    const uint64_t n = entry->second.bytes.size();
+    header[entry->first] = {{"dtype", entry->second.dtype}, {"shape", entry->second.shape}, {"data_offsets", {offset, offset + n}}};
     offset += n;
   }
   if (!file.metadata.empty()) header["__metadata__"] = file.metadata;
@@ -160,7 +234,8 @@ std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file) {
   std::memcpy(out.data(), &len, 8);
   std::memcpy(out.data() + 8, text.data(), text.size());
   size_t pos = 8 + text.size();
-  for (const auto& [name, t] : file.tensors) {
+  for (const auto* entry : order) {
+    const StoredTensor& t = entry->second;
     if (!t.bytes.empty()) std::memcpy(out.data() + pos, t.bytes.data(), t.bytes.size());
     pos += t.bytes.size();
   }
@@ -168,33 +243,41 @@ std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file) {
 }
 
 void write_file_atomic(const std::filesystem::path& path, const void* data, size_t size) {
+  // Every failure is a RuntimeFailure naming `path` and the errno text; `path` keeps its previous contents.
   const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
   int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  GRASP_CHECK(fd >= 0, tmp.string(), ": cannot create file: ", std::strerror(errno));
+  GRASP_RUNTIME_CHECK(fd >= 0, "cannot write ", path.string(), ": ", std::strerror(errno), " (creating ", tmp.string(),
+                      ")");
+  auto fail = [&](int err) {
+    ::close(fd);
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    GRASP_RUNTIME_FAIL("cannot write ", path.string(), ": ", std::strerror(err), " (its previous contents are kept)");
+  };
   const char* bytes = static_cast<const char*>(data);
   auto write_all = [&](const char* p, size_t left) {
     while (left > 0) {
       const ssize_t w = ::write(fd, p, left);
       if (w < 0 && errno == EINTR) continue;
-      if (w < 0) {
-        const int err = errno;
-        ::close(fd);
-        std::filesystem::remove(tmp);
-        GRASP_FAIL(tmp.string(), ": write failed: ", std::strerror(err));
-      }
+      if (w < 0) fail(errno);
       p += w;
       left -= static_cast<size_t>(w);
     }
   };
-  // Two halves with a fault point between them: the crash tests kill the process there
-  // (GRASP_FAULT, common/fault.h) and check that `path` still holds its previous contents.
+  // Two halves with a fault point between them: the crash tests kill the process there, or make the
+  // write fail with ENOSPC (GRASP_FAULT, common/fault.h), and check that `path` keeps its contents.
   write_all(bytes, size / 2);
-  fault_point_mid_write(path);
+  if (const int injected = fault_point_mid_write(path)) fail(injected);
   write_all(bytes + size / 2, size - size / 2);
-  const bool synced = ::fsync(fd) == 0;
+  if (::fsync(fd) != 0) fail(errno);
   ::close(fd);
-  GRASP_CHECK(synced, tmp.string(), ": fsync failed");
-  std::filesystem::rename(tmp, path);
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    std::filesystem::remove(tmp, ec);
+    GRASP_RUNTIME_FAIL("cannot write ", path.string(), ": ", why, " (renaming ", tmp.string(), ")");
+  }
   // Make the rename itself durable (best effort: not every file system syncs a directory).
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
   const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);

@@ -35,9 +35,17 @@ struct SafeTensorsFile {
 
 // Bytes per element of a safetensors dtype; throws for an unknown dtype.
 int64_t dtype_size(const std::string& dtype);
+bool is_known_dtype(const std::string& dtype);
+
+// The largest JSON header read_safetensors accepts (the format's reference reader uses the same cap);
+// a bigger one is refused before it is parsed.
+inline constexpr uint64_t kMaxSafetensorsHeaderBytes = 100'000'000;
 
 // Reads and validates a whole file; a truncated or corrupt file throws grasp::Error naming the
-// file and what is wrong (never reads out of bounds).
+// file and what is wrong (never reads out of bounds, never allocates more than the file's size):
+// a header length beyond the file or over kMaxSafetensorsHeaderBytes, invalid JSON, a key twice, an
+// unknown dtype, a shape that overflows or disagrees with its byte range, offsets outside the data
+// section, overlapping, leaving gaps or not reaching its end.
 SafeTensorsFile read_safetensors(const std::filesystem::path& path);
 SafeTensorsFile parse_safetensors(const std::vector<uint8_t>& bytes, const std::string& source);
 
@@ -45,7 +53,8 @@ SafeTensorsFile parse_safetensors(const std::vector<uint8_t>& bytes, const std::
 void write_safetensors(const std::filesystem::path& path, const SafeTensorsFile& file);
 std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file);
 
-// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
+// Writes `bytes` to `path` atomically (temporary file, fsync, rename). A failure (disk full, an I/O
+// error) throws grasp::RuntimeFailure naming the file and the errno text; `path` keeps its contents.
 void write_file_atomic(const std::filesystem::path& path, const void* data, size_t size);
 
 // Removes the temporary files (NAME.tmpPID) that write_file_atomic leaves in `dir` when a process

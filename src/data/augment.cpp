@@ -69,10 +69,12 @@ AugmentOptions augment_options_from_yaml(const YAML::Node& node) {
   if (!node || node.IsNull()) return AugmentOptions::none();
   if (node.IsScalar()) return preset(node.as<std::string>());
   GRASP_CHECK(node.IsMap(), "augment: expected a preset name or a map, got a sequence");
+  GRASP_CHECK(!node["preset"] || node["preset"].IsScalar(), "augment: expected preset none or reference, got a list or mapping");
   AugmentOptions o = node["preset"] ? preset(node["preset"].as<std::string>()) : AugmentOptions::none();
   std::string known = "preset, zoom";
   for_each_augment_field(o, [&](const char* name, auto&) { known += std::string(", ") + name; });
   for (const auto& kv : node) {
+    GRASP_CHECK(kv.first.IsScalar(), "augment: expected option names, got a list or mapping as a key");
     const std::string key = kv.first.as<std::string>();
     const YAML::Node& v = kv.second;
     bool matched = key == "preset";

@@ -4,6 +4,7 @@
 #include <unordered_map>
 
 #include "common/check.h"
+#include "data/depth_validity.h"
 #include "data/image_io.h"
 
 namespace grasp::data {
@@ -39,13 +40,25 @@ size_t Dataset::total_rects() const {
 
 std::shared_ptr<const DecodedImages> Dataset::images(size_t i) const {
   const DatasetEntry& e = entry(i);
-  return cache_.get(i, [&e] {
-    DecodedImages d{read_rgb_image(e.rgb), read_depth_image(e.depth)};
+  return cache_.get(i, [&e, this] {
+    DecodedImages d;
+    std::string note;
+    d.rgb = read_rgb_image(e.rgb, &note);
+    if (!note.empty()) d.warnings.push_back(note);
+    d.depth = read_depth_image(e.depth);
     GRASP_CHECK(d.rgb.size() == d.depth.size(), "dataset entry ", e.id, ": expected ", e.rgb.string(), " and ",
                 e.depth.string(), " to have the same size, got ", d.rgb.cols, "x", d.rgb.rows, " and ", d.depth.cols,
                 "x", d.depth.rows);
+    note = repair_depth(d.depth, e.depth.string(), min_valid_depth_);
+    if (!note.empty()) d.warnings.push_back(note);
     return d;
   });
+}
+
+void Dataset::set_min_valid_depth(double fraction) {
+  GRASP_CHECK(fraction >= 0 && fraction <= 1, name(), " dataset: expected a minimum valid-depth fraction in [0, 1], got ",
+              fraction);
+  min_valid_depth_ = fraction;
 }
 
 void Dataset::validate_entries() const {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "common/grasp.h"
+#include "data/depth_validity.h"
 #include "data/image_cache.h"
 
 namespace grasp::data {
@@ -43,8 +44,14 @@ class Dataset {
   const std::vector<GraspRect>& rects(size_t i) const;
   size_t total_rects() const;
 
-  // Decoded images of entry i (decoded once, then served from the memory cache; thread-safe).
+  // Decoded images of entry i (decoded once, then served from the memory cache; thread-safe). Missing
+  // depth pixels are filled (DecodedImages::warnings says so); an image with fewer valid depth
+  // pixels than min_valid_depth() is refused with grasp::Error naming the file and the fraction.
   std::shared_ptr<const DecodedImages> images(size_t i) const;
+  // The valid-depth fraction below which images() refuses an image (default 1 %); 0 for a model
+  // that reads no depth. Set it before the first images() call: cached images keep their check.
+  void set_min_valid_depth(double fraction);
+  double min_valid_depth() const { return min_valid_depth_; }
   ImageCache& cache() const { return cache_; }
 
  protected:
@@ -58,6 +65,7 @@ class Dataset {
 
  private:
   mutable ImageCache cache_;
+  double min_valid_depth_ = kDefaultMinValidDepth;
 };
 
 }  // namespace grasp::data

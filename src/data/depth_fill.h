@@ -35,12 +35,15 @@ struct ColorizationOptions {
   ColorizationEnergy energy = ColorizationEnergy::kLaplacian;
 };
 
-// Missing pixels of a depth image: 0 or not finite. Returns a CV_8U mask (255 = missing).
+// Missing pixels of a depth image: not finite, 0 or negative. Returns a CV_8U mask (255 = missing).
 cv::Mat missing_depth_mask(const cv::Mat& depth);
 
-// The reference fill: pad 1 px (BORDER_DEFAULT), mask = pixels == 0 (NaN counts as 0), scale by
+// The reference fill: pad 1 px (BORDER_DEFAULT), mask = pixels == 0 (NaN, Inf and negatives count as 0), scale by
 // max|img|, cv::inpaint(radius 1, INPAINT_NS), remove the border, scale back. depth: [H, W] CV_32F.
 cv::Mat fill_depth_inpaint(const cv::Mat& depth);
+// The same fill of the pixels `missing` marks (CV_8U [H, W], 255 = missing) only; every other pixel,
+// zeros included, is known and kept exactly.
+cv::Mat fill_depth_inpaint(const cv::Mat& depth, const cv::Mat& missing);
 
 // Levin-style RGB-guided fill: known pixels are kept exactly; the unknowns solve a sparse symmetric
 // positive definite system with CHOLMOD. depth: [H, W] CV_32F; guide: [H, W] CV_8UC3 BGR or CV_8UC1.

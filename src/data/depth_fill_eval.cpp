@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/check.h"
+#include "common/image_header.h"
 #include "data/pcd_depth.h"
 #include "data/synth_random.h"
 
@@ -79,10 +80,12 @@ FillEvalRow evaluate_fill(const std::filesystem::path& depth_file, DepthFiller f
                           const HoleOptions& holes, const ColorizationOptions& options) {
   const std::string stem = depth_file.stem().string();  // pcdNNNNd
   const std::string id = stem.substr(0, stem.size() - 1);
+  check_image_size_before_decoding(depth_file);
   const cv::Mat truth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);  // [H, W] metres
   GRASP_CHECK(!truth.empty() && truth.type() == CV_32FC1, depth_file.string(),
               ": expected a float32 single-channel depth TIFF, got ", truth.empty() ? "an unreadable file" : "another type");
   const std::filesystem::path rgb_file = depth_file.parent_path() / (id + "r.png");
+  check_image_size_before_decoding(rgb_file);
   const cv::Mat rgb = cv::imread(rgb_file.string(), cv::IMREAD_COLOR);  // [H, W, 3] BGR
   GRASP_CHECK(!rgb.empty(), rgb_file.string(), ": expected the RGB image beside the depth image, cannot read it");
 

@@ -26,7 +26,7 @@ cv::Mat missing_depth_mask(const cv::Mat& depth) {
   for (int r = 0; r < depth.rows; ++r) {
     const float* d = depth.ptr<float>(r);
     uint8_t* m = mask.ptr<uint8_t>(r);
-    for (int c = 0; c < depth.cols; ++c) m[c] = (!std::isfinite(d[c]) || d[c] == 0.0f) ? 255 : 0;
+    for (int c = 0; c < depth.cols; ++c) m[c] = (!std::isfinite(d[c]) || d[c] <= 0.0f) ? 255 : 0;
   }
   return mask;
 }
@@ -61,19 +61,25 @@ void fill_nan_from_neighbours(cv::Mat& img) {
 
 }  // namespace
 
-cv::Mat fill_depth_inpaint(const cv::Mat& depth) {
+cv::Mat fill_depth_inpaint(const cv::Mat& depth) { return fill_depth_inpaint(depth, missing_depth_mask(depth)); }
+
+cv::Mat fill_depth_inpaint(const cv::Mat& depth, const cv::Mat& missing) {
   GRASP_CHECK(depth.type() == CV_32FC1 && !depth.empty(), "fill_depth_inpaint: expected a non-empty CV_32FC1 depth image, got type ",
               depth.type(), " size ", depth.cols, "x", depth.rows);
-  cv::Mat clean = depth.clone();  // [H, W]; NaN/inf are missing like 0
-  const cv::Mat missing = missing_depth_mask(depth);
+  GRASP_CHECK(missing.type() == CV_8UC1 && missing.size() == depth.size(),
+              "fill_depth_inpaint: expected a CV_8U mask of the depth image's size, got type ", missing.type(), " size ",
+              missing.cols, "x", missing.rows);
+  const int known = static_cast<int>(depth.total()) - cv::countNonZero(missing);
+  GRASP_CHECK(known > 0, "fill_depth_inpaint: every pixel is missing, nothing to propagate");
+  cv::Mat clean = depth.clone();  // [H, W]; the missing pixels become 0 as in the reference
   clean.setTo(0.0f, missing);
-  if (cv::countNonZero(missing) == 0) return clean;
-  cv::Mat padded;  // [H + 2, W + 2]
+  if (known == static_cast<int>(depth.total())) return clean;
+  cv::Mat padded, mask;  // [H + 2, W + 2]; mask CV_8U, 255 where missing
   cv::copyMakeBorder(clean, padded, 1, 1, 1, 1, cv::BORDER_DEFAULT);
-  cv::Mat mask = (padded == 0.0f);  // CV_8U, 255 where missing
+  cv::copyMakeBorder(missing, mask, 1, 1, 1, 1, cv::BORDER_DEFAULT);
   double min_v = 0, max_v = 0;
   cv::minMaxLoc(cv::abs(padded), &min_v, &max_v);
-  GRASP_CHECK(max_v > 0, "fill_depth_inpaint: every pixel is missing, nothing to propagate");
+  if (max_v == 0) return clean;  // every known pixel is 0: so is the fill
   cv::Mat scaled = padded / max_v;
   // OpenCV 4.6's Navier-Stokes pass leaves isolated holes in the second row / column of its input
   // (here: the first row / column of the image) untouched. A NaN sentinel in the masked pixels marks

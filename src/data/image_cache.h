@@ -5,7 +5,9 @@
 #include <list>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <unordered_map>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -14,7 +16,8 @@ namespace grasp::data {
 // The decoded images of one dataset entry. Never modified once cached.
 struct DecodedImages {
   cv::Mat rgb;    // [H, W, 3] uint8, RGB order
-  cv::Mat depth;  // [H, W] float32, metres
+  cv::Mat depth;  // [H, W] float32, metres, every pixel valid (data/depth_validity.h)
+  std::vector<std::string> warnings;  // what decoding changed: a converted colour format, filled depth pixels
   size_t bytes() const { return rgb.total() * rgb.elemSize() + depth.total() * depth.elemSize(); }
 };
 

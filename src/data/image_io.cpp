@@ -1,36 +1,46 @@
 // Image decoding with OpenCV plus the checks that turn silent empty results into named errors.
 #include "data/image_io.h"
 
+#include <limits>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "common/check.h"
+#include "common/image_header.h"
 
 namespace grasp::data {
 namespace {
 
+// The file exists and its declared size is below the decoding cap (a decompression bomb is refused here).
 void check_exists(const std::filesystem::path& file, const char* what) {
   std::error_code ec;
   GRASP_CHECK(std::filesystem::is_regular_file(file, ec), "read ", what, ": expected an image file ", file.string(),
               ", got a missing path");
+  check_image_size_before_decoding(file);
 }
 
 }  // namespace
 
-cv::Mat read_rgb_image(const std::filesystem::path& file) {
+cv::Mat read_rgb_image(const std::filesystem::path& file, std::string* note) {
   check_exists(file, "rgb");
   cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
   GRASP_CHECK(!bgr.empty(), "read rgb: ", file.string(),
               ": expected a decodable 8-bit colour image, got a truncated or corrupt file");
-  GRASP_CHECK(bgr.depth() == CV_8U, "read rgb: ", file.string(), ": expected 8-bit channels, got OpenCV depth ",
-              bgr.depth());
+  GRASP_CHECK(bgr.depth() == CV_8U, "read rgb: ", file.string(), ": expected 8-bit colour channels, got ",
+              bgr.depth() == CV_16U ? std::string("16-bit ones (convert the image to 8 bits per channel)")
+                                    : str_cat("OpenCV depth ", bgr.depth()));
   cv::Mat rgb;
+  std::string converted;
   switch (bgr.channels()) {
-    case 1: cv::cvtColor(bgr, rgb, cv::COLOR_GRAY2RGB); break;
+    case 1: cv::cvtColor(bgr, rgb, cv::COLOR_GRAY2RGB); converted = "a grey image, its value copied to R, G and B"; break;
     case 3: cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB); break;
-    case 4: cv::cvtColor(bgr, rgb, cv::COLOR_BGRA2RGB); break;
-    default: GRASP_FAIL("read rgb: ", file.string(), ": expected 1, 3 or 4 channels, got ", bgr.channels());
+    case 4: cv::cvtColor(bgr, rgb, cv::COLOR_BGRA2RGB); converted = "a 4-channel image, its alpha dropped"; break;
+    default:
+      GRASP_FAIL("read rgb: ", file.string(), ": expected 1 (grey), 3 (colour) or 4 (colour + alpha) channels, got ",
+                 bgr.channels());
   }
+  if (note) *note = converted.empty() ? "" : str_cat("rgb: ", file.string(), ": ", converted);
   return rgb;
 }
 
@@ -44,7 +54,10 @@ cv::Mat read_depth_image(const std::filesystem::path& file) {
   switch (raw.depth()) {
     case CV_32F: depth = raw; break;
     case CV_64F: raw.convertTo(depth, CV_32F); break;
-    case CV_16U: raw.convertTo(depth, CV_32F, 1.0 / 1000.0); break;
+    case CV_16U:  // millimetres; 0 is a depth camera's "no return": missing (NaN), filled later
+      raw.convertTo(depth, CV_32F, 1.0 / 1000.0);
+      depth.setTo(std::numeric_limits<float>::quiet_NaN(), raw == 0);
+      break;
     default: GRASP_FAIL("read depth: ", file.string(), ": expected float32/float64/uint16 pixels, got OpenCV depth ",
                         raw.depth());
   }

@@ -28,6 +28,7 @@ std::unique_ptr<Dataset> open_dataset(const DatasetSpec& spec) {
   } else {
     GRASP_FAIL("dataset: expected the kind cornell, synthetic, jacquard or auto, got '", spec.kind, "'");
   }
+  ds->set_min_valid_depth(spec.min_valid_depth);
   GRASP_CHECK(ds->size() > 0, "dataset: expected ", kind, " images under '", spec.root.string(),
               "' (Cornell: DIR/*/pcd*cpos.txt, Jacquard: DIR/*/*_grasps.txt), found none");
   return ds;
@@ -52,6 +53,7 @@ CombinedDataset::CombinedDataset(std::vector<std::unique_ptr<Dataset>> parts)
     }
   }
   validate_entries();
+  set_min_valid_depth(parts_.front()->min_valid_depth());
 }
 
 }  // namespace grasp::data

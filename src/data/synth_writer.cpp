@@ -28,11 +28,11 @@ void write_cornell_sample(const std::filesystem::path& dir, int id, const SynthS
   char stem[16];
   std::snprintf(stem, sizeof stem, "pcd%04d", id);
   const std::string base = (dir / stem).string();
-  GRASP_CHECK(cv::imwrite(base + "r.png", sample.render.bgr), "synth: cannot write ", base, "r.png");
-  GRASP_CHECK(cv::imwrite(base + "d.tiff", sample.render.depth), "synth: cannot write ", base, "d.tiff");
+  GRASP_RUNTIME_CHECK(cv::imwrite(base + "r.png", sample.render.bgr), "synth: cannot write ", base, "r.png");
+  GRASP_RUNTIME_CHECK(cv::imwrite(base + "d.tiff", sample.render.depth), "synth: cannot write ", base, "d.tiff");
   for (const auto& [suffix, rects] : {std::pair{"cpos.txt", &sample.positive}, std::pair{"cneg.txt", &sample.negative}}) {
     std::ofstream out(base + suffix);
-    GRASP_CHECK(out, "synth: cannot write ", base, suffix);
+    GRASP_RUNTIME_CHECK(out, "synth: cannot write ", base, suffix);
     out << format_cornell_rects(*rects);
   }
 }

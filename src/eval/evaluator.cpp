@@ -119,6 +119,7 @@ nlohmann::json to_json(const EvalResult& result) {
            {"quality", r.grasp->quality}};
     }
     per_image.push_back({{"id", r.id}, {"success", r.success}, {"max_iou", r.max_iou}, {"grasp", g}});
+    if (!r.warnings.empty()) per_image.back()["warnings"] = r.warnings;
   }
   return {{"checkpoint", result.checkpoint},
           {"dataset", result.dataset},

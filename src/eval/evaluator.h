@@ -39,6 +39,7 @@ struct ImageResult {
   std::vector<Grasp> grasps;  // every detected grasp, strongest first
   double forward_ms = 0;      // network forward time, filled in by the caller
   double total_ms = 0;        // load + forward + post-processing + metric, filled in by the caller
+  std::vector<std::string> warnings;  // what decoding changed (filled depth pixels...), from DecodedImages
 };
 
 // Measures milliseconds since construction (or the last restart) on the steady clock.

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common/check.h"
+#include "common/image_header.h"
 #include "robot/pose_math.h"
 
 namespace grasp::robot {
@@ -24,6 +25,7 @@ const char* to_string(PlanStatus status) {
 }
 
 cv::Mat read_depth_image(const std::string& path) {
+  check_image_size_before_decoding(path);
   const cv::Mat depth = cv::imread(path, cv::IMREAD_UNCHANGED);
   GRASP_CHECK(!depth.empty(), path, ": expected a readable depth image (TIFF/PNG), got nothing (missing or not an image)");
   GRASP_CHECK(depth.channels() == 1, path, ": expected a single-channel depth image, got ", depth.channels(), " channels");

@@ -39,6 +39,7 @@ class Section {
   void finish() const {
     if (!node_ || !node_.IsMap()) return;
     for (const auto& kv : node_) {
+      GRASP_CHECK(kv.first.IsScalar(), where(kv.first), "'", name_, "': expected key names, got a list or mapping as a key");
       const std::string k = kv.first.as<std::string>();
       GRASP_CHECK(used_.count(k), where(kv.first), "unknown key '", name_, ".", k, "' (known: ", known(), ")");
     }
@@ -91,6 +92,7 @@ void visit_keys(C& c, Visitor& v) {
   v.key("val_fraction", c.data.val_fraction);
   v.key("val_seed", c.data.val_seed);
   v.key("jacquard_depth", c.data.jacquard_depth);
+  v.key("min_valid_depth", c.data.min_valid_depth);
   v.key("output_size", c.data.output_size);
   v.key("target_quality", c.data.target_quality);
   v.key("target_width_scale", c.data.target_width_scale);
@@ -109,6 +111,8 @@ void visit_keys(C& c, Visitor& v) {
   v.key("val_every", c.train.val_every);
   v.key("max_val_images", c.train.max_val_images);
   v.key("threads", c.train.threads);
+  v.key("on_nonfinite", c.train.on_nonfinite);
+  v.key("max_nonfinite_in_a_row", c.train.max_nonfinite_in_a_row);
   v.section("optim");
   v.key("name", c.optim.name);
   v.key("lr", c.optim.lr);
@@ -217,7 +221,12 @@ void apply_override(YAML::Node root, const std::string& assignment) {
     root[parts[0]] = YAML::Node(YAML::NodeType::Map);
     section = root[parts[0]];
   }
-  section[parts[1]] = YAML::Load(value);
+  GRASP_CHECK(section.IsMap(), "--set '", assignment, "': expected section '", parts[0], "' to be a mapping in the file");
+  try {
+    section[parts[1]] = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    GRASP_FAIL("--set '", assignment, "': expected a YAML value after '=', got a parse error: ", e.msg);
+  }
 }
 
 void check(bool ok, const TrainConfig& c, const std::string& key, const std::string& expected) {
@@ -255,6 +264,7 @@ void validate(const TrainConfig& c) {
   check(c.data.jacquard_depth == "perfect" || c.data.jacquard_depth == "stereo", c, "data.jacquard_depth",
         "perfect or stereo");
   check(c.data.output_size >= 32, c, "data.output_size", "at least 32");
+  check(c.data.min_valid_depth >= 0 && c.data.min_valid_depth <= 1, c, "data.min_valid_depth", "a fraction in [0, 1]");
   check(c.train.epochs >= 1, c, "train.epochs", "at least 1");
   check(c.train.batch_size >= 1, c, "train.batch_size", "at least 1");
   check(c.train.steps_per_epoch >= 0, c, "train.steps_per_epoch", "0 (one pass) or a positive count");
@@ -263,6 +273,10 @@ void validate(const TrainConfig& c) {
   check(c.train.select_metric == "accuracy" || c.train.select_metric == "loss", c, "train.select_metric",
         "accuracy or loss");
   check(c.train.val_every >= 1, c, "train.val_every", "at least 1");
+  check(c.train.on_nonfinite == "stop" || c.train.on_nonfinite == "skip", c, "train.on_nonfinite",
+        "stop (end the run at a non-finite loss or gradient) or skip (leave that step out, count it)");
+  check(c.train.max_nonfinite_in_a_row >= 1, c, "train.max_nonfinite_in_a_row",
+        "at least 1 (skipped non-finite steps in a row before the run stops)");
   check(c.optim.name == "adam" || c.optim.name == "sgd", c, "optim.name", "adam or sgd");
   check(c.optim.lr > 0 && std::isfinite(c.optim.lr), c, "optim.lr", "a positive number");
   check(c.schedule.name == "constant" || c.schedule.name == "step" || c.schedule.name == "cosine", c, "schedule.name",
@@ -298,6 +312,8 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
   SectionNames sections;
   visit_keys(c, sections);
   for (const auto& kv : root) {
+    GRASP_CHECK(kv.first.IsScalar(), source, ":", kv.first.Mark().line + 1,
+                ": expected section names, got a list or mapping as a key");
     const std::string k = kv.first.as<std::string>();
     if (std::find(sections.names.begin(), sections.names.end(), k) != sections.names.end()) continue;
     std::string known;

@@ -18,6 +18,9 @@ struct DataConfig {
   double val_fraction = 0.1;        // validation images drawn from the training ids (never the test ids)
   uint64_t val_seed = 7;
   std::string jacquard_depth = "perfect";  // perfect | stereo
+  // An image with fewer valid depth pixels (finite, > 0) than this fraction is an error; missing
+  // pixels of the others are filled (data/depth_validity.h). Not applied when the model reads no depth.
+  double min_valid_depth = 0.01;
   int output_size = 224;
   // Training targets (data/targets.h): quality "box" (the reference) or "gaussian" (peaks at grasp
   // centres); the width map divides by width_scale pixels, 0 = output_size / 2 as the reference
@@ -53,6 +56,11 @@ struct TrainLoopConfig {
   int val_every = 1;                // validate every N epochs
   int max_val_images = 0;           // 0: all validation images
   int threads = 0;                  // OpenMP threads; 0 = all cores
+  // A step whose loss or any gradient is not finite: stop (the run ends, naming the step, its images
+  // and the last good checkpoint) or skip (not applied, counted in metrics.csv's nonfinite_skipped;
+  // max_nonfinite_in_a_row skipped steps in a row stop the run as stop does).
+  std::string on_nonfinite = "stop";
+  int max_nonfinite_in_a_row = 5;
 };
 
 struct OptimConfig {

@@ -106,7 +106,7 @@ void draw_curves(const MetricSchema& schema, const std::vector<EpochMetrics>& hi
   const int panels = static_cast<int>(std::max<size_t>(schema.panels.size(), 1));
   cv::Mat canvas(375, 450 * panels, CV_8UC3, cv::Scalar(255, 255, 255));
   std::vector<std::vector<Series>> series(schema.panels.size());
-  for (const auto* group : {&schema.train, &schema.val})
+  for (const auto* group : {&schema.train, &schema.val, &schema.loop})
     for (const auto& spec : *group) {
       if (spec.panel < 0 || spec.panel >= static_cast<int>(series.size())) continue;
       Series s{spec.legend, cv::Scalar(spec.bgr[0], spec.bgr[1], spec.bgr[2]), {}};

@@ -25,7 +25,8 @@ const MetricSchema& grasp_metric_schema() {
       {{"val_accuracy", "val acc", 1, {30, 120, 220}},
        {"val_loss", "val loss", 0, {150, 150, 0}},
        {"val_images", "", -1, {}}},
-      {{"loss (log): training terms, validation total", true, NAN, NAN}, {"validation accuracy", false, 0.0, 1.0}}};
+      {{"loss (log): training terms, validation total", true, NAN, NAN}, {"validation accuracy", false, 0.0, 1.0}},
+      {}};  // loop: the training loop adds its own (nonfinite_skipped)
   return schema;
 }
 

@@ -17,12 +17,12 @@ const char* kFixed[] = {"epoch", "step", "lr", "images_per_s", "seconds"};
 
 std::string metrics_csv(const MetricSchema& schema, const std::vector<EpochMetrics>& history) {
   std::string s = "epoch,step,lr";
-  for (const auto* group : {&schema.train, &schema.val})
+  for (const auto* group : {&schema.train, &schema.val, &schema.loop})
     for (const auto& m : *group) s += "," + m.name;
   s += ",images_per_s,seconds\n";
   for (const auto& m : history) {
     s += std::to_string(m.epoch + 1) + "," + std::to_string(m.step) + "," + number(m.lr);
-    for (const auto* group : {&schema.train, &schema.val})
+    for (const auto* group : {&schema.train, &schema.val, &schema.loop})
       for (const auto& spec : *group) s += "," + (m.has(spec.name) ? number(m.get(spec.name)) : std::string());
     char tail[64];
     std::snprintf(tail, sizeof tail, ",%.3f,%.2f\n", m.images_per_s, m.seconds);

@@ -28,6 +28,7 @@ struct MetricSchema {
   std::vector<MetricSpec> train;  // means over the epoch's training images; train[0] is the optimised total
   std::vector<MetricSpec> val;    // from validation; absent on epochs without one
   std::vector<CurvePanel> panels;
+  std::vector<MetricSpec> loop;   // counted by the training loop itself each epoch (e.g. nonfinite_skipped)
 };
 
 struct EpochMetrics {
@@ -44,7 +45,8 @@ struct EpochMetrics {
   }
 };
 
-// "epoch,step,lr,<train names>,<val names>,images_per_s,seconds" and one row per epoch (absent: empty cell).
+// "epoch,step,lr,<train names>,<val names>,<loop names>,images_per_s,seconds" and one row per epoch
+// (absent: empty cell).
 std::string metrics_csv(const MetricSchema& schema, const std::vector<EpochMetrics>& history);
 nlohmann::json to_json(const EpochMetrics& m);
 EpochMetrics epoch_metrics_from_json(const nlohmann::json& j);

@@ -13,6 +13,8 @@ data::DatasetSpec Objective::dataset_spec(const std::string& root) const {
   s.root = root;
   s.kind = cfg_.data.dataset;
   s.jacquard_depth = cfg_.data.jacquard_depth;
+  const bool reads_depth = cfg_.model.arch != "vqvae" && cfg_.model.input_channels != 3;  // 3 = RGB only
+  s.min_valid_depth = reads_depth ? cfg_.data.min_valid_depth : 0.0;
   return s;
 }
 

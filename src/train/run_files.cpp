@@ -1,11 +1,16 @@
 // Run-directory files, train.log and terminal output of a training run.
 #include "train/run_files.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 
+#include "common/fault.h"
 #include "common/safetensors.h"
 #include "eval/visualize.h"
 #include "train/curves.h"
@@ -20,13 +25,87 @@ std::string clock_text(double seconds) {
   return buf;
 }
 
+namespace {
+
+// The pid written in a lock file by its holder ("?" while it has not written it yet).
+std::string holder_pid(int fd) {
+  char buf[32] = {};
+  const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
+  std::string pid = n > 0 ? std::string(buf, static_cast<size_t>(n)) : "";
+  while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+  return pid.empty() ? "?" : pid;
+}
+
+// run_dir/.lock held with flock for the run's life, this process's pid inside.
+int lock_run_dir(const std::filesystem::path& dir) {
+  const std::filesystem::path lock = dir / ".lock";
+  const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  GRASP_RUNTIME_CHECK(fd >= 0, "train: cannot open ", lock.string(), ": ", std::strerror(errno));
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    const std::string pid = err == EWOULDBLOCK ? holder_pid(fd) : "";
+    ::close(fd);
+    if (err == EWOULDBLOCK)
+      GRASP_RUNTIME_FAIL("train: ", dir.string(), " is in use by another grasp train, pid ", pid, " (it holds ",
+                         lock.string(), "); wait for it to end or stop it first");
+    GRASP_RUNTIME_FAIL("train: cannot lock ", lock.string(), ": ", std::strerror(err));
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+    const int err = errno;
+    ::close(fd);
+    GRASP_RUNTIME_FAIL("train: cannot write ", lock.string(), ": ", std::strerror(err));
+  }
+  return fd;
+}
+
+}  // namespace
+
 RunFiles::RunFiles(std::filesystem::path run_dir, bool progress) : dir_(std::move(run_dir)) {
   GRASP_CHECK(!dir_.empty(), "train: no run directory given");
-  std::filesystem::create_directories(dir_ / "checkpoints");
-  stale_ = remove_stale_temporaries(dir_) + remove_stale_temporaries(dir_ / "checkpoints");
-  tty_ = progress && ::isatty(2);
-  log_.open(dir_ / "train.log", std::ios::app);
-  GRASP_CHECK(log_.good(), "train: cannot write ", (dir_ / "train.log").string());
+  std::filesystem::create_directories(dir_);
+  lock_fd_ = lock_run_dir(dir_);  // before anything in the directory is touched
+  try {
+    std::filesystem::create_directories(dir_ / "checkpoints");
+    stale_ = remove_stale_temporaries(dir_) + remove_stale_temporaries(dir_ / "checkpoints");
+    tty_ = progress && ::isatty(2);
+    const std::filesystem::path log = dir_ / "train.log";
+    log_fd_ = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    GRASP_RUNTIME_CHECK(log_fd_ >= 0, "cannot write ", log.string(), ": ", std::strerror(errno));
+  } catch (...) {
+    ::close(lock_fd_);
+    throw;
+  }
+}
+
+RunFiles::~RunFiles() {
+  if (log_fd_ >= 0) ::close(log_fd_);
+  ::close(lock_fd_);  // releases the lock (the file stays: unlinking it would race a new holder)
+}
+
+void RunFiles::append_log(const std::string& line) {
+  const std::filesystem::path log = dir_ / "train.log";
+  const off_t before = ::lseek(log_fd_, 0, SEEK_END);
+  auto fail = [&](int err) {
+    if (before >= 0 && ::ftruncate(log_fd_, before) != 0) {
+      // the partial line stays; the write's error is the one reported
+    }
+    GRASP_RUNTIME_FAIL("cannot write ", log.string(), ": ", std::strerror(err), " (its previous lines are kept)");
+  };
+  auto write_all = [&](const char* p, size_t left) {
+    while (left > 0) {
+      const ssize_t w = ::write(log_fd_, p, left);
+      if (w < 0 && errno == EINTR) continue;
+      if (w < 0) fail(errno);
+      p += w;
+      left -= static_cast<size_t>(w);
+    }
+  };
+  // Two halves with the fault point between them, as write_file_atomic (GRASP_FAULT=train.log:N[:enospc]).
+  const size_t half = line.size() / 2;
+  write_all(line.data(), half);
+  if (const int injected = fault_point_mid_write(log)) fail(injected);
+  write_all(line.data() + half, line.size() - half);
 }
 
 void RunFiles::progress(int epoch, int epochs, int batch, int batches, double loss, double ips,

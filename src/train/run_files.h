@@ -15,19 +15,23 @@ namespace grasp::train {
 
 class RunFiles {
  public:
-  // Creates run_dir/checkpoints and removes the half-written temporaries of a killed run
-  // (stale_temporaries() counts them). progress: draw the progress bar when stderr is a TTY.
+  // Locks run_dir for this object's life (run_dir/.lock, flock: a second RunFiles on it, in any
+  // process, throws RuntimeFailure naming the holder's pid; a killed holder's lock is released by
+  // the kernel). Then creates run_dir/checkpoints and removes the half-written temporaries of a
+  // killed run (stale_temporaries() counts them). progress: draw the progress bar when stderr is a TTY.
   RunFiles(std::filesystem::path run_dir, bool progress);
+  ~RunFiles();
+  RunFiles(const RunFiles&) = delete;
+  RunFiles& operator=(const RunFiles&) = delete;
 
   const std::filesystem::path& dir() const { return dir_; }
   std::filesystem::path checkpoint(const std::string& name) const { return dir_ / "checkpoints" / (name + ".safetensors"); }
   int stale_temporaries() const { return stale_; }
 
-  // One line appended to train.log (flushed).
+  // One line appended to train.log (one write; a failed one is undone and throws RuntimeFailure).
   template <typename... A>
   void log(const A&... args) {
-    log_ << str_cat(args...) << "\n";
-    log_.flush();
+    append_log(str_cat(args...) + "\n");
   }
   // One line on stderr (ends a progress bar first).
   template <typename... A>
@@ -49,10 +53,12 @@ class RunFiles {
                        const nn::CheckpointMeta& meta) const;
 
  private:
+  void append_log(const std::string& line);
+
   std::filesystem::path dir_;
   int stale_ = 0;
   bool tty_ = false, bar_open_ = false;
-  std::ofstream log_;
+  int lock_fd_ = -1, log_fd_ = -1;
 };
 
 // "m:ss", or "h:mm:ss" from an hour on.

@@ -7,11 +7,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 
 #include "common/check.h"
+#include "common/fault.h"
 #include "common/safetensors.h"
 #include "data/loader.h"
 #include "data/split.h"
@@ -52,6 +54,8 @@ struct LoopState {
   std::pair<double, double> best_score{-1e300, -1e300};
   bool has_best = false;
   int stale_epochs = 0;
+  int nonfinite_skipped = 0;   // steps skipped for a non-finite loss or gradient in this epoch
+  int nonfinite_in_a_row = 0;  // the latest steps, all skipped
   std::vector<EpochMetrics> history;
 
   std::string to_json_text() const {
@@ -63,7 +67,9 @@ struct LoopState {
                         {"best_epoch", best_epoch},
                         {"best_score", {best_score.first, best_score.second}},
                         {"has_best", has_best},
-                        {"stale_epochs", stale_epochs}};
+                        {"stale_epochs", stale_epochs},
+                        {"nonfinite_skipped", nonfinite_skipped},
+                        {"nonfinite_in_a_row", nonfinite_in_a_row}};
     j["history"] = nlohmann::json::array();
     for (const auto& m : history) j["history"].push_back(to_json(m));
     return j.dump();
@@ -82,6 +88,8 @@ struct LoopState {
       s.best_score = {j.at("best_score").at(0), j.at("best_score").at(1)};
       s.has_best = j.at("has_best");
       s.stale_epochs = j.at("stale_epochs");
+      s.nonfinite_skipped = j.value("nonfinite_skipped", 0);  // absent in checkpoints of older versions
+      s.nonfinite_in_a_row = j.value("nonfinite_in_a_row", 0);
       for (const auto& m : j.at("history")) s.history.push_back(epoch_metrics_from_json(m));
       return s;
     } catch (const std::exception& e) {
@@ -108,8 +116,59 @@ std::string epoch_text(const MetricSchema& schema, const EpochMetrics& m) {
   s += str_cat(" lr ", m.lr);
   for (const auto& spec : schema.val)
     if (m.has(spec.name)) s += str_cat(" ", spec.name, " ", m.get(spec.name));
+  for (const auto& spec : schema.loop)
+    if (m.get(spec.name, 0) > 0) s += str_cat(" ", spec.name, " ", m.get(spec.name));
   return s;
 }
+
+// metrics.csv's count of the steps train.on_nonfinite: skip left out (a column of skipping runs only).
+const MetricSpec kNonfiniteSkipped{"nonfinite_skipped", "", -1, {}};
+
+// What is not finite in a step: "" (all finite), "loss (nan)" or "gradient of conv1.weight (inf)".
+std::string nonfinite_in(const BatchLoss& loss) {
+  const float total = loss.total.item();
+  if (!std::isfinite(total)) return str_cat("loss (", total, ")");
+  for (double t : loss.terms)
+    if (!std::isfinite(t)) return str_cat("loss term (", t, ")");
+  return "";
+}
+std::string nonfinite_in(const nn::NamedTensors& params) {
+  for (const auto& [name, p] : params) {
+    const ag::Tensor g = p.grad();
+    if (!g.defined()) continue;
+    const float* d = g.data();
+    for (int64_t i = 0, n = g.numel(); i < n; ++i)
+      if (!std::isfinite(d[i])) return str_cat("gradient of ", name, " (", d[i], ")");
+  }
+  return "";
+}
+
+// GRASP_FAULT_STEP=N:nan_grad: a NaN in the first gradient of step N (its loss stays finite).
+void poison_first_gradient(const nn::NamedTensors& params) {
+  for (const auto& [name, p] : params)
+    if (p.grad().defined()) {
+      p.grad().data()[0] = std::numeric_limits<float>::quiet_NaN();
+      return;
+    }
+}
+
+// The model's state besides its trainable parameters (batch-norm statistics, a VQ-VAE's EMA
+// codebook), which a forward pass may change: kept before a step, put back when it is skipped.
+struct ModelStateCopy {
+  std::vector<std::pair<ag::Tensor, ag::Tensor>> kept;  // (live tensor, copy)
+  void take(const nn::Module& model, const nn::NamedTensors& trainable) {
+    kept.clear();
+    for (const auto& entry : model.state_dict()) {
+      const ag::Tensor& t = entry.second;  // a named reference: clang 14 cannot capture a structured binding
+      const bool is_trainable =
+          std::any_of(trainable.begin(), trainable.end(), [&](const auto& p) { return p.second.impl() == t.impl(); });
+      if (!is_trainable) kept.emplace_back(t, t.clone());
+    }
+  }
+  void restore() {
+    for (auto& [live, copy] : kept) live.copy_(copy);
+  }
+};
 
 }  // namespace
 
@@ -124,7 +183,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   // Model first (seeded), so that a run's initial weights do not depend on its data.
   nn::manual_seed(cfg.train.seed);
   std::unique_ptr<Objective> objective = make_objective(cfg);
-  const MetricSchema& schema = objective->metrics();
+  MetricSchema schema = objective->metrics();
+  const bool skip_nonfinite = cfg.train.on_nonfinite == "skip";
+  if (skip_nonfinite) schema.loop.push_back(kNonfiniteSkipped);
   nn::Module& model = objective->model();
 
   // Data and splits.
@@ -192,6 +253,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
             " test images, ", batches_per_epoch, " batches of ", cfg.train.batch_size, " per epoch, ", cfg.train.epochs,
             " epochs", protocol.empty() ? "" : " (reference protocol: " + protocol + ")");
 
+  bool have_last = opt.resume;  // last.safetensors holds this run's state
   auto save = [&](const std::string& name) {
     nn::CheckpointMeta meta;
     meta.model = objective->model_config();
@@ -200,7 +262,24 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     meta.config_yaml = resolved;
     meta.extra_json = st.to_json_text();
     files.save_checkpoint(name, model, optimizer.get(), meta);
+    if (name == "last") have_last = true;
   };
+  // A non-finite step that ends the run: one line (train.log and the error), the last checkpoint untouched.
+  auto stop_nonfinite = [&](const std::string& what, long step, const data::Batch& batch) {
+    const std::string streak =
+        skip_nonfinite ? str_cat(st.nonfinite_in_a_row, " non-finite steps in a row (train.max_nonfinite_in_a_row ",
+                                 cfg.train.max_nonfinite_in_a_row, "), the last: ")
+                       : "";
+    const std::string msg = str_cat(
+        "train: stopped: ", streak, "non-finite ", what, " at epoch ", st.epoch + 1, ", batch ", st.batch + 1,
+        " (global step ", step, "), images ", batch.ids, "; the last good checkpoint is ",
+        have_last ? last_ckpt.string() + " (continue with --resume " + opt.run_dir.string() + ", e.g. a lower optim.lr)"
+                  : "none (no epoch had ended)");
+    files.end_progress();
+    files.log(msg);
+    GRASP_RUNTIME_FAIL(msg);
+  };
+  ModelStateCopy state_before;  // with skip_nonfinite: the state a skipped step puts back
 
   RunSummary summary;
   model.train();
@@ -235,17 +314,39 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
         loader.start_epoch(static_cast<uint64_t>(st.epoch) * 1024 + ++pass);
         GRASP_CHECK(loader.next(batch), "train: the loader produced no batch");
       }
-      const BatchLoss loss = objective->batch_loss(batch);
-      GRASP_CHECK(std::isfinite(loss.total.item()), "train: the loss became ", loss.total.item(), " at epoch ",
-                  st.epoch + 1, ", batch ", st.batch + 1, " (try a lower optim.lr)");
+      const long step = static_cast<long>(st.epoch) * batches_per_epoch + st.batch + 1;  // global, from 1
+      const StepFault fault = nonfinite_fault_at(step);  // crash tests only (common/fault.h)
+      if (skip_nonfinite) state_before.take(model, params);
+      BatchLoss loss = objective->batch_loss(batch);
+      if (fault == StepFault::nan_loss) loss.total = loss.total * std::numeric_limits<float>::quiet_NaN();
       optimizer->zero_grad();
-      loss.total.backward();
-      optimizer->step();
-      const double w = static_cast<double>(batch.n);
-      for (size_t i = 0; i < st.sums.size(); ++i) st.sums[i] += loss.terms.at(i) * w;
-      st.images += static_cast<long>(batch.n);
+      // Checked: the loss, then (after backward) every value of every parameter gradient.
+      std::string nonfinite = nonfinite_in(loss);
+      if (nonfinite.empty()) {
+        loss.total.backward();
+        if (fault == StepFault::nan_gradient) poison_first_gradient(params);
+        nonfinite = nonfinite_in(params);
+      }
+      if (!nonfinite.empty()) {
+        // Not applied: no optimizer update (Adam's moments and step count untouched), state put back.
+        ++st.nonfinite_in_a_row;
+        if (!skip_nonfinite || st.nonfinite_in_a_row >= cfg.train.max_nonfinite_in_a_row)
+          stop_nonfinite(nonfinite, step, batch);
+        optimizer->zero_grad();
+        state_before.restore();
+        ++st.nonfinite_skipped;
+        files.log("skipped epoch ", st.epoch + 1, " batch ", st.batch + 1, " (global step ", step, "): non-finite ",
+                  nonfinite, ", images ", batch.ids);
+      } else {
+        optimizer->step();
+        st.nonfinite_in_a_row = 0;
+        const double w = static_cast<double>(batch.n);
+        for (size_t i = 0; i < st.sums.size(); ++i) st.sums[i] += loss.terms.at(i) * w;
+        st.images += static_cast<long>(batch.n);
+      }
       ++st.batch;
       if (opt.after_step) opt.after_step(st.epoch, st.batch);
+      fault_point_after_step(step);  // crash tests: a SIGKILL here (GRASP_FAULT_STEP=N:kill)
       const double elapsed = std::chrono::duration<double>(Clock::now() - epoch_start).count();
       st.seconds = seconds_before + elapsed;
       files.progress(st.epoch, cfg.train.epochs, st.batch, batches_per_epoch, st.sums[0] / std::max<long>(st.images, 1),
@@ -259,6 +360,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     m.lr = lr;
     const double n = static_cast<double>(std::max<long>(st.images, 1));
     for (size_t i = 0; i < schema.train.size(); ++i) m.values[schema.train[i].name] = st.sums[i] / n;
+    if (skip_nonfinite) m.values[kNonfiniteSkipped.name] = st.nonfinite_skipped;
     m.seconds = st.seconds;
     m.images_per_s = st.images / std::max(st.seconds, 1e-9);
     bool improved = false;
@@ -274,6 +376,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     st.history.push_back(m);
     std::fill(st.sums.begin(), st.sums.end(), 0.0);
     st.images = 0;
+    st.nonfinite_skipped = 0;
     st.seconds = 0;
     if (improved) {
       st.has_best = true;

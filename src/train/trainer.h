@@ -15,8 +15,8 @@ struct RunOptions {
   bool resume = false;            // continue from run_dir/checkpoints/last.safetensors
   bool progress = true;           // progress bar on stderr (only drawn when stderr is a TTY)
   const std::atomic<bool>* stop = nullptr;  // set asynchronously (SIGINT/SIGTERM): finish the step, save, return
-  // Called after every optimizer step with the 0-based epoch and the batches done in it (a hook:
-  // e.g. a test raising `stop` at a known batch inside an epoch).
+  // Called after every training step (applied, or skipped for a non-finite value) with the 0-based
+  // epoch and the batches done in it (a hook: e.g. a test raising `stop` at a known batch inside an epoch).
   std::function<void(int epoch, int batches_done)> after_step;
 };
 
@@ -37,7 +37,9 @@ struct RunSummary {
 // RGI-NNet, the VQ-VAE). Writes into run_dir: config.yaml (resolved),
 // split.txt (train/test/labelled ids) and val_ids.txt, metrics.csv, train.log,
 // checkpoints/{last,best}.safetensors (with optimizer state), curves.png, test_eval.{md,json},
-// test_sheet.jpg.
+// test_sheet.jpg; holds run_dir/.lock meanwhile (a second run on it throws, naming this one's pid).
+// Throws RuntimeFailure when a write fails (naming the file and the errno text; the previous file
+// is kept) and at a non-finite loss or gradient (train.on_nonfinite; the last checkpoint is kept).
 RunSummary run_training(const TrainConfig& config, const RunOptions& options);
 
 }  // namespace grasp::train

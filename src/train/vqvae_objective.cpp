@@ -26,7 +26,8 @@ const MetricSchema& vqvae_metric_schema() {
        {"dead_codes", "dead codes", 2, {60, 60, 60}}},
       {{"loss (log): training terms, validation MSE", true, NAN, NAN},
        {"validation PSNR (dB)", false, NAN, NAN},
-       {"codebook: perplexity, codes in use, dead", false, NAN, NAN}}};
+       {"codebook: perplexity, codes in use, dead", false, NAN, NAN}},
+      {}};  // loop: the training loop adds its own (nonfinite_skipped)
   return schema;
 }
 

@@ -60,14 +60,14 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
   EXPECT_NEAR(j["ginnet_train_gflops"].get<double>(), train_flops / j["ginnet_train_step_s"].get<double>() * 1e-9, 1e-6);
 }
 
-TEST(BenchCli, BadOptionsGiveOneLineAndExitOne) {
+TEST(BenchCli, BadOptionsGiveOneLineAndExitTwo) {
   Scratch s("bench_bad");
   CliRun r = grasp::testing::run_grasp(s, "bench --only ginnet_train,nosuch");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);  // a bad value
   EXPECT_NE(r.err.find("unknown case 'nosuch'"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("ginnet_infer"), std::string::npos) << r.err;  // lists the known ones
   r = grasp::testing::run_grasp(s, "bench --batch 0");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--batch must be >= 1, got 0"), std::string::npos) << r.err;
 }
 

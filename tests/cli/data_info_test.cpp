@@ -120,7 +120,7 @@ TEST(DataInfoCli, BadSplitSpecIsAOneLineError) {
   GRASP_SHARED_FILE(root, "data/cornell");
   const Scratch s("data_info_bad");
   const CliRun r = run_grasp(s, "data-info --data " + root.string() + " --split fold:9/5");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);  // bad input
   EXPECT_NE(r.err.find("grasp: error: "), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("fold:9/5"), std::string::npos) << r.err;
 }

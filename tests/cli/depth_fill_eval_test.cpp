@@ -94,6 +94,6 @@ TEST(DepthFillEvalCli, FolderWithoutDepthImagesIsAnError) {
   const Scratch s("depth_fill_eval_empty");
   fs::create_directories(s / "empty");
   const CliRun r = run_grasp(s, "depth-fill-eval --data " + (s / "empty").string());
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);  // bad input
   EXPECT_NE(r.err.find("no pcd*d.tiff files"), std::string::npos) << r.err;
 }

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "data/fixture_dataset.h"
 #include "support/cli_run.h"
 #include "support/shared.h"
 
@@ -48,8 +50,9 @@ int matching_decisions(const nlohmann::json& mine, const nlohmann::json& ref) {
   return same;
 }
 
+// A bad input (exit code 2) reported on one line.
 void expect_one_line_error(const CliRun& r, const std::string& must_contain) {
-  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(count_lines(r.err), 1u) << r.err;
   EXPECT_EQ(r.err.rfind("grasp: error: ", 0), 0u) << r.err;
   EXPECT_NE(r.err.find(must_contain), std::string::npos) << r.err;
@@ -186,7 +189,7 @@ TEST(EvalCli, JacquardProducesATable) {
   EXPECT_NE(rows[0].find("| jacquard | all | " + std::to_string(views) + " |"), std::string::npos) << rows[0];
 }
 
-TEST(EvalCli, BadInputsGiveOneLineAndExitOne) {
+TEST(EvalCli, BadInputsGiveOneLineAndExitTwo) {
   GRASP_SHARED_FILE(data, "data/cornell");
   GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
   Scratch s("bad");
@@ -205,4 +208,45 @@ TEST(EvalCli, BadInputsGiveOneLineAndExitOne) {
   expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + data.string() + " --batch-size 0"), "--batch-size");
   expect_one_line_error(
       run_grasp(s, "eval" + ok_ckpt + " --arch ginnet --arch ginnet --data " + data.string()), "--arch");
+}
+
+// A depth image without valid pixels is refused with its file and fraction (it used to count as a
+// silent miss); a partly missing one is filled, and its warning reaches the JSON and one stderr line.
+TEST(EvalCli, MissingDepthIsRefusedOrFilledAndReported) {
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("eval_missing_depth");
+  const fs::path data = s.dir / "data";
+  grasp::testing::write_cornell_fixture(data, 3);
+  const fs::path depth = data / "01" / "pcd0100d.tiff";
+  cv::Mat d = cv::imread(depth.string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat original = d.clone();
+  ASSERT_TRUE(cv::imwrite(depth.string(), cv::Mat(d.size(), CV_32F, cv::Scalar(std::nanf("")))));
+  const std::string eval = "eval --checkpoint " + ginnet.string() + " --data " + data.string();
+  // The error ends the run after its start line.
+  const auto expect_refused = [&](const CliRun& r, const std::string& what) {
+    EXPECT_EQ(r.code, 2) << r.err;
+    const size_t at = r.err.find("grasp: error: ");
+    EXPECT_NE(at, std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find('\n', at), r.err.size() - 1) << "the error is the last line: " << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+  };
+  expect_refused(run_grasp(s, eval), depth.string() + ": 0.0 % of the pixels are valid depth");
+
+  d = original.clone();
+  d(cv::Rect(0, 0, 640, 48)).setTo(std::nanf(""));  // 10 % missing
+  ASSERT_TRUE(cv::imwrite(depth.string(), d));
+  const fs::path json = s.dir / "e.json";
+  const CliRun r = run_grasp(s, eval + " --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("eval: warning: 1 of 3 images were changed while decoding"), std::string::npos) << r.err;
+  const auto j = nlohmann::json::parse(slurp(json));
+  int warned = 0;
+  for (const auto& img : j["per_image"]) {
+    if (!img.contains("warnings")) continue;
+    ++warned;
+    EXPECT_EQ(img["id"], "pcd0100");
+    EXPECT_NE(img["warnings"][0].get<std::string>().find("10.0 % missing"), std::string::npos) << img;
+  }
+  EXPECT_EQ(warned, 1);
+  expect_refused(run_grasp(s, eval + " --min-valid-depth 0.95"), "90.0 % of the pixels are valid depth");
 }

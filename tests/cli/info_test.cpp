@@ -102,9 +102,9 @@ TEST(InfoCli, TableAndErrors) {
   EXPECT_NE(table.out.find("trainable parameters: 62420"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("convt3"), std::string::npos);
   const CliRun bad = run_grasp("info --arch resnet");
-  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("unknown architecture 'resnet'"), std::string::npos) << bad.err;
   const CliRun rgbd = run_grasp("info --arch rginnet --input-channels 4 --input-size 32");
-  EXPECT_EQ(rgbd.code, 1);
+  EXPECT_EQ(rgbd.code, 2);
   EXPECT_NE(rgbd.err.find("input_channels must be 3"), std::string::npos) << rgbd.err;
 }

@@ -67,8 +67,9 @@ nlohmann::json reference_grasp(const fs::path& golden, const std::string& id) {
   return {};
 }
 
+// A bad input (exit code 2) reported on one line.
 void expect_one_line_error(const CliRun& r, const std::string& must_contain) {
-  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(count_lines(r.err), 1u) << r.err;
   EXPECT_EQ(r.err.rfind("grasp: error: ", 0), 0u) << r.err;
   EXPECT_NE(r.err.find(must_contain), std::string::npos) << r.err;
@@ -163,7 +164,7 @@ TEST(PredictCli, CameraAndRobotPlanTheBestGraspAndRejectItsOpening) {
   const CliRun r = run_grasp(s, "predict --checkpoint " + ginnet.string() + " --rgb " + rgb.string() + " --depth " +
                                     depth.string() + " --camera " + camera.string() + " --robot " + robot.string() +
                                     " --json " + json.string());
-  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(r.code, 3) << r.err;  // a runtime failure: the grasp cannot be executed
   EXPECT_EQ(count_lines(r.err), 1u) << r.err;
   EXPECT_NE(r.err.find("plan failed: opening"), std::string::npos) << r.err;
   EXPECT_NE(r.out.find("plan: opening_out_of_range"), std::string::npos) << r.out;
@@ -205,7 +206,7 @@ TEST(PredictCli, CameraAndRobotPlanTheBestGraspAndRejectItsOpening) {
   }
 }
 
-TEST(PredictCli, BadInputsGiveOneLineAndExitOne) {
+TEST(PredictCli, BadInputsGiveOneLineAndExitTwo) {
   GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0100r.png");
   GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0100d.tiff");
   GRASP_SHARED_FILE(jacquard, "data/jacquard");
@@ -228,4 +229,35 @@ TEST(PredictCli, BadInputsGiveOneLineAndExitOne) {
   ASSERT_FALSE(other_depth.empty());
   expect_one_line_error(run_grasp(s, "predict" + w + " --rgb " + rgb.string() + " --depth " + other_depth.string()),
                         "same size");
+}
+
+// Missing depth at predict time: none valid is refused naming the file; some missing is filled,
+// said on stderr and in the JSON, and the grasp stays the one of the intact image when the hole is
+// away from it.
+TEST(PredictCli, MissingDepthIsRefusedOrFilledAndSaid) {
+  GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0100r.png");
+  GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0100d.tiff");
+  GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("predict_missing_depth");
+  const cv::Mat d = cv::imread(depth.string(), cv::IMREAD_UNCHANGED);
+  const fs::path empty = s.dir / "empty.tiff", holed = s.dir / "holed.tiff";
+  ASSERT_TRUE(cv::imwrite(empty.string(), cv::Mat(d.size(), CV_32F, cv::Scalar(std::nanf("")))));
+  cv::Mat h = d.clone();
+  h(cv::Rect(0, 0, 64, 480)).setTo(-1.0f);  // the left 64 columns: outside the centre crop
+  ASSERT_TRUE(cv::imwrite(holed.string(), h));
+  const std::string base = "predict --checkpoint " + ginnet.string() + " --rgb " + rgb.string();
+  expect_one_line_error(run_grasp(s, base + " --depth " + empty.string()), "empty.tiff: 0.0 % of the pixels are valid");
+
+  const fs::path a = s.dir / "a.json", b = s.dir / "b.json";
+  const CliRun intact = run_grasp(s, base + " --depth " + depth.string() + " --json " + a.string());
+  const CliRun filled = run_grasp(s, base + " --depth " + holed.string() + " --json " + b.string());
+  ASSERT_EQ(intact.code, 0) << intact.err;
+  ASSERT_EQ(filled.code, 0) << filled.err;
+  EXPECT_NE(filled.err.find("predict: warning: depth: " + holed.string() + ": 10.0 % missing"), std::string::npos)
+      << filled.err;
+  const auto ja = nlohmann::json::parse(slurp(a)), jb = nlohmann::json::parse(slurp(b));
+  EXPECT_FALSE(ja.contains("warnings"));
+  ASSERT_TRUE(jb.contains("warnings"));
+  EXPECT_NE(jb["warnings"][0].get<std::string>().find("30720 negative"), std::string::npos) << jb["warnings"];
+  EXPECT_EQ(ja["grasps"][0]["center_rc"], jb["grasps"][0]["center_rc"]);
 }

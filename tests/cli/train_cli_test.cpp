@@ -92,13 +92,13 @@ TEST(TrainCli, BadConfigsFailWithOneLineNamingFileLineAndKey) {
     SCOPED_TRACE(c.yaml + " " + c.set);
     const fs::path cfg = write_file(s, "cfg.yaml", c.yaml);
     const CliRun r = grasp::testing::run_grasp(s, "train " + cfg.string() + " " + c.set + " --print-config");
-    EXPECT_NE(r.code, 0);
+    EXPECT_EQ(r.code, 2);  // bad input
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
     EXPECT_EQ(lines(r.err), 1) << r.err;
     EXPECT_TRUE(r.out.empty()) << r.out;
   }
   const CliRun missing = grasp::testing::run_grasp(s, "train " + (s.dir / "nope.yaml").string());
-  EXPECT_NE(missing.code, 0);
+  EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.err.find("nope.yaml: cannot open configuration file"), std::string::npos) << missing.err;
 }
 

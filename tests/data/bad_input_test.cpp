@@ -10,6 +10,7 @@
 #include "data/rect_io.h"
 #include "data/sample.h"
 #include "fixture_dataset.h"
+#include "support/error_of.h"
 
 using namespace grasp;
 using namespace grasp::data;
@@ -18,17 +19,7 @@ using grasp::testing::write_text;
 
 namespace {
 
-// Runs `f`, expects grasp::Error, returns its message.
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected grasp::Error";
-  return "";
-}
+using grasp::testing::error_of;
 
 }  // namespace
 

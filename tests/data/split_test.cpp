@@ -10,6 +10,7 @@
 #include "common/check.h"
 #include "data/rng.h"
 #include "fixture_dataset.h"
+#include "support/error_of.h"
 
 using namespace grasp;
 using namespace grasp::data;
@@ -30,15 +31,7 @@ void expect_partition(const Split& s, size_t n) {
   EXPECT_TRUE(std::is_sorted(s.test.begin(), s.test.end()));
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected grasp::Error";
-  return "";
-}
+using grasp::testing::error_of;
 
 }  // namespace
 

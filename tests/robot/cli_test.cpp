@@ -43,10 +43,10 @@ TEST_F(GraspCli, FkDefaultsToTheToolFrameAndRejectsBadInput) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["frame"], "left_gripper");
   const CliRun bad = run("fk --robot " + robot() + " --q 0,0,0");
-  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(bad.code, 2);  // bad input
   EXPECT_NE(bad.err.find("expected 7"), std::string::npos) << bad.err;
   const CliRun limits = run("fk --robot " + robot() + " --q 0,0,0,-1,0,0,0");  // e1 below -0.05
-  EXPECT_EQ(limits.code, 1);
+  EXPECT_EQ(limits.code, 2);
   EXPECT_NE(limits.err.find("left_e1"), std::string::npos) << limits.err;
 }
 
@@ -75,7 +75,7 @@ TEST_F(GraspCli, IkJsonSolvesAnFkPose) {
 
 TEST_F(GraspCli, IkUnreachableExitsNonZeroWithOneLine) {
   const CliRun r = run("ik --robot " + robot() + " --pose 2.5,0,0,0,0,0,1 --budget-ms 2 --json");
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.code, 3);  // a runtime failure: the target cannot be reached
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_FALSE(j["success"].get<bool>());
   EXPECT_TRUE(j["joints"].is_null());
@@ -121,7 +121,7 @@ TEST_F(GraspCli, PlanUnreachableAndInvalidDepthExitNonZero) {
   const std::string camera = testing::config_path("configs/cameras/realsense_d435_640x480_metres.yaml");
   std::string depth = write_scene(dir_, 3.0);  // z = −2.05: out of reach
   CliRun r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth);
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.code, 3);
   auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["status"], "grasp_unreachable");
   EXPECT_TRUE(j["targets"]["grasp"]["joints"].is_null());
@@ -130,7 +130,7 @@ TEST_F(GraspCli, PlanUnreachableAndInvalidDepthExitNonZero) {
 
   depth = write_scene(dir_, 0.0);  // no valid depth at all
   r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth);
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.code, 3);
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["status"], "invalid_depth");
   EXPECT_NE(r.err.find("invalid depth"), std::string::npos);
@@ -140,7 +140,7 @@ TEST_F(GraspCli, BadConfigNamesTheFile) {
   const fs::path bad = dir_ / "broken_robot.yaml";
   std::ofstream(bad) << "name: x\njoints: 3\n";
   const CliRun r = run("fk --robot " + bad.string() + " --q 0");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("broken_robot.yaml"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("joints"), std::string::npos) << r.err;
 }

@@ -9,6 +9,7 @@
 #include "robot/camera.h"
 #include "robot/robot_model.h"
 #include "test_paths.h"
+#include "support/error_of.h"
 
 namespace grasp::robot {
 namespace {
@@ -20,16 +21,7 @@ std::string read_text(const std::string& path) {
   return ss.str();
 }
 
-// The message of the grasp::Error thrown by `f`, or "" when nothing is thrown.
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const grasp::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using grasp::testing::error_of;
 
 std::string replace_once(std::string text, const std::string& from, const std::string& to) {
   const size_t at = text.find(from);

@@ -1,0 +1,9 @@
+name: tiny
+width: 64
+height: 48
+fx: 60
+fy: 60
+cx: 32
+cy: 24
+depth_scale: 0.001
+T_base_camera: [1, 0, 0, 0,  0, 1, 0, 0,  0, 0, 1, 0,  0, 0, 0, 1]

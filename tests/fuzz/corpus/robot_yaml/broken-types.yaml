@@ -1,0 +1,2 @@
+name: [a, b]
+joints: {a: 1}

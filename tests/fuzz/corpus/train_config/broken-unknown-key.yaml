@@ -1,0 +1,5 @@
+model:
+  arch: ginnet
+  bogus: 1
+train: [1, 2]
+augment: {preset: reference, zoom: [0.5]}

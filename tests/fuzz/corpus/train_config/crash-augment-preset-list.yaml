@@ -1,0 +1,2 @@
+augment:
+  preset: [a]

@@ -1,0 +1,2 @@
+#--set augment.flip=true
+augment: reference

@@ -1,0 +1,2 @@
+#--set train.epochs=[1, 2
+model: {arch: ginnet}

@@ -1,0 +1,7 @@
+#--set train.epochs=2
+#--set optim.lr=3e-4
+#--set data.root=/tmp/x
+model:
+  arch: ginnet
+data:
+  root: ../shared/data/cornell
