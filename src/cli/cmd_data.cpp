@@ -65,6 +65,9 @@ int run_data_info(const DataInfoArgs& a) {
   std::printf("positive rectangles: %zu", ds->total_rects());
   if (const auto* cornell = dynamic_cast<const CornellDataset*>(ds.get()))
     std::printf(" (%zu with NaN skipped)", cornell->skipped_rects());
+  if (!ds->dropped_rects().empty())
+    std::printf(" (%zu that cannot be a grasp dropped, first: %s)", ds->dropped_rects().size(),
+                ds->dropped_rects().front().c_str());
   std::printf("\nsplit %s: train %zu, test %zu\n", split.spec.c_str(), split.train.size(), split.test.size());
   if (!a.labels.empty()) std::printf("labels %s: %zu labelled training images\n", a.labels.c_str(), labelled.size());
   if (a.list) {

@@ -108,6 +108,9 @@ int run_eval(const EvalArgs& a) {
   bool reads_depth = false;  // an RGB-only model (3 input channels) ignores the depth images
   for (const auto& m : models) reads_depth |= m->config.input_channels != 3;
   const auto dataset = open_dataset(a.data, a.dataset, reads_depth ? a.min_valid_depth : 0.0);
+  if (!dataset->dropped_rects().empty())
+    std::fprintf(stderr, "eval: warning: %zu ground-truth rectangles cannot be a grasp and were dropped (first: %s)\n",
+                 dataset->dropped_rects().size(), dataset->dropped_rects().front().c_str());
   const data::Split split = data::make_split(dataset->ids(), a.split);
   GRASP_CHECK(!split.test.empty(), "--split ", a.split, ": expected at least one test image among ", dataset->size(),
               ", got none");

@@ -48,11 +48,14 @@ CornellDataset::CornellDataset(const std::filesystem::path& root, CornellOptions
               " or its subfolders, found none");
   validate_entries();
   for (const auto& e : entries_) {
-    size_t skipped = 0;
-    rects_.push_back(read_cornell_rects(e.labels, &skipped));
-    skipped_ += skipped;
+    RectReport report;
+    const std::optional<ImageDims> dims = read_declared_image_size(e.rgb);
+    rects_.push_back(read_cornell_rects(e.labels, &report, dims ? &*dims : nullptr));
+    skipped_ += report.nonfinite;
+    dropped_rects_.insert(dropped_rects_.end(), report.dropped.begin(), report.dropped.end());
     GRASP_CHECK(!rects_.back().empty(), "cornell dataset: ", e.labels.string(),
-                ": expected at least one rectangle without NaN, got none");
+                ": expected at least one usable rectangle (finite, of positive area, inside the image), got none",
+                report.dropped.empty() ? "" : " (" + report.dropped.front() + ")");
     if (options_.load_negatives) {
       const auto neg = e.labels.parent_path() / (e.id + "cneg.txt");
       negatives_.push_back(std::filesystem::exists(neg) ? read_cornell_rects(neg) : std::vector<GraspRect>{});

@@ -43,6 +43,8 @@ class Dataset {
   // Positive GT rectangles of image i in source pixels (row, col), parsed when the dataset opened.
   const std::vector<GraspRect>& rects(size_t i) const;
   size_t total_rects() const;
+  // Labels dropped when the dataset opened because they cannot be a grasp ("FILE:LINE: why").
+  const std::vector<std::string>& dropped_rects() const { return dropped_rects_; }
 
   // Decoded images of entry i (decoded once, then served from the memory cache; thread-safe). Missing
   // depth pixels are filled (DecodedImages::warnings says so); an image with fewer valid depth
@@ -62,6 +64,7 @@ class Dataset {
   std::filesystem::path root_;
   std::vector<DatasetEntry> entries_;
   std::vector<std::vector<GraspRect>> rects_;
+  std::vector<std::string> dropped_rects_;
 
  private:
   mutable ImageCache cache_;

@@ -36,7 +36,15 @@ JacquardDataset::JacquardDataset(const std::filesystem::path& root, JacquardOpti
     entries_.push_back({prefix, dir / (prefix + "_RGB.png"), dir / (prefix + depth_suffix), labels});
   }
   validate_entries();
-  for (const auto& e : entries_) rects_.push_back(read_jacquard_rects(e.labels));
+  for (const auto& e : entries_) {
+    RectReport report;
+    const std::optional<ImageDims> dims = read_declared_image_size(e.rgb);
+    rects_.push_back(read_jacquard_rects(e.labels, &report, dims ? &*dims : nullptr));
+    dropped_rects_.insert(dropped_rects_.end(), report.dropped.begin(), report.dropped.end());
+    GRASP_CHECK(!rects_.back().empty(), "jacquard dataset: ", e.labels.string(),
+                ": expected at least one usable grasp (of positive size, inside the image), got none",
+                report.dropped.empty() ? "" : " (" + report.dropped.front() + ")");
+  }
 }
 
 }  // namespace grasp::data

@@ -45,6 +45,7 @@ CombinedDataset::CombinedDataset(std::vector<std::unique_ptr<Dataset>> parts)
     std::filesystem::path folder = p.root();
     if (folder.filename().empty()) folder = folder.parent_path();  // "DIR/"
     const std::string prefix = k == 0 ? "" : folder.filename().string() + "/";
+    dropped_rects_.insert(dropped_rects_.end(), p.dropped_rects().begin(), p.dropped_rects().end());
     for (size_t i = 0; i < p.size(); ++i) {
       DatasetEntry e = p.entry(i);
       e.id = prefix + e.id;

@@ -60,12 +60,28 @@ bool is_space(char ch) { return ch == ' ' || ch == '\t'; }
 
 }  // namespace
 
-std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file, size_t* skipped) {
+std::string implausible_rect(const GraspRect& r, const ImageDims* image) {
+  double twice_area = 0;  // shoelace
+  for (int k = 0; k < 4; ++k) {
+    const PointRC& a = r.pts[k];
+    const PointRC& b = r.pts[(k + 1) % 4];
+    twice_area += a.c * b.r - b.c * a.r;
+  }
+  if (std::abs(twice_area) < 2.0) return str_cat("a rectangle of area ", std::abs(twice_area) / 2, " px^2 (below 1)");
+  if (!image) return "";
+  const double w = double(image->width), h = double(image->height);
+  for (const PointRC& p : r.pts)
+    if (p.c < -w || p.c > 2 * w || p.r < -h || p.r > 2 * h)
+      return str_cat("a vertex at x ", p.c, ", y ", p.r, ", more than an image side outside the ", image->width, " x ",
+                     image->height, " image");
+  return "";
+}
+
+std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file, RectReport* report, const ImageDims* image) {
   const std::vector<std::string> lines = read_lines(file, "read cornell rectangles");
   GRASP_CHECK(lines.size() % 4 == 0, "read cornell rectangles: ", file.string(), ":", lines.size() - lines.size() % 4 + 1,
               ": expected 4 vertex lines per rectangle, got ", lines.size() % 4, " trailing line(s)");
   std::vector<GraspRect> rects;
-  if (skipped) *skipped = 0;
   for (size_t first = 0; first < lines.size(); first += 4) {
     GraspRect rect;
     bool finite = true;
@@ -82,13 +98,18 @@ std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file, siz
       }
       rect.pts[k] = {std::nearbyint(y), std::nearbyint(x)};  // half to even, like Python's round
     }
-    if (finite) rects.push_back(rect);
-    else if (skipped) ++*skipped;
+    if (!finite) {
+      if (report) ++report->nonfinite;
+      continue;
+    }
+    const std::string why = implausible_rect(rect, image);
+    if (why.empty()) rects.push_back(rect);
+    else if (report) report->dropped.push_back(str_cat(file.string(), ":", first + 1, ": ", why));
   }
   return rects;
 }
 
-std::vector<GraspRect> read_jacquard_rects(const std::filesystem::path& file) {
+std::vector<GraspRect> read_jacquard_rects(const std::filesystem::path& file, RectReport* report, const ImageDims* image) {
   const std::vector<std::string> lines = read_lines(file, "read jacquard grasps");
   std::vector<GraspRect> rects;
   for (size_t i = 0; i < lines.size(); ++i) {
@@ -108,7 +129,10 @@ std::vector<GraspRect> read_jacquard_rects(const std::filesystem::path& file) {
     g.angle = -v[2] / 180.0 * M_PI;
     g.length = v[3];
     g.width = v[4];
-    rects.push_back(g.to_rect());
+    const GraspRect rect = g.to_rect();
+    const std::string why = implausible_rect(rect, image);
+    if (why.empty()) rects.push_back(rect);
+    else if (report) report->dropped.push_back(str_cat(file.string(), ":", i + 1, ": ", why));
   }
   return rects;
 }

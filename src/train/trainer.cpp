@@ -249,6 +249,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
               select_on_test ? " validation = TEST split (reference protocol)" : " validation", ", ", split.test.size(),
               " test images", protocol.empty() ? "" : " [reference protocol: " + protocol + "]");
   }
+  if (!dataset->dropped_rects().empty())
+    files.log("warning: ", dataset->dropped_rects().size(), " ground-truth rectangles cannot be a grasp and were dropped (first: ",
+              dataset->dropped_rects().front(), ")");
   files.say("train: ", cfg.model.arch, ", ", train_idx.size(), " train / ", val_idx.size(), " val / ", split.test.size(),
             " test images, ", batches_per_epoch, " batches of ", cfg.train.batch_size, " per epoch, ", cfg.train.epochs,
             " epochs", protocol.empty() ? "" : " (reference protocol: " + protocol + ")");

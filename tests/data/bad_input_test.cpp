@@ -92,3 +92,47 @@ TEST(BadInput, EmptyOrMislaidDatasetDirectories) {
   EXPECT_NE(error_of([&] { JacquardDataset ds(tmp.path()); }).find("found none"), std::string::npos);
   EXPECT_NE(error_of([&] { CornellDataset ds(tmp.path() / "absent"); }).find("absent"), std::string::npos);
 }
+
+// Rectangles that cannot be a grasp (zero area, far outside the image) are dropped and reported
+// with FILE:LINE; Cornell's NaN rows stay counted apart; a file left with none is refused.
+TEST(BadInput, ImplausibleRectanglesAreDroppedWithFileAndLine) {
+  Scratch tmp("implausible");
+  const auto file = tmp.path() / "pcd0100cpos.txt";
+  write_text(file,
+             "253 319.7\n309 324\n307 350\n251 345.7\n"  // a real Cornell rectangle
+             "100 100\n100 100\n100 100\n100 100\n"      // lines 5-8: zero area
+             "NaN 1\n2 3\n4 5\n6 7\n"                    // lines 9-12: NaN, skipped as the reference does
+             "5000 10\n5060 10\n5060 40\n5000 40\n");    // lines 13-16: far right of a 640-wide image
+  RectReport report;
+  const ImageDims image{640, 480};
+  const auto rects = read_cornell_rects(file, &report, &image);
+  ASSERT_EQ(rects.size(), 1u);
+  EXPECT_EQ(report.nonfinite, 1u);
+  ASSERT_EQ(report.dropped.size(), 2u);
+  EXPECT_NE(report.dropped[0].find(file.string() + ":5: a rectangle of area 0 px^2"), std::string::npos) << report.dropped[0];
+  EXPECT_NE(report.dropped[1].find(file.string() + ":13: a vertex at x 5000"), std::string::npos) << report.dropped[1];
+  EXPECT_EQ(read_cornell_rects(file, nullptr, nullptr).size(), 2u);  // without the image size only the area counts
+
+  const auto grasps = tmp.path() / "0_obj_grasps.txt";
+  write_text(grasps, "100;100;0;40;20\n100;100;0;0;20\n-900;100;0;40;20\n");
+  report = {};
+  EXPECT_EQ(read_jacquard_rects(grasps, &report, &image).size(), 1u);
+  ASSERT_EQ(report.dropped.size(), 2u);
+  EXPECT_NE(report.dropped[0].find(grasps.string() + ":2: a rectangle of area 0"), std::string::npos) << report.dropped[0];
+  EXPECT_NE(report.dropped[1].find(grasps.string() + ":3: a vertex"), std::string::npos) << report.dropped[1];
+
+  // In a dataset: the image's declared size is used, the drops are listed, a file with none left is refused.
+  grasp::testing::write_cornell_fixture(tmp.path() / "ds", 2);
+  const auto labels = tmp.path() / "ds" / "01" / "pcd0100cpos.txt";
+  std::ifstream in(labels);
+  const std::string original((std::istreambuf_iterator<char>(in)), {});
+  write_text(labels, original + "3000 10\n3060 10\n3060 40\n3000 40\n");
+  CornellDataset ds(tmp.path() / "ds");
+  ASSERT_EQ(ds.dropped_rects().size(), 1u);
+  EXPECT_NE(ds.dropped_rects()[0].find(labels.string() + ":13: a vertex at x 3000"), std::string::npos)
+      << ds.dropped_rects()[0];
+  write_text(labels, "3000 10\n3060 10\n3060 40\n3000 40\n");
+  const std::string none = error_of([&] { CornellDataset again(tmp.path() / "ds"); });
+  EXPECT_NE(none.find("expected at least one usable rectangle"), std::string::npos) << none;
+  EXPECT_NE(none.find(labels.string() + ":1: a vertex"), std::string::npos) << none;
+}

@@ -10,8 +10,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace grasp;
   static fuzz::TempFile file("cornell", "cpos.txt");
   try {
-    size_t skipped = 0;
-    const auto rects = data::read_cornell_rects(file.write(data, size), &skipped);
+    data::RectReport report;
+    const ImageDims image{640, 480};
+    const auto rects = data::read_cornell_rects(file.write(data, size), &report, &image);
     for (const auto& r : rects) {
       volatile double sink = r.angle() + r.length() + r.width() + r.center().r + r.int_center().c;
       (void)sink;

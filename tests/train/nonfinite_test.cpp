@@ -17,6 +17,7 @@
 #include "support/shared.h"
 #include "train/config.h"
 #include "train/trainer.h"
+#include "support/tiny_config.h"
 
 using namespace grasp;
 using namespace grasp::train;
@@ -28,16 +29,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// 71 training, 3 validation images, 1 test image; `steps` steps of 2 per epoch.
-TrainConfig tiny(const fs::path& root, std::vector<std::string> sets) {
-  sets.push_back("data.root=" + root.string());
-  return parse_config(
-      "model: {arch: ginnet, channel_size: 4}\n"
-      "data: {split: 'fold:1/75', val_fraction: 0.03}\n"
-      "augment: {preset: none}\n"
-      "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 11, threads: 1}\n",
-      "tiny.yaml", sets);
-}
+using grasp::testing::tiny_config;
 
 RunSummary train_in(const fs::path& dir, const TrainConfig& c, bool resume = false) {
   RunOptions o;
@@ -116,7 +108,7 @@ bool all_finite(const SafeTensorsFile& f) {
 TEST(Nonfinite, StopNamesTheStepItsImagesAndTheLastCheckpointWhichStaysIntact) {
   GRASP_SHARED_FILE(root, "data/cornell");
   const Scratch tmp("nonfinite_stop");
-  const TrainConfig c = tiny(root, {});
+  const TrainConfig c = tiny_config(root, {});
   train_in(tmp.dir / "whole", c);
   const fs::path run = tmp.dir / "stopped";
   std::string msg;
@@ -151,7 +143,7 @@ TEST(Nonfinite, StopAtANonFiniteGradientWithAFiniteLoss) {
   GRASP_SHARED_FILE(root, "data/cornell");
   const Scratch tmp("nonfinite_grad");
   const StepFaultEnv nan("2:nan_grad");
-  const std::string msg = runtime_failure_of([&] { train_in(tmp.dir, tiny(root, {})); });
+  const std::string msg = runtime_failure_of([&] { train_in(tmp.dir, tiny_config(root, {})); });
   EXPECT_NE(msg.find("non-finite gradient of "), std::string::npos) << msg;
   EXPECT_NE(msg.find("at epoch 1, batch 2 (global step 2)"), std::string::npos) << msg;
   EXPECT_NE(msg.find("the last good checkpoint is none"), std::string::npos) << msg;
@@ -168,10 +160,10 @@ TEST(Nonfinite, SkipLeavesTheStepOutAndCountsIt) {
     const fs::path run = tmp.dir / (std::string(fault).find("grad") == std::string::npos ? "skip_loss" : "skip_grad");
     {
       const StepFaultEnv nan(fault);
-      train_in(run, tiny(root, {"train.epochs=1", "train.steps_per_epoch=3", "train.on_nonfinite=skip"}));
+      train_in(run, tiny_config(root, {"train.epochs=1", "train.steps_per_epoch=3", "train.on_nonfinite=skip"}));
     }
     const fs::path two = tmp.dir / "two_steps";
-    if (!fs::exists(two)) train_in(two, tiny(root, {"train.epochs=1", "train.steps_per_epoch=2"}));
+    if (!fs::exists(two)) train_in(two, tiny_config(root, {"train.epochs=1", "train.steps_per_epoch=2"}));
 
     const SafeTensorsFile a = read_safetensors(run / "checkpoints" / "last.safetensors");
     const SafeTensorsFile b = read_safetensors(two / "checkpoints" / "last.safetensors");
@@ -197,7 +189,7 @@ TEST(Nonfinite, SkipStopsAfterMaxInARow) {
   const Scratch tmp("nonfinite_in_a_row");
   const StepFaultEnv nan("2,4-5:nan");
   const TrainConfig c =
-      tiny(root, {"train.steps_per_epoch=3", "train.on_nonfinite=skip", "train.max_nonfinite_in_a_row=2"});
+      tiny_config(root, {"train.steps_per_epoch=3", "train.on_nonfinite=skip", "train.max_nonfinite_in_a_row=2"});
   const std::string msg = runtime_failure_of([&] { train_in(tmp.dir, c); });
   EXPECT_NE(msg.find("2 non-finite steps in a row (train.max_nonfinite_in_a_row 2)"), std::string::npos) << msg;
   EXPECT_NE(msg.find("at epoch 2, batch 2 (global step 5)"), std::string::npos) << msg;

@@ -10,6 +10,7 @@
 #include "support/shared.h"
 #include "train/config.h"
 #include "train/trainer.h"
+#include "support/tiny_config.h"
 
 using namespace grasp;
 using namespace grasp::train;
@@ -19,16 +20,7 @@ using grasp::testing::slurp;
 
 namespace {
 
-// 71 training, 3 validation images, 1 test image; two steps of 2 per epoch.
-TrainConfig tiny(const std::filesystem::path& root, std::vector<std::string> sets) {
-  sets.push_back("data.root=" + root.string());
-  return parse_config(
-      "model: {arch: ginnet, channel_size: 4}\n"
-      "data: {split: 'fold:1/75', val_fraction: 0.03}\n"
-      "augment: {preset: none}\n"
-      "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 11, threads: 1}\n",
-      "tiny.yaml", sets);
-}
+using grasp::testing::tiny_config;
 
 RunSummary train_in(const std::filesystem::path& dir, const TrainConfig& c) {
   RunOptions o;
@@ -65,7 +57,7 @@ double sum_of_squares(const std::filesystem::path& checkpoint) {
 TEST(TrainingOptions, EarlyStoppingEndsTheRunAfterPatienceEpochsWithoutImprovement) {
   GRASP_SHARED_FILE(root, "data/cornell");
   Scratch tmp("early_stop");
-  const RunSummary s = train_in(tmp.dir, tiny(root, {"model.arch=ggcnn", "model.input_channels=1", "optim.lr=1e-12",
+  const RunSummary s = train_in(tmp.dir, tiny_config(root, {"model.arch=ggcnn", "model.input_channels=1", "optim.lr=1e-12",
                                                      "schedule.name=constant", "train.epochs=6",
                                                      "train.early_stopping_patience=2"}));
   EXPECT_TRUE(s.early_stopped);
@@ -83,7 +75,7 @@ TEST(TrainingOptions, WeightDecayShrinksTheWeights) {
   const std::vector<std::string> sgd = {"optim.name=sgd", "optim.lr=0.01", "optim.momentum=0"};
   auto with = [&](std::vector<std::string> extra) {
     extra.insert(extra.end(), sgd.begin(), sgd.end());
-    return tiny(root, extra);
+    return tiny_config(root, extra);
   };
   train_in(tmp.dir / "plain", with({}));
   train_in(tmp.dir / "decay", with({"optim.weight_decay=5"}));
@@ -98,7 +90,7 @@ TEST(TrainingOptions, WeightDecayShrinksTheWeights) {
 TEST(TrainingOptions, ValEverySkipsValidationBetweenItsEpochs) {
   GRASP_SHARED_FILE(root, "data/cornell");
   Scratch tmp("val_every");
-  train_in(tmp.dir, tiny(root, {"train.epochs=3", "train.val_every=2"}));
+  train_in(tmp.dir, tiny_config(root, {"train.epochs=3", "train.val_every=2"}));
   const auto loss = column(tmp.dir, "val_loss");
   ASSERT_EQ(loss.size(), 3u);
   EXPECT_EQ(loss[0], "");
@@ -110,8 +102,8 @@ TEST(TrainingOptions, ValEverySkipsValidationBetweenItsEpochs) {
 TEST(TrainingOptions, MaxValImagesCapsTheValidationSet) {
   GRASP_SHARED_FILE(root, "data/cornell");
   Scratch tmp("max_val");
-  train_in(tmp.dir / "all", tiny(root, {"train.epochs=1"}));
-  train_in(tmp.dir / "one", tiny(root, {"train.epochs=1", "train.max_val_images=1"}));
+  train_in(tmp.dir / "all", tiny_config(root, {"train.epochs=1"}));
+  train_in(tmp.dir / "one", tiny_config(root, {"train.epochs=1", "train.max_val_images=1"}));
   EXPECT_EQ(column(tmp.dir / "all", "val_images"), (std::vector<std::string>{"3"}));
   EXPECT_EQ(column(tmp.dir / "one", "val_images"), (std::vector<std::string>{"1"}));
 }
