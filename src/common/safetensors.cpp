@@ -157,6 +157,17 @@ SafeTensorsFile parse_safetensors(const std::vector<uint8_t>& bytes, const std::
     GRASP_CHECK(entry.is_object() && entry.contains("dtype") && entry.contains("shape") &&
                     entry.contains("data_offsets"),
                 source, ": tensor '", name, "' needs dtype, shape and data_offsets");
+    // Whole numbers only: a JSON float (1e87) or a negative offset converted by get<> would be
+    // undefined behaviour or wrap around (found by fuzzing).
+    const auto whole_numbers = [&](const char* key, bool non_negative) {
+      const auto& v = entry[key];
+      GRASP_CHECK(v.is_array(), source, ": tensor '", name, "' ", key, " must be an array");
+      for (const auto& x : v)
+        GRASP_CHECK(non_negative ? x.is_number_unsigned() : x.is_number_integer(), source, ": tensor '", name, "' ", key,
+                    " must hold ", non_negative ? "non-negative " : "", "integers, got ", x.dump());
+    };
+    whole_numbers("shape", false);
+    whole_numbers("data_offsets", true);
     StoredTensor t;
     std::vector<uint64_t> offsets;
     try {

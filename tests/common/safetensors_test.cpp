@@ -128,6 +128,12 @@ TEST(SafeTensors, UntrustedHeadersAreRefusedWithOneLineEach) {
                       "b": {"dtype": "F32", "shape": [1], "data_offsets": [8, 12]}})", 12),
        "4 unused bytes before tensor 'b'"},
       {with_header("{" + w + "}", 16), "8 bytes after the last tensor"},
+      {with_header(R"({"w": {"dtype": "F32", "shape": [2], "data_offsets": [0, 8.9e86]}})", 8),
+       "data_offsets must hold non-negative integers, got 8.9e+86"},
+      {with_header(R"({"w": {"dtype": "F32", "shape": [2], "data_offsets": [-1, 8]}})", 8),
+       "data_offsets must hold non-negative integers, got -1"},
+      {with_header(R"({"w": {"dtype": "F32", "shape": [2.5], "data_offsets": [0, 8]}})", 8),
+       "shape must hold integers, got 2.5"},
   };
   for (const auto& c : cases) {
     const std::string e = parse_error(c.bytes);
