@@ -198,7 +198,7 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--batch-size", a->batch_size, "Images per forward pass (forward ms are per image)")
            ->capture_default_str();
        sub.add_option("--min-valid-depth", a->min_valid_depth,
-                      "Refuse a depth image with fewer valid pixels (finite, > 0) than this fraction; the missing "
+                      "Refuse a depth image with fewer valid pixels (finite, >= 0) than this fraction; the missing "
                       "pixels of the others are filled and reported")
            ->capture_default_str();
        sub.add_option("--json", a->json, "Write results with per-image decisions as JSON");

@@ -192,7 +192,7 @@ const bool registered = grasp::cli::register_command(
            ->capture_default_str();
        sub.add_option("--threshold", a->threshold, "Quality peak threshold (strict)")->capture_default_str();
        sub.add_option("--min-valid-depth", a->min_valid_depth,
-                      "Refuse a depth image with fewer valid pixels (finite, > 0) than this fraction; missing pixels of "
+                      "Refuse a depth image with fewer valid pixels (finite, >= 0) than this fraction; missing pixels of "
                       "another are filled (a warning says so)")
            ->capture_default_str();
        sub.add_flag("--smooth-angle", a->smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");

@@ -16,18 +16,24 @@
 
 namespace grasp {
 
-bool is_known_dtype(const std::string& dtype) {
-  for (const char* d : {"F64", "I64", "U64", "F32", "I32", "U32", "F16", "BF16", "I16", "U16", "U8", "I8", "BOOL"})
-    if (dtype == d) return true;
-  return false;
+namespace {
+// Every safetensors dtype and its element size; 0 for a name that is not one.
+int64_t element_size(const std::string& dtype) {
+  static const std::pair<const char*, int64_t> kDtypes[] = {
+      {"F64", 8}, {"I64", 8}, {"U64", 8}, {"F32", 4}, {"I32", 4}, {"U32", 4}, {"F16", 2},
+      {"BF16", 2}, {"I16", 2}, {"U16", 2}, {"U8", 1}, {"I8", 1}, {"BOOL", 1}};
+  for (const auto& [name, size] : kDtypes)
+    if (dtype == name) return size;
+  return 0;
 }
+}  // namespace
+
+bool is_known_dtype(const std::string& dtype) { return element_size(dtype) > 0; }
 
 int64_t dtype_size(const std::string& dtype) {
-  if (dtype == "F64" || dtype == "I64" || dtype == "U64") return 8;
-  if (dtype == "F32" || dtype == "I32" || dtype == "U32") return 4;
-  if (dtype == "F16" || dtype == "BF16" || dtype == "I16" || dtype == "U16") return 2;
-  if (dtype == "U8" || dtype == "I8" || dtype == "BOOL") return 1;
-  GRASP_FAIL("safetensors: unknown dtype '", dtype, "'");
+  const int64_t size = element_size(dtype);
+  GRASP_CHECK(size > 0, "safetensors: unknown dtype '", dtype, "'");
+  return size;
 }
 
 namespace {
@@ -253,6 +259,25 @@ std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file) {
   return out;
 }
 
+int write_with_fault_point(int fd, const std::filesystem::path& path, const void* data, size_t size) {
+  auto write_all = [fd](const char* p, size_t left) {
+    while (left > 0) {
+      const ssize_t w = ::write(fd, p, left);
+      if (w < 0 && errno == EINTR) continue;
+      if (w < 0) return errno;
+      p += w;
+      left -= static_cast<size_t>(w);
+    }
+    return 0;
+  };
+  // Two halves with a fault point between them: the crash tests kill the process there, or make the
+  // write fail with ENOSPC (GRASP_FAULT, common/fault.h), and check that `path` keeps its contents.
+  const char* bytes = static_cast<const char*>(data);
+  if (const int err = write_all(bytes, size / 2)) return err;
+  if (const int injected = fault_point_mid_write(path)) return injected;
+  return write_all(bytes + size / 2, size - size / 2);
+}
+
 void write_file_atomic(const std::filesystem::path& path, const void* data, size_t size) {
   // Every failure is a RuntimeFailure naming `path` and the errno text; `path` keeps its previous contents.
   const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
@@ -265,21 +290,7 @@ void write_file_atomic(const std::filesystem::path& path, const void* data, size
     std::filesystem::remove(tmp, ec);
     GRASP_RUNTIME_FAIL("cannot write ", path.string(), ": ", std::strerror(err), " (its previous contents are kept)");
   };
-  const char* bytes = static_cast<const char*>(data);
-  auto write_all = [&](const char* p, size_t left) {
-    while (left > 0) {
-      const ssize_t w = ::write(fd, p, left);
-      if (w < 0 && errno == EINTR) continue;
-      if (w < 0) fail(errno);
-      p += w;
-      left -= static_cast<size_t>(w);
-    }
-  };
-  // Two halves with a fault point between them: the crash tests kill the process there, or make the
-  // write fail with ENOSPC (GRASP_FAULT, common/fault.h), and check that `path` keeps its contents.
-  write_all(bytes, size / 2);
-  if (const int injected = fault_point_mid_write(path)) fail(injected);
-  write_all(bytes + size / 2, size - size / 2);
+  if (const int err = write_with_fault_point(fd, path, data, size)) fail(err);
   if (::fsync(fd) != 0) fail(errno);
   ::close(fd);
   std::error_code ec;

@@ -57,6 +57,10 @@ std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file);
 // error) throws grasp::RuntimeFailure naming the file and the errno text; `path` keeps its contents.
 void write_file_atomic(const std::filesystem::path& path, const void* data, size_t size);
 
+// Writes all `size` bytes to `fd` in two halves with fault_point_mid_write(path) between them (the
+// crash tests' hook); returns 0, or the errno of the failed write. Every run-file write goes through it.
+int write_with_fault_point(int fd, const std::filesystem::path& path, const void* data, size_t size);
+
 // Removes the temporary files (NAME.tmpPID) that write_file_atomic leaves in `dir` when a process
 // is killed mid-write; returns how many. The files they were meant to replace are untouched.
 int remove_stale_temporaries(const std::filesystem::path& dir);

@@ -177,6 +177,7 @@ Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& 
 
   Sample s;
   s.id = dataset.id(index);
+  s.warnings = images->warnings;
   s.index = index;
   s.size = size;
   s.channels = channel_count(options.channels);

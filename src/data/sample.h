@@ -52,6 +52,7 @@ struct Sample {
   PointRC rotation_center;
   SampleTransform transform;
   cv::Mat rgb;  // [size, size, 3] uint8 RGB after all transforms, for visualisation
+  std::vector<std::string> warnings;  // what decoding its images changed (DecodedImages::warnings)
 };
 
 // Builds sample `index` of `dataset` with `transform`. Cornell (framing kCropAroundGrasps) follows

@@ -110,7 +110,7 @@ EvalResult evaluate_model(nn::GraspModel& model, const data::Dataset& dataset, c
       ImageResult r = evaluate_image(samples[k].id, raw[k], samples[k].gt, options.eval, &maps);
       r.forward_ms = forward_ms;
       r.total_ms = load_ms[k] + forward_ms + metric.ms();
-      r.warnings = dataset.images(indices[begin + k])->warnings;
+      r.warnings = samples[k].warnings;
       correct += r.success ? 1 : 0;
       result.add(std::move(r));
       if (on_image) on_image({begin + k + 1, indices.size(), correct, samples[k], result.per_image.back(), maps});

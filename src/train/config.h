@@ -18,7 +18,7 @@ struct DataConfig {
   double val_fraction = 0.1;        // validation images drawn from the training ids (never the test ids)
   uint64_t val_seed = 7;
   std::string jacquard_depth = "perfect";  // perfect | stereo
-  // An image with fewer valid depth pixels (finite, > 0) than this fraction is an error; missing
+  // An image with fewer valid depth pixels (finite, >= 0) than this fraction is an error; missing
   // pixels of the others are filled (data/depth_validity.h). Not applied when the model reads no depth.
   double min_valid_depth = 0.01;
   int output_size = 224;

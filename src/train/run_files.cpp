@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstring>
 
-#include "common/fault.h"
 #include "common/safetensors.h"
 #include "eval/visualize.h"
 #include "train/curves.h"
@@ -86,26 +85,12 @@ RunFiles::~RunFiles() {
 void RunFiles::append_log(const std::string& line) {
   const std::filesystem::path log = dir_ / "train.log";
   const off_t before = ::lseek(log_fd_, 0, SEEK_END);
-  auto fail = [&](int err) {
-    if (before >= 0 && ::ftruncate(log_fd_, before) != 0) {
-      // the partial line stays; the write's error is the one reported
-    }
+  if (const int err = write_with_fault_point(log_fd_, log, line.data(), line.size())) {
+    // The partial line is cut off again (best effort: the write's error is the one reported).
+    const bool cut = before >= 0 && ::ftruncate(log_fd_, before) == 0;
+    (void)cut;
     GRASP_RUNTIME_FAIL("cannot write ", log.string(), ": ", std::strerror(err), " (its previous lines are kept)");
-  };
-  auto write_all = [&](const char* p, size_t left) {
-    while (left > 0) {
-      const ssize_t w = ::write(log_fd_, p, left);
-      if (w < 0 && errno == EINTR) continue;
-      if (w < 0) fail(errno);
-      p += w;
-      left -= static_cast<size_t>(w);
-    }
-  };
-  // Two halves with the fault point between them, as write_file_atomic (GRASP_FAULT=train.log:N[:enospc]).
-  const size_t half = line.size() / 2;
-  write_all(line.data(), half);
-  if (const int injected = fault_point_mid_write(log)) fail(injected);
-  write_all(line.data() + half, line.size() - half);
+  }
 }
 
 void RunFiles::progress(int epoch, int epochs, int batch, int batches, double loss, double ips,

@@ -1,6 +1,6 @@
 #--set train.epochs=2
 #--set optim.lr=3e-4
-#--set data.root=/tmp/x
+#--set data.root=datasets/cornell
 model:
   arch: ginnet
 data:
