@@ -30,11 +30,13 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs photo calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs photo calib3d dnn)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(orocos_kdl REQUIRED)
+find_package(Protobuf REQUIRED)  # ONNX export: the ModelProto classes of libonnx-dev need libprotobuf
+find_package(ONNX REQUIRED)
 find_library(CHOLMOD_LIB cholmod REQUIRED)
 find_path(CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 
@@ -54,7 +56,7 @@ endfunction()
 grasp_area(common DEPS Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_compile_definitions(grasp_common PUBLIC GRASP_VERSION="${PROJECT_VERSION}")
 grasp_area(autograd DEPS grasp_common)
-grasp_area(nn DEPS grasp_autograd)
+grasp_area(nn DEPS grasp_autograd onnx)
 grasp_area(data DEPS grasp_autograd ${CHOLMOD_LIB} yaml-cpp)
 target_include_directories(grasp_data PUBLIC ${CHOLMOD_INCLUDE})
 grasp_area(eval DEPS grasp_nn grasp_data)
@@ -64,6 +66,8 @@ grasp_area(train DEPS grasp_nn grasp_data grasp_eval yaml-cpp)
 
 # The one binary: every src/cli/cmd_*.cpp registers its subcommand at static-init time.
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
+# `grasp bench --onnx` runs ONNX Runtime through this script, found beside the binary.
+configure_file(${PROJECT_SOURCE_DIR}/scripts/ort_run.js ${CMAKE_BINARY_DIR}/ort_run.js COPYONLY)
 add_executable(grasp ${cli_srcs})
 target_link_libraries(grasp PRIVATE grasp_train grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
 
@@ -82,12 +86,16 @@ if(GRASP_BUILD_TESTS)
       add_executable(test_${area} ${tsrcs})
       target_link_libraries(test_${area} PRIVATE grasp_test_support grasp_train grasp_eval grasp_robot GTest::gtest_main)
       target_compile_definitions(test_${area} PRIVATE GRASP_BINARY="$<TARGET_FILE:grasp>"
-                                 GRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+                                 GRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                 GRASP_NODE_MODULES="${PROJECT_SOURCE_DIR}/build/npm/node_modules")
       add_dependencies(test_${area} grasp)
       # GRASP_POISON_UNINIT: every new tensor starts as NaN, so a read of an unwritten value fails a test.
       gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "GRASP_POISON_UNINIT=1")
     endif()
   endforeach()
+  # The exported graph through the ONNX project's own checker (Python, full check with shape inference).
+  add_test(NAME OnnxExport.PythonCheckerFullCheck
+           COMMAND sh -c "$<TARGET_FILE:grasp> export --checkpoint ${PROJECT_SOURCE_DIR}/models/ginnet_cornell75.safetensors --onnx onnx_check_b1.onnx && $<TARGET_FILE:grasp> export --checkpoint ${PROJECT_SOURCE_DIR}/models/ginnet_cornell75.safetensors --onnx onnx_check_bn.onnx --dynamic-batch --opset 17 && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_onnx.py onnx_check_b1.onnx onnx_check_bn.onnx")
 endif()
 
 if(GRASP_BUILD_BENCH)

@@ -7,8 +7,10 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libopencv-dev libsuitesparse-dev libyaml-cpp-dev nlohmann-json3-dev
   libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
-  liborocos-kdl-dev
+  liborocos-kdl-dev libonnx-dev libprotobuf-dev python3-onnx python3-opencv
 )
+# Node.js for the ONNX Runtime parity test and `grasp bench --onnx` (a machine may have its own).
+command -v npm > /dev/null || PACKAGES+=(nodejs npm)
 # Extra packages a caller needs on top (scripts/fuzz.sh: clang and its libFuzzer runtime).
 read -r -a extra <<< "${GRASP_EXTRA_PACKAGES:-}"
 PACKAGES+=("${extra[@]}")
@@ -24,6 +26,15 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 else
   echo "setup: all ${#PACKAGES[@]} Debian packages already installed"
+fi
+
+# ONNX Runtime, a test-side runtime only: npm's onnxruntime-node bundles the Linux x64 CPU library
+# (--ignore-scripts: its install script would fetch GPU libraries, not needed here).
+ORT_VERSION=1.31.1
+if [[ ! -f build/npm/node_modules/onnxruntime-node/package.json ]]; then
+  mkdir -p build/npm
+  npm install --prefix build/npm --ignore-scripts --no-audit --no-fund --loglevel=error "onnxruntime-node@$ORT_VERSION" ||
+    echo "setup: npm could not install onnxruntime-node; its tests will fail" >&2
 fi
 
 [[ ${GRASP_SKIP_BUILD:-0} == 1 ]] && exit 0  # scripts/test.sh --sanitize builds its own folder

@@ -99,6 +99,9 @@ Tensor mse_loss(const Tensor& pred, const Tensor& target, const Tensor& weight =
 std::vector<int64_t> nearest_codes(const Tensor& z, const Tensor& codebook);
 // rows [K, D] gathered at idx -> [M, D]; differentiable w.r.t. rows (scatter-add).
 Tensor index_select_rows(const Tensor& rows, const std::vector<int64_t>& idx);
+// The nearest codebook row of each row of z (nearest_codes then the gather): q [M, D], no gradient;
+// the indices go to *indices when given.
+Tensor quantize_rows(const Tensor& z, const Tensor& codebook, std::vector<int64_t>* indices = nullptr);
 // Straight-through estimator: forward value q, gradient passed to x unchanged: x + detach(q - x).
 Tensor straight_through(const Tensor& x, const Tensor& q);
 

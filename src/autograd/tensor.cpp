@@ -8,6 +8,7 @@
 
 #include "autograd/grad_mode.h"
 #include "autograd/node.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -127,12 +128,15 @@ Tensor Tensor::detach() const {
   auto impl = std::make_shared<TensorImpl>();
   impl->shape = shape();
   impl->storage = impl_->storage;
-  return Tensor(impl);
+  Tensor out(impl);
+  if (tracing()) note_op("detach", out, {*this});
+  return out;
 }
 
 Tensor Tensor::clone() const {
   Tensor t = empty(shape());
   std::copy(data(), data() + numel(), t.data());
+  if (tracing()) note_op("clone", t, {*this});
   return t;
 }
 
@@ -163,6 +167,7 @@ Tensor Tensor::reshape(const Shape& new_shape) const {
   impl->shape = s;
   impl->storage = impl_->storage;
   Tensor out(impl);
+  if (tracing()) note_op("reshape", out, {*this}, {{"shape", s}});
   const Shape in_shape = shape();
   return record("reshape", out, {*this}, {}, [in_shape](Node&, const Tensor& g) -> std::vector<Tensor> {
     return {g.detach().reshape(in_shape)};

@@ -6,15 +6,37 @@
 
 #include "cli/command.h"
 #include "common/check.h"
+#include "train/onnx_bench.h"
 #include "train/speed_bench.h"
 
 namespace {
 
 struct Args {
   grasp::train::SpeedBenchOptions options;
+  grasp::train::OnnxBenchOptions onnx_options;
   std::string json_path;
-  bool quick = false;
+  bool quick = false, onnx = false;
 };
+
+void write_json(const std::string& path, const std::string& json) {
+  std::ofstream out(path);
+  GRASP_RUNTIME_CHECK(static_cast<bool>(out), "bench: cannot write ", path);
+  out << json << "\n";
+  GRASP_RUNTIME_CHECK(static_cast<bool>(out), "bench: writing ", path, " failed");
+  std::fprintf(stderr, "bench: wrote %s\n", path.c_str());
+}
+
+// --onnx: one model's inference in grasp, OpenCV DNN and ONNX Runtime.
+int run_onnx(const Args& a) {
+  grasp::train::OnnxBenchOptions o = a.onnx_options;
+  o.size = a.options.size;
+  o.warmup = a.quick ? 0 : a.options.warmup;
+  o.repeats = a.quick ? 1 : a.options.repeats;
+  const grasp::train::OnnxBenchResult r = grasp::train::run_onnx_bench(o);
+  std::fputs(grasp::train::format_onnx_bench_table(r).c_str(), stdout);
+  if (!a.json_path.empty()) write_json(a.json_path, grasp::train::format_onnx_bench_json(r));
+  return 0;
+}
 
 const bool registered = grasp::cli::register_command(
     {"bench", "Time training steps, inference and a same-run SGEMM; print a table (and JSON)", [](CLI::App& sub) {
@@ -29,18 +51,18 @@ const bool registered = grasp::cli::register_command(
            ->delimiter(',');
        sub.add_option("--json", a->json_path, "Also write the results as JSON to this file");
        sub.add_flag("--quick", a->quick, "Smoke run: no warm-up, 1 repeat, 512^3 SGEMM (numbers not meaningful)");
+       sub.add_flag("--onnx", a->onnx, "Instead: inference of one model in grasp, OpenCV DNN and ONNX Runtime (its ONNX export)");
+       sub.add_option("--checkpoint", a->onnx_options.checkpoint, "--onnx: the model (default: a freshly initialised GI-NNet RGB-D)")
+           ->check(CLI::ExistingFile);
+       sub.add_option("--batches", a->onnx_options.batches, "--onnx: inference batch sizes")->delimiter(',')->capture_default_str();
+       sub.add_option("--threads", a->onnx_options.threads, "--onnx: threads of each runtime")->capture_default_str();
        return [a] {
+         if (a->onnx) return run_onnx(*a);
          grasp::train::SpeedBenchOptions opt = a->options;
          if (a->quick) opt.warmup = 0, opt.repeats = 1, opt.gemm_size = 512;
          const grasp::train::SpeedBenchResult r = grasp::train::run_speed_bench(opt);
          std::fputs(grasp::train::format_bench_table(r).c_str(), stdout);
-         if (!a->json_path.empty()) {
-           std::ofstream out(a->json_path);
-           GRASP_RUNTIME_CHECK(static_cast<bool>(out), "bench: cannot write ", a->json_path);
-           out << grasp::train::format_bench_json(r) << "\n";
-           GRASP_RUNTIME_CHECK(static_cast<bool>(out), "bench: writing ", a->json_path, " failed");
-           std::fprintf(stderr, "bench: wrote %s\n", a->json_path.c_str());
-         }
+         if (!a->json_path.empty()) write_json(a->json_path, grasp::train::format_bench_json(r));
          return 0;
        };
      }});

@@ -176,7 +176,7 @@ const bool registered = grasp::cli::register_command(
     {"eval", "Accuracy of checkpoints on a dataset split: Markdown table (stdout), per-image JSON/CSV, figures",
      [](CLI::App& sub) {
        auto a = std::make_shared<EvalArgs>();
-       sub.add_option("--checkpoint", a->checkpoints, "Model weights (safetensors); repeat for one table row each")
+       sub.add_option("--checkpoint", a->checkpoints, "Model weights (safetensors, or a PyTorch file: torch.save zip or legacy); repeat for one table row each")
            ->required();
        sub.add_option("--arch", a->archs,
                       "Architecture (ginnet, grconvnet, ggcnn, rginnet); default: the file's metadata, else its "

@@ -52,7 +52,7 @@ const bool registered = grasp::cli::register_command(
     {"forward", "Run a checkpoint in eval mode on a tensor from a safetensors file; write pos/cos/sin/width",
      [](CLI::App& sub) {
        auto a = std::make_shared<ForwardArgs>();
-       sub.add_option("--checkpoint", a->checkpoint, "Model weights (safetensors)")->required()->check(CLI::ExistingFile);
+       sub.add_option("--checkpoint", a->checkpoint, "Model weights (safetensors, or a PyTorch file: torch.save zip or legacy)")->required()->check(CLI::ExistingFile);
        sub.add_option("--input", a->input, "Input safetensors file")->required()->check(CLI::ExistingFile);
        sub.add_option("--key", a->key, "Tensor name in the input file ([C,H,W] or [N,C,H,W])");
        sub.add_option("--out", a->out, "Output safetensors file (keys pos, cos, sin, width)")->required();

@@ -19,7 +19,7 @@ const bool registered = grasp::cli::register_command(
        std::string archs;
        for (const auto& n : grasp::nn::info_architectures()) archs += (archs.empty() ? "" : " | ") + n;
        sub.add_option("--arch", a->options.arch, "Architecture: " + archs + " (default: that of --checkpoint)");
-       sub.add_option("--checkpoint", a->options.checkpoint, "Describe the model of this checkpoint (frozen parts included)");
+       sub.add_option("--checkpoint", a->options.checkpoint, "Describe the model of this checkpoint (safetensors or a PyTorch file; frozen parts included)");
        sub.add_option("--channel-size", a->options.channel_size, "Base channel count (GI-NNet, GR-ConvNet, GG-CNN, RGI-NNet's GI-NNet)")
            ->capture_default_str();
        sub.add_option("--input-channels", a->options.input_channels,

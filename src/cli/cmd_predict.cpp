@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 using namespace grasp;
 
 struct PredictArgs {
-  std::string checkpoint, arch, rgb, depth, crop = "center", vis, json, camera, robot;
+  std::string checkpoint, arch, rgb, depth, crop = "center", vis, json, camera, robot, save_input;
   int channel_size = 0, input_channels = 0;
   int top_k = 1, min_distance = 20;
   double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
@@ -110,6 +110,12 @@ int run_predict(const PredictArgs& a) {
   opts.post.smooth_cos_sin = a.smooth_angle;
   const eval::PredictResult p = eval::predict_grasps(*model, rgb, depth, center, opts);
 
+  if (!a.save_input.empty()) {
+    const auto& x = p.crop.input;  // [C, S, S], what the network read
+    write_file_atomic(a.save_input, x.data(), x.size() * sizeof(float));
+    std::printf("predict: wrote the network input [1, %d, %d, %d] (float32, little-endian, row-major) to %s\n",
+                p.crop.channels, p.crop.size, p.crop.size, a.save_input.c_str());
+  }
   std::printf("%s: %d x %d, crop %d at top %d, left %d; %s forward %.1f ms\n", a.rgb.c_str(), rgb.cols, rgb.rows,
               p.crop.size, p.crop.top, p.crop.left, model->config.arch.c_str(), p.forward_ms);
   if (p.grasps.empty()) {
@@ -177,7 +183,7 @@ const bool registered = grasp::cli::register_command(
     {"predict", "Best grasps on one RGB-D image (full-image pixels); with --camera/--robot also the arm's joint targets",
      [](CLI::App& sub) {
        auto a = std::make_shared<PredictArgs>();
-       sub.add_option("--checkpoint", a->checkpoint, "Model weights (safetensors)")->required();
+       sub.add_option("--checkpoint", a->checkpoint, "Model weights (safetensors, or a PyTorch file: torch.save zip or legacy)")->required();
        sub.add_option("--arch", a->arch, "Architecture (ginnet, grconvnet, ggcnn, rginnet); default: metadata, else parameter names");
        sub.add_option("--channel-size", a->channel_size, "Channel size (default: from the weights)");
        sub.add_option("--input-channels", a->input_channels, "Input channels 1/3/4 (default: from the weights)");
@@ -198,6 +204,8 @@ const bool registered = grasp::cli::register_command(
        sub.add_flag("--smooth-angle", a->smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");
        sub.add_option("--vis", a->vis, "Write a PNG of the crop with the grasps and the maps");
        sub.add_option("--json", a->json, "Write the grasps (and the plan) as JSON");
+       sub.add_option("--save-input", a->save_input,
+                      "Write the network input [1, C, 224, 224] as raw float32 (e.g. for an exported ONNX model)");
        sub.add_option("--camera", a->camera, "Camera YAML: plan the best grasp (needs --robot)");
        sub.add_option("--robot", a->robot, "Robot YAML: plan the best grasp (needs --camera)");
        return [a] { return run_predict(*a); };

@@ -239,6 +239,7 @@ std::vector<uint8_t> serialize_safetensors(const SafeTensorsFile& file) {
   nlohmann::json header = nlohmann::json::object();
   uint64_t offset = 0;
   for (const auto* entry : order) {
+    GRASP_CHECK(entry->first != "__metadata__", "safetensors: '__metadata__' is the format's metadata key, not a tensor name");
     const uint64_t n = entry->second.bytes.size();
     header[entry->first] = {{"dtype", entry->second.dtype}, {"shape", entry->second.shape}, {"data_offsets", {offset, offset + n}}};
     offset += n;

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common/check.h"
+#include "common/torch_file.h"
 #include "nn/models/factory.h"
 #include "nn/serialize.h"
 
@@ -73,15 +74,19 @@ void save_checkpoint(const std::filesystem::path& path, const Module& model, con
     for (auto& [k, v] : optimizer->state_dict("optim.")) file.tensors.emplace(k, std::move(v));
   std::ostringstream rng;
   rng << generator();
+  set_checkpoint_meta(file, meta);
+  file.metadata["generator"] = rng.str();
+  if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path());
+  write_safetensors(path, file);
+}
+
+void set_checkpoint_meta(SafeTensorsFile& file, const CheckpointMeta& meta) {
   file.metadata["format"] = kFormat;
   file.metadata["model"] = model_config_json(meta.model);
   file.metadata["step"] = std::to_string(meta.step);
   file.metadata["epoch"] = std::to_string(meta.epoch);
   file.metadata["config"] = meta.config_yaml;
   file.metadata["extra"] = meta.extra_json;
-  file.metadata["generator"] = rng.str();
-  if (!path.parent_path().empty()) std::filesystem::create_directories(path.parent_path());
-  write_safetensors(path, file);
 }
 
 std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file) {
@@ -116,7 +121,10 @@ std::string architecture_from_keys(const std::vector<std::string>& keys) {
 
 std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const ModelOverrides& o,
                                        CheckpointMeta* meta_out) {
-  const SafeTensorsFile file = read_safetensors(path);
+  return load_model(read_tensor_file(path), o, meta_out);
+}
+
+std::shared_ptr<GraspModel> load_model(const SafeTensorsFile& file, const ModelOverrides& o, CheckpointMeta* meta_out) {
   ModelConfig c;
   if (auto meta = read_checkpoint_meta(file)) {
     c = meta->model;
@@ -145,7 +153,7 @@ std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const 
   try {
     model->load_state_dict(state, /*strict=*/true);
   } catch (const Error& e) {
-    GRASP_FAIL(path.string(), ": does not fit architecture '", c.arch, "' (channel size ", c.channel_size,
+    GRASP_FAIL(file.source, ": does not fit architecture '", c.arch, "' (channel size ", c.channel_size,
                ", input channels ", c.input_channels, "): ", e.what());
   }
   if (meta_out) meta_out->model = c;
@@ -183,13 +191,14 @@ VQVAEConfig read_vqvae_config(const SafeTensorsFile& file) {
   return c;
 }
 
-std::shared_ptr<VQVAE> load_vqvae(const std::filesystem::path& path) {
-  const SafeTensorsFile file = read_safetensors(path);
+std::shared_ptr<VQVAE> load_vqvae(const std::filesystem::path& path) { return load_vqvae(read_tensor_file(path)); }
+
+std::shared_ptr<VQVAE> load_vqvae(const SafeTensorsFile& file) {
   auto vqvae = std::make_shared<VQVAE>(read_vqvae_config(file));
   try {
     vqvae->load_state_dict(vqvae_state(file), /*strict=*/true);
   } catch (const Error& e) {
-    GRASP_FAIL(path.string(), ": does not fit its VQ-VAE settings: ", e.what());
+    GRASP_FAIL(file.source, ": does not fit its VQ-VAE settings: ", e.what());
   }
   return vqvae;
 }

@@ -26,6 +26,8 @@ void save_checkpoint(const std::filesystem::path& path, const Module& model, con
 
 // Metadata of a checkpoint written here; std::nullopt for foreign files (e.g. converted PyTorch weights).
 std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file);
+// Sets the metadata save_checkpoint writes (format, model, step, epoch, config, extra) in `file`.
+void set_checkpoint_meta(SafeTensorsFile& file, const CheckpointMeta& meta);
 
 // Options the user gave on the command line; unset fields come from the file's metadata, else
 // from the weights themselves (architecture from the key names, input channels and channel size
@@ -41,15 +43,20 @@ struct ModelOverrides {
 std::string architecture_from_keys(const std::vector<std::string>& keys);
 
 // Builds the model described by a checkpoint (or by the overrides) and loads its weights strictly.
+// `path` is a safetensors file or a PyTorch file (zip archive or legacy torch.save stream, told by its
+// first bytes; common/torch_file.h): both give named tensors, the rest is the same.
 std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const ModelOverrides& overrides = {},
+                                       CheckpointMeta* meta_out = nullptr);
+std::shared_ptr<GraspModel> load_model(const SafeTensorsFile& file, const ModelOverrides& overrides = {},
                                        CheckpointMeta* meta_out = nullptr);
 
 // The VQ-VAE settings of a VQ-VAE checkpoint: a file written by `grasp train` with model.arch vqvae
 // (from its metadata), or a PyTorch VQ-VAE state dict (`_encoder.*` keys; shape from the tensors,
 // quantiser settings the reference's). Throws naming the file when it is neither (e.g. a grasp model).
 VQVAEConfig read_vqvae_config(const SafeTensorsFile& file);
-// The VQ-VAE of such a file, its weights and codebook loaded strictly.
+// The VQ-VAE of such a file (safetensors or PyTorch), its weights and codebook loaded strictly.
 std::shared_ptr<VQVAE> load_vqvae(const std::filesystem::path& path);
+std::shared_ptr<VQVAE> load_vqvae(const SafeTensorsFile& file);
 
 // Restores optimizer state and the generator from a checkpoint written by save_checkpoint.
 void load_optimizer_state(const std::filesystem::path& path, Optimizer& optimizer);

@@ -8,6 +8,7 @@
 
 #include "common/check.h"
 #include "common/safetensors.h"
+#include "common/torch_file.h"
 #include "nn/checkpoint.h"
 #include "nn/layers.h"
 #include "nn/models/factory.h"
@@ -118,18 +119,18 @@ namespace {
 // The VQ-VAE, or the grasp model, of InfoOptions: built fresh, or loaded from the checkpoint.
 std::shared_ptr<Module> build_for_info(const InfoOptions& o, std::string* arch, int* channels) {
   if (!o.checkpoint.empty()) {
-    const SafeTensorsFile file = read_safetensors(o.checkpoint);
+    const SafeTensorsFile file = read_tensor_file(o.checkpoint);  // safetensors or a PyTorch file
     const auto meta = read_checkpoint_meta(file);
     const bool is_vqvae = meta ? meta->model.arch == "vqvae" : file.contains("_encoder._conv_1.weight");
     if (is_vqvae) {
-      auto vq = load_vqvae(o.checkpoint);
+      auto vq = load_vqvae(file);
       *arch = "vqvae";
       *channels = vq->config.in_channels;
       return vq;
     }
     ModelOverrides overrides;
     if (!o.arch.empty()) overrides.arch = o.arch;
-    auto gm = load_model(o.checkpoint, overrides);
+    auto gm = load_model(file, overrides);
     *arch = gm->config.arch;
     *channels = gm->config.input_channels;
     return gm;

@@ -72,3 +72,32 @@ TEST(BenchCli, BadOptionsGiveOneLineAndExitTwo) {
 }
 
 }  // namespace
+
+TEST(BenchCli, OnnxRunTimesThreeRuntimesOnOneModel) {
+  Scratch s("bench_onnx");
+  const auto json_path = s.dir / "onnx.json";
+  const char* env = std::getenv("GRASP_NODE_MODULES");
+  const std::string modules = env ? env : GRASP_NODE_MODULES;
+  const CliRun r = grasp::testing::run_command(
+      s, "GRASP_NODE_MODULES='" + modules + "' GRASP_ORT_SCRIPT='" GRASP_SOURCE_DIR "/scripts/ort_run.js' " GRASP_BINARY
+         " bench --onnx --quick --batches 1,2 --size 64 --json " + json_path.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("| 1 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| 2 |"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(grasp::testing::slurp(json_path));
+  std::vector<std::string> keys = {"ginnet_infer_ms", "opencv_dnn_infer_ms", "ginnet_infer_ms_b2", "opencv_dnn_infer_ms_b2"};
+  if (std::system("command -v node > /dev/null 2>&1") == 0) keys.insert(keys.end(), {"onnxruntime_infer_ms", "onnxruntime_infer_ms_b2"});
+  for (const auto& key : keys) {
+    ASSERT_TRUE(j.contains(key)) << key << " in " << j.dump();
+    EXPECT_GT(j[key].get<double>(), 0) << key;
+  }
+  // The exported graph computes what our forward does (OpenCV's outputs against ours).
+  for (const auto& row : j["rows"]) EXPECT_LT(row["max_abs_diff_opencv"].get<double>(), 1e-4) << row.dump();
+}
+
+TEST(BenchCli, OnnxBadOptionsAreRefused) {
+  Scratch s("bench_onnx_bad");
+  const CliRun r = grasp::testing::run_grasp(s, "bench --onnx --quick --batches 0");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("batch"), std::string::npos) << r.err;
+}

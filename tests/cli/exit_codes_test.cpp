@@ -63,6 +63,7 @@ TEST(ExitCodes, EverySubcommandExitsTwoOnBadInput) {
   const std::string none = (s.dir / "none").string();
   const std::string robot = std::string(GRASP_SOURCE_DIR) + "/configs/robots/baxter_left.yaml";
   const std::string camera = std::string(GRASP_SOURCE_DIR) + "/configs/cameras/realsense_d435_640x480_metres.yaml";
+  const std::string model = std::string(GRASP_SOURCE_DIR) + "/models/ginnet_cornell75.safetensors";
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"bench", "bench --only nosuch"},
       {"convert-pcd", "convert-pcd " + none},
@@ -70,10 +71,14 @@ TEST(ExitCodes, EverySubcommandExitsTwoOnBadInput) {
       {"depth-fill-eval", "depth-fill-eval --data " + none},
       {"eval", "eval --checkpoint " + none + ".safetensors --data " + none},
       {"export", "export --checkpoint " + none + ".safetensors --weights " + (s.dir / "w.safetensors").string()},
+      {"export", "export --checkpoint " + model + " --onnx " + (s.dir / "m.onnx").string() + " --opset 12"},
+      {"export", "export --checkpoint " + model + " --onnx " + (s.dir / "m.onnx").string() + " --weights " +
+                     (s.dir / "w.safetensors").string()},
       {"fk", "fk --robot " + robot + " --q 0,0"},
       {"forward", "forward --checkpoint " + none + ".safetensors --input " + none + " --out " + none},
       {"ik", "ik --robot " + robot + " --pose 1,2,3"},
       {"ik-bench", "ik-bench --robot " + none + ".yaml"},
+      {"import-torch", "import-torch " + none + ".pt --out " + (s.dir / "w.safetensors").string()},
       {"info", "info --arch nosuchnet"},
       {"plan", "plan --robot " + robot + " --camera " + camera + " --grasp 1,2 --depth " + none},
       {"predict", "predict --checkpoint " + none + ".safetensors --rgb " + none},

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/check.h"
+#include "support/error_of.h"
 #include "support/scratch.h"
 #include "support/shared.h"
 
@@ -174,4 +175,13 @@ TEST(SafeTensors, WrittenTensorsAreAlignedToTheirElementSize) {
   const SafeTensorsFile g = parse_safetensors(bytes, "mem");
   EXPECT_EQ(g.at("b.weight").bytes, f.tensors["b.weight"].bytes);
   EXPECT_EQ(g.at("a.mask").bytes, f.tensors["a.mask"].bytes);
+}
+
+TEST(SafeTensors, ATensorNamedLikeTheMetadataKeyIsNotWritten) {
+  // It would be read back as the metadata object (found by fuzzing the PyTorch reader).
+  SafeTensorsFile f;
+  const float x[1] = {1};
+  f.tensors["__metadata__"] = StoredTensor::from_f32({1}, x);
+  const std::string e = grasp::testing::error_of([&] { serialize_safetensors(f); });
+  EXPECT_NE(e.find("__metadata__"), std::string::npos) << e;
 }

@@ -6,6 +6,7 @@
 #include "autograd/node.h"
 #include "autograd/ops/dropout_mask.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -87,6 +88,9 @@ Tensor conv2d_masked(const char* op, const Tensor& x, const Tensor& weight, cons
     kernels::conv2d_forward(g, mask ? xd.data() : x.data(), weight.data(), bias.defined() ? bias.data() : nullptr,
                             y.data());
   }
+  if (tracing())
+    note_op(op, y, {x, weight, bias},
+            {{"stride", int64_t{o.stride}}, {"padding", int64_t{o.padding}}, {"dropout", int64_t{mask.has_value()}}});
   if (!needs_grad({x, weight, bias})) return y;
   const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
   return record(op, y, {x, weight, bias}, {x.detach(), weight.detach()},
@@ -154,6 +158,9 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bia
   Tensor y = Tensor::empty({g.N, g.C_in, g.H, g.W});
   kernels::conv2d_backward_input(g, x.data(), weight.data(), y.data());
   if (bias.defined()) add_channel_bias(y.data(), bias.data(), g.N, g.C_in, static_cast<int64_t>(g.H) * g.W);
+  if (tracing())
+    note_op("conv_transpose2d", y, {x, weight, bias},
+            {{"stride", int64_t{o.stride}}, {"padding", int64_t{o.padding}}, {"output_padding", int64_t{o.output_padding}}});
   if (!needs_grad({x, weight, bias})) return y;
   const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
   return record("conv_transpose2d", y, {x, weight, bias}, {x.detach(), weight.detach()},

@@ -4,6 +4,7 @@
 #include "autograd/grad_mode.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -69,6 +70,7 @@ Tensor binary_forward(const char* op, const Tensor& a, const Tensor& b, F f) {
   const Shape out_shape = broadcast_shape(a.shape(), b.shape(), op);
   Tensor out = Tensor::empty(out_shape);
   broadcast_apply(out_shape, a, b, out.data(), f);
+  if (tracing()) note_op(op, out, {a, b});
   return out;
 }
 
@@ -78,13 +80,14 @@ enum class Keeps { Input, Output };
 
 // y = f(x) elementwise; backward g * df(v), v = x or y as `keeps` says.
 template <Keeps keeps, typename F, typename DF>
-Tensor unary(const char* op, const Tensor& x, F f, DF df) {
+Tensor unary(const char* op, const Tensor& x, F f, DF df, OpAttrs attrs = {}) {
   Tensor y = Tensor::empty(x.shape());
   const float* px = x.data();
   float* py = y.data();
   const int64_t n = x.numel();
 #pragma omp parallel for if (n > kParallelMin) schedule(static)
   for (int64_t i = 0; i < n; ++i) py[i] = f(px[i]);
+  if (tracing()) note_op(op, y, {x}, std::move(attrs));
   if (!needs_grad({x})) return y;
   const Tensor kept = keeps == Keeps::Input ? x.detach() : y.detach();
   return record(op, y, {x}, {kept}, [df](Node& node, const Tensor& g) -> std::vector<Tensor> {
@@ -208,7 +211,8 @@ Tensor log(const Tensor& x) {
 }
 Tensor pow(const Tensor& x, float p) {
   return unary<Keeps::Input>("pow", x, [p](float v) { return std::pow(v, p); },
-                             [p](float v) { return p * std::pow(v, p - 1.f); });
+                             [p](float v) { return p * std::pow(v, p - 1.f); },
+                             OpAttrs{{"exponent", static_cast<double>(p)}});
 }
 Tensor sqrt(const Tensor& x) {
   return unary<Keeps::Output>("sqrt", x, [](float v) { return std::sqrt(v); }, [](float y) { return 0.5f / y; });

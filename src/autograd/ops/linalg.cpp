@@ -3,6 +3,7 @@
 
 #include "autograd/node.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -19,6 +20,7 @@ Tensor matmul(const Tensor& a, const Tensor& b) {
   GRASP_CHECK(b.size(0) == k, "matmul: inner dimensions differ: ", a.shape(), " x ", b.shape());
   Tensor out = Tensor::empty({m, n});
   Map(out.data(), m, n).noalias() = MapC(a.data(), m, k) * MapC(b.data(), k, n);
+  if (tracing()) note_op("matmul", out, {a, b});
   if (!needs_grad({a, b})) return out;
   const bool ga = a.requires_grad(), gb = b.requires_grad();
   return record("matmul", out, {a, b}, {a.detach(), b.detach()}, [ga, gb, m, k, n](Node& node, const Tensor& g) -> std::vector<Tensor> {

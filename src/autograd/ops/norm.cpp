@@ -4,6 +4,7 @@
 
 #include "autograd/node.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -59,6 +60,10 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
     }
   }
   const bool training = o.training;
+  if (tracing())
+    note_op("batch_norm2d", y, {x, weight, bias, running_mean, running_var},
+            {{"eps", static_cast<double>(o.eps)}, {"momentum", static_cast<double>(o.momentum)},
+             {"training", static_cast<int64_t>(o.training)}});
   return record("batch_norm2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
                 [mean, invstd, n, c, hw, m, training](Node& node, const Tensor& g) -> std::vector<Tensor> {
                   const float* px = node.saved[0].data();

@@ -9,6 +9,7 @@
 #include "autograd/kernels/scratch.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -97,6 +98,8 @@ Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
       pool_plane(px + plane * g.h * g.w, g, py + plane * g.ho * g.wo,
                  argmax_base ? argmax_base + plane * g.ho * g.wo : nullptr, row_buffers);
   }
+  if (tracing())
+    note_op("max_pool2d", y, {x}, {{"kernel", int64_t{kernel}}, {"stride", int64_t{stride}}, {"padding", int64_t{padding}}});
   if (!grad) return y;
   return record("max_pool2d", y, {x}, {}, [g, argmax](Node&, const Tensor& gy) -> std::vector<Tensor> {
     Tensor gx = Tensor::zeros({g.n, g.c, g.h, g.w});

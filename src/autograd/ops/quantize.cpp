@@ -5,6 +5,7 @@
 
 #include "autograd/node.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -60,6 +61,18 @@ Tensor index_select_rows(const Tensor& rows, const std::vector<int64_t>& idx) {
     }
     return {gr};
   });
+}
+
+Tensor quantize_rows(const Tensor& z, const Tensor& codebook, std::vector<int64_t>* indices) {
+  std::vector<int64_t> idx = nearest_codes(z, codebook);
+  Tensor q;
+  {
+    TracePause pause;  // one op for the trace: nearest row and gather
+    q = index_select_rows(codebook, idx).detach();
+  }
+  if (tracing()) note_op("quantize_rows", q, {z, codebook});
+  if (indices) *indices = std::move(idx);
+  return q;
 }
 
 Tensor straight_through(const Tensor& x, const Tensor& q) { return add(x, sub(q, x).detach()); }

@@ -1,8 +1,10 @@
 // Reductions: sum and mean over all elements or over axes (double accumulation).
 #include <algorithm>
+#include <optional>
 
 #include "autograd/node.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -24,6 +26,8 @@ std::vector<int64_t> normalize_axes(const std::vector<int64_t>& axes, int64_t di
 // Sum over `axes` with keepdim shape; scale multiplies the result (1/count for mean).
 Tensor reduce_axes(const char* op, const Tensor& x, const std::vector<int64_t>& axes_in, bool keepdim, bool is_mean) {
   const auto axes = normalize_axes(axes_in, x.dim(), op);
+  std::optional<TracePause> pause;  // the detach and reshape below are this op's inside
+  if (tracing()) pause.emplace();
   Shape kept = x.shape();
   int64_t count = 1;
   for (int64_t a : axes) {
@@ -41,6 +45,8 @@ Tensor reduce_axes(const char* op, const Tensor& x, const std::vector<int64_t>& 
   for (int64_t i = 0; i < x.dim(); ++i)
     if (keepdim || std::find(axes.begin(), axes.end(), i) == axes.end()) final_shape.push_back(kept[i]);
   out = out.reshape(final_shape);
+  pause.reset();
+  if (tracing()) note_op(op, out, {x}, {{"axes", axes}, {"keepdim", int64_t{keepdim}}});
   const Shape in_shape = x.shape();
   return record(op, out, {x}, {}, [in_shape, kept, scale](Node&, const Tensor& g) -> std::vector<Tensor> {
     // Broadcast g (kept shape) back to the input shape, times scale.

@@ -4,6 +4,7 @@
 
 #include "autograd/node.h"
 #include "autograd/ops.h"
+#include "autograd/trace.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -57,6 +58,7 @@ Tensor permute(const Tensor& x, const std::vector<int64_t>& order) {
   std::vector<int64_t> ord(d);
   for (int64_t i = 0; i < d; ++i) ord[i] = norm_axis(order[i], d, "permute");
   Tensor out = permute_copy(x, ord);
+  if (tracing()) note_op("permute", out, {x}, {{"order", ord}});
   return record("permute", out, {x}, {}, [inverse](Node&, const Tensor& g) -> std::vector<Tensor> {
     return {permute_copy(g, inverse)};
   });
@@ -91,6 +93,7 @@ Tensor concat(const std::vector<Tensor>& xs, int64_t axis) {
     for (int64_t o = 0; o < outer; ++o) std::memcpy(po + o * row + offset, pt + o * chunk, sizeof(float) * chunk);
     offset += chunk;
   }
+  if (tracing()) note_op("concat", out, xs, {{"axis", a}});
   return record("concat", out, xs, {}, [a, sizes](Node&, const Tensor& g) -> std::vector<Tensor> {
     std::vector<Tensor> grads;
     int64_t start = 0;
@@ -119,6 +122,7 @@ Tensor slice(const Tensor& x, int64_t axis, int64_t start, int64_t end) {
   const int64_t chunk = (end - start) * inner;
   for (int64_t o = 0; o < outer; ++o) std::memcpy(po + o * chunk, px + (o * n + start) * inner, sizeof(float) * chunk);
   const Shape in_shape = x.shape();
+  if (tracing()) note_op("slice", out, {x}, {{"axis", a}, {"start", start}, {"end", end}});
   return record("slice", out, {x}, {}, [in_shape, a, start, end, outer, inner, n](Node&, const Tensor& g) -> std::vector<Tensor> {
     Tensor gx = Tensor::zeros(in_shape);
     const int64_t ch = (end - start) * inner;

@@ -95,8 +95,7 @@ QuantizerOutput VectorQuantizerEMA::quantize(const Tensor& z) {
   const int64_t m = n * h * w;
   Tensor flat = ag::permute(z.detach(), {0, 2, 3, 1}).reshape({m, d});  // [M, D]
   QuantizerOutput out;
-  out.indices = ag::nearest_codes(flat, embedding->weight);
-  Tensor q = ag::index_select_rows(embedding->weight, out.indices).detach();  // [M, D], before the EMA update
+  Tensor q = ag::quantize_rows(flat, embedding->weight, &out.indices);  // [M, D], before the EMA update
   q = ag::permute(q.reshape({n, h, w, d}), {0, 3, 1, 2});                       // [N, D, h, w]
 
   std::vector<double> counts(static_cast<size_t>(k), 0.0);
