@@ -60,13 +60,20 @@ std::optional<T> per_checkpoint(const std::vector<T>& values, size_t m, size_t c
   return values.size() == 1 ? values.front() : values[m];
 }
 
-// Row labels: the weights file stems, or the paths as given when two stems coincide.
+// A weights file's label: its name without ".safetensors" (a released PyTorch file such as
+// "ginnet_epoch_06_iou_0.99" keeps its whole name: its ".99" is no extension).
+std::string weights_label(const std::string& path) {
+  const fs::path p(path);
+  return p.extension() == ".safetensors" ? p.stem().string() : p.filename().string();
+}
+
+// Row labels: the weights file labels, or the paths as given when two labels coincide.
 std::vector<std::string> row_labels(const std::vector<std::string>& checkpoints) {
   std::vector<std::string> labels;
   std::set<std::string> seen;
   bool clash = false;
-  for (const auto& c : checkpoints) clash |= !seen.insert(fs::path(c).stem().string()).second;
-  for (const auto& c : checkpoints) labels.push_back(clash ? c : fs::path(c).stem().string());
+  for (const auto& c : checkpoints) clash |= !seen.insert(weights_label(c)).second;
+  for (const auto& c : checkpoints) labels.push_back(clash ? c : weights_label(c));
   return labels;
 }
 

@@ -88,6 +88,9 @@ TEST(ImportTorchCli, EvalPredictAndInfoTakeTheOriginalFile) {
                                     " --checkpoint " + gr_pt.string() + " --checkpoint " + gr_st.string() + " --data " +
                                     data.string() + " --split fold:1/5 --json " + json.string());
   ASSERT_EQ(r.code, 0) << r.err;
+  // A released file's row keeps its whole name (its ".99" is no extension).
+  EXPECT_NE(r.out.find("| ginnet_epoch_06_iou_0.99 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| ginnet_authors_epoch06 |"), std::string::npos) << r.out;
   const nlohmann::json j = nlohmann::json::parse(slurp(json));
   ASSERT_EQ(j.size(), 4u);
   for (size_t m : {0u, 2u}) {
