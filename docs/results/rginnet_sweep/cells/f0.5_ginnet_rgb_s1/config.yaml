@@ -14,6 +14,7 @@ data:
   val_fraction: 0
   val_seed: 7
   jacquard_depth: perfect
+  min_valid_depth: 0.01
   output_size: 224
   target_quality: box
   target_width_scale: 150
@@ -41,6 +42,8 @@ train:
   val_every: 1
   max_val_images: 0
   threads: 1
+  on_nonfinite: stop
+  max_nonfinite_in_a_row: 5
 optim:
   name: adam
   lr: 0.00100000005
