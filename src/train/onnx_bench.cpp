@@ -23,6 +23,7 @@
 #include "nn/checkpoint.h"
 #include "nn/models/factory.h"
 #include "nn/onnx_export.h"
+#include "train/speed_bench.h"
 
 namespace grasp::train {
 namespace {
@@ -165,12 +166,7 @@ OnnxBenchResult run_onnx_bench(const OnnxBenchOptions& o) {
   }
   std::error_code ec;
   fs::remove_all(dir, ec);
-  std::ifstream cpuinfo("/proc/cpuinfo");
-  for (std::string line; std::getline(cpuinfo, line);)
-    if (line.rfind("model name", 0) == 0) {
-      r.cpu = line.substr(line.find_first_not_of(" \t", line.find(':') + 1));
-      break;
-    }
+  r.cpu = cpu_model();
   return r;
 }
 

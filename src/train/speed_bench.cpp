@@ -24,10 +24,6 @@
 #include "nn/optim.h"
 
 namespace grasp::train {
-namespace {
-
-using Clock = std::chrono::steady_clock;
-using ag::Tensor;
 
 std::string cpu_model() {
   std::ifstream in("/proc/cpuinfo");
@@ -39,6 +35,11 @@ std::string cpu_model() {
     }
   return "unknown";
 }
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using ag::Tensor;
 
 // Linux keeps the peak resident set (VmHWM); writing 5 to clear_refs resets it to the current RSS.
 bool reset_peak_rss() {

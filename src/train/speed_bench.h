@@ -35,6 +35,9 @@ struct SpeedBenchResult {
   const BenchCase* find(const std::string& name) const;  // nullptr when not run
 };
 
+// The "model name" of /proc/cpuinfo ("unknown" when absent).
+std::string cpu_model();
+
 // Runs the cases; progress lines go to stderr. Throws grasp::Error for bad options.
 SpeedBenchResult run_speed_bench(const SpeedBenchOptions& options);
 

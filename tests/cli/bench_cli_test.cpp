@@ -6,6 +6,7 @@
 #include <string>
 
 #include "support/cli_run.h"
+#include "support/node.h"
 
 namespace {
 
@@ -76,8 +77,7 @@ TEST(BenchCli, BadOptionsGiveOneLineAndExitTwo) {
 TEST(BenchCli, OnnxRunTimesThreeRuntimesOnOneModel) {
   Scratch s("bench_onnx");
   const auto json_path = s.dir / "onnx.json";
-  const char* env = std::getenv("GRASP_NODE_MODULES");
-  const std::string modules = env ? env : GRASP_NODE_MODULES;
+  const std::string modules = grasp::testing::node_modules();
   const CliRun r = grasp::testing::run_command(
       s, "GRASP_NODE_MODULES='" + modules + "' GRASP_ORT_SCRIPT='" GRASP_SOURCE_DIR "/scripts/ort_run.js' " GRASP_BINARY
          " bench --onnx --quick --batches 1,2 --size 64 --json " + json_path.string());
@@ -86,7 +86,7 @@ TEST(BenchCli, OnnxRunTimesThreeRuntimesOnOneModel) {
   EXPECT_NE(r.out.find("| 2 |"), std::string::npos) << r.out;
   const nlohmann::json j = nlohmann::json::parse(grasp::testing::slurp(json_path));
   std::vector<std::string> keys = {"ginnet_infer_ms", "opencv_dnn_infer_ms", "ginnet_infer_ms_b2", "opencv_dnn_infer_ms_b2"};
-  if (std::system("command -v node > /dev/null 2>&1") == 0) keys.insert(keys.end(), {"onnxruntime_infer_ms", "onnxruntime_infer_ms_b2"});
+  if (grasp::testing::node_installed()) keys.insert(keys.end(), {"onnxruntime_infer_ms", "onnxruntime_infer_ms_b2"});
   for (const auto& key : keys) {
     ASSERT_TRUE(j.contains(key)) << key << " in " << j.dump();
     EXPECT_GT(j[key].get<double>(), 0) << key;

@@ -8,6 +8,7 @@
 #include "autograd/grad_mode.h"
 #include "nn/checkpoint.h"
 #include "support/cli_run.h"
+#include "support/node.h"
 #include "support/scratch.h"
 #include "support/shared.h"
 
@@ -122,15 +123,14 @@ TEST(OnnxSnippets, PythonWithCv2Dnn) {
 }
 
 TEST(OnnxSnippets, JavaScriptWithOnnxRuntime) {
-  if (std::system("command -v node > /dev/null 2>&1") != 0) GTEST_SKIP() << "node is not installed";
+  if (!grasp::testing::node_installed()) GTEST_SKIP() << "node is not installed";
   SNIPPET_INPUTS;
   const std::string code = readme_snippet("onnx-js");
   ASSERT_FALSE(code.empty()) << "README has no onnx-js snippet";
   Scratch s("snippet_js");
   const auto pos = prepare(s, rgb, depth);
   write_text(s.dir / "run_onnx.js", code);
-  const char* env = std::getenv("GRASP_NODE_MODULES");
-  const std::string modules = env ? env : GRASP_NODE_MODULES;
+  const std::string modules = grasp::testing::node_modules();
   const CliRun r = run_command(s, "NODE_PATH='" + modules + "' node " + (s.dir / "run_onnx.js").string() + " " +
                                       (s.dir / "model.onnx").string() + " " + (s.dir / "x.f32").string());
   ASSERT_EQ(r.code, 0) << r.err;

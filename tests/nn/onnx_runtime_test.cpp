@@ -10,6 +10,7 @@
 #include "nn/models/factory.h"
 #include "nn/onnx_export.h"
 #include "support/cli_run.h"
+#include "support/node.h"
 #include "support/scratch.h"
 #include "support/shared.h"
 
@@ -21,11 +22,6 @@ namespace {
 void write_f32(const std::filesystem::path& p, const std::vector<float>& v) {
   std::ofstream out(p, std::ios::binary);
   out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(float)));
-}
-
-std::string node_modules() {
-  const char* env = std::getenv("GRASP_NODE_MODULES");
-  return env ? env : GRASP_NODE_MODULES;
 }
 
 // `node ort_run.js ... compare` on model `s` and input x against our forward; returns its run.
@@ -42,7 +38,7 @@ grasp::testing::CliRun compare_in_ort(const grasp::testing::Scratch& dir, GraspM
   write_f32(dir.dir / "width.f32", out.width.to_vector());
   std::string dims;
   for (int64_t d : x.shape()) dims += (dims.empty() ? "" : ",") + std::to_string(d);
-  const std::string cmd = "NODE_PATH='" + node_modules() + "' node '" GRASP_SOURCE_DIR "/scripts/ort_run.js' '" +
+  const std::string cmd = "NODE_PATH='" + grasp::testing::node_modules() + "' node '" GRASP_SOURCE_DIR "/scripts/ort_run.js' '" +
                           (dir.dir / "model.onnx").string() + "' '" + (dir.dir / "x.f32").string() + "' " + dims +
                           " compare '" + dir.dir.string() + "/'";
   return grasp::testing::run_command(dir, cmd);
@@ -51,9 +47,9 @@ grasp::testing::CliRun compare_in_ort(const grasp::testing::Scratch& dir, GraspM
 }  // namespace
 
 TEST(OnnxRuntime, MatchesOurForwardOnTheAuthorsCheckpoints) {
-  if (std::system("command -v node > /dev/null 2>&1") != 0) GTEST_SKIP() << "node is not installed; skipping ONNX Runtime parity";
-  ASSERT_TRUE(std::filesystem::exists(node_modules() + "/onnxruntime-node/package.json"))
-      << "onnxruntime-node is missing from " << node_modules() << " (scripts/setup.sh installs it)";
+  if (!grasp::testing::node_installed()) GTEST_SKIP() << "node is not installed; skipping ONNX Runtime parity";
+  ASSERT_TRUE(std::filesystem::exists(grasp::testing::node_modules() + "/onnxruntime-node/package.json"))
+      << "onnxruntime-node is missing from " << grasp::testing::node_modules() << " (scripts/setup.sh installs it)";
   GRASP_SHARED_FILE(ipath, "golden/cornell_inputs_targets.safetensors");
   GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
   GRASP_SHARED_FILE(grconv, "weights/grconvnet3_ch16_epoch30.safetensors");
@@ -75,7 +71,7 @@ TEST(OnnxRuntime, MatchesOurForwardOnTheAuthorsCheckpoints) {
 
 TEST(OnnxRuntime, ADifferentModelFailsTheComparison) {
   // The comparison can fail: GR-ConvNet's graph against GI-NNet's outputs.
-  if (std::system("command -v node > /dev/null 2>&1") != 0) GTEST_SKIP() << "node is not installed";
+  if (!grasp::testing::node_installed()) GTEST_SKIP() << "node is not installed";
   GRASP_SHARED_FILE(ipath, "golden/cornell_inputs_targets.safetensors");
   GRASP_SHARED_FILE(ginnet, "weights/ginnet_authors_epoch06.safetensors");
   GRASP_SHARED_FILE(grconv, "weights/grconvnet3_ch16_epoch30.safetensors");
@@ -92,7 +88,8 @@ TEST(OnnxRuntime, ADifferentModelFailsTheComparison) {
 TEST(OnnxRuntime, RGINNetMatchesOurForward) {
   // The VQ-VAE of models/ (real codebook, its trained decoder: the paper's N(0, 1) re-initialised
   // decoder gives outputs of 1e6 and more, where 1e-4 is below float resolution) and a fresh GI-NNet.
-  if (std::system("command -v node > /dev/null 2>&1") != 0) GTEST_SKIP() << "node is not installed";
+  if (!grasp::testing::node_installed()) GTEST_SKIP() << "node is not installed";
+  GRASP_SHARED_FILE(ipath, "golden/cornell_inputs_targets.safetensors");
   const auto vq = std::filesystem::path(GRASP_SOURCE_DIR) / "models/vqvae_cornell75.safetensors";
   ModelConfig c;
   c.arch = "rginnet";
@@ -104,8 +101,15 @@ TEST(OnnxRuntime, RGINNetMatchesOurForward) {
   OnnxExportOptions o;
   o.dynamic_batch = true;
   const OnnxExportSummary s = export_onnx(*model, o);
-  std::mt19937_64 gen(3);
+  // The RGB channels of the two golden Cornell inputs (a real image's codes, not noise's: on noise a
+  // wrongly scaled distance still picked the same codes).
+  const auto inputs = read_safetensors(ipath);
+  std::vector<float> x;
+  for (const std::string id : {"pcd0100", "pcd0101"}) {
+    const std::vector<float> rgbd = inputs.at(id + ".input").to_f32();  // [4, 224, 224], depth first
+    x.insert(x.end(), rgbd.begin() + 224 * 224, rgbd.end());
+  }
   grasp::testing::Scratch dir("ort_rginnet");
-  const auto r = compare_in_ort(dir, *model, s, ag::Tensor::randn({2, 3, 224, 224}, gen, 0.f, 0.5f));
+  const auto r = compare_in_ort(dir, *model, s, ag::Tensor::from_vector({2, 3, 224, 224}, x));
   EXPECT_EQ(r.code, 0) << r.out << r.err;
 }
