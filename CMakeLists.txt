@@ -19,6 +19,7 @@ endif()
 option(GRASP_NATIVE "Compile with -march=native" ON)
 option(GRASP_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(GRASP_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(GRASP_MPI "Data-parallel training over MPI (mpirun -np P grasp train) when MPI is found" ON)
 
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-O3)
@@ -63,6 +64,15 @@ grasp_area(eval DEPS grasp_nn grasp_data)
 grasp_area(robot DEPS grasp_common ${orocos_kdl_LIBRARIES} yaml-cpp)
 target_include_directories(grasp_robot PUBLIC ${orocos_kdl_INCLUDE_DIRS})
 grasp_area(train DEPS grasp_nn grasp_data grasp_eval yaml-cpp)
+if(GRASP_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)  # MPI's C API from C++, not the removed C++ bindings
+  find_package(MPI COMPONENTS CXX)  # Debian's OpenMPI (libopenmpi-dev); without it: one process only
+endif()
+if(MPI_CXX_FOUND)
+  target_link_libraries(grasp_train PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(grasp_train PRIVATE GRASP_HAVE_MPI=1)
+  message(STATUS "grasp: data-parallel training over MPI ${MPI_CXX_VERSION}")
+endif()
 
 # The one binary: every src/cli/cmd_*.cpp registers its subcommand at static-init time.
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)

@@ -8,6 +8,7 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libsuitesparse-dev libyaml-cpp-dev nlohmann-json3-dev
   libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   liborocos-kdl-dev libonnx-dev libprotobuf-dev python3-onnx python3-opencv
+  libopenmpi-dev openmpi-bin parallel
 )
 # Node.js for the ONNX Runtime parity test and `grasp bench --onnx` (a machine may have its own).
 command -v npm > /dev/null || PACKAGES+=(nodejs npm)

@@ -6,6 +6,7 @@
 #include "cli/command.h"
 #include "common/check.h"
 #include "train/config.h"
+#include "train/process_group.h"
 #include "train/trainer.h"
 
 namespace {
@@ -28,7 +29,7 @@ std::string default_run_dir(const std::string& config) {
   return "runs/" + std::filesystem::path(config).stem().string() + "-" + stamp;
 }
 
-int run_train(const TrainArgs& a) {
+int train_here(const TrainArgs& a) {
   using namespace grasp;
   std::filesystem::path run_dir = !a.resume.empty() ? a.resume : (!a.out.empty() ? a.out : default_run_dir(a.config));
   std::string config_path = a.config;
@@ -50,6 +51,7 @@ int run_train(const TrainArgs& a) {
   o.stop = &stop_requested;
   const train::RunSummary s = train::run_training(cfg, o);
   if (s.interrupted) return grasp::kExitInterrupted;  // 130: the state is saved, --resume continues
+  if (train::ProcessGroup::world().rank() != 0) return 0;  // rank 0 reports for a data-parallel run
   char selection[128] = "no validation images: the last epoch is kept as best";
   if (s.validated && s.best_values.count("val_accuracy"))
     std::snprintf(selection, sizeof selection, "best epoch %d (validation accuracy %.2f%%)", s.best_epoch + 1,
@@ -61,6 +63,22 @@ int run_train(const TrainArgs& a) {
               selection);
   if (!s.test_table.empty()) std::printf("\n%s", s.test_table.c_str());
   return 0;
+}
+
+// Under mpirun every rank trains; an error on any rank ends them all (MPI_Abort) with one line.
+int run_train(const TrainArgs& a) {
+  using namespace grasp;
+  train::ProcessGroup& group = train::ProcessGroup::world();  // MPI_Init when mpirun started us
+  if (!group.distributed()) return train_here(a);
+  try {
+    return train_here(a);
+  } catch (const RuntimeFailure& e) {
+    group.abort(str_cat("grasp: error: ", e.what()), kExitRuntime);
+  } catch (const Error& e) {
+    group.abort(str_cat("grasp: error: ", e.what()), kExitBadInput);
+  } catch (const std::exception& e) {
+    group.abort(str_cat("grasp: error: ", e.what()), kExitRuntime);
+  }
 }
 
 const bool registered = grasp::cli::register_command(

@@ -103,7 +103,12 @@ StepFault nonfinite_fault_at(long step) {
 
 void fault_point_after_step(long step) {
   const StepFaultSpec spec = parse_step_fault();
-  if (spec.what == "kill" && spec.at(step)) ::kill(::getpid(), SIGKILL);
+  if (spec.what != "kill" || !spec.at(step)) return;
+  // GRASP_FAULT_RANK=R: only the MPI rank R dies (the launcher's variable names this process's rank).
+  const char* only = std::getenv("GRASP_FAULT_RANK");
+  const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
+  if (only != nullptr && *only != '\0' && std::string(only) != (rank != nullptr ? rank : "0")) return;
+  ::kill(::getpid(), SIGKILL);
 }
 
 }  // namespace grasp

@@ -4,7 +4,8 @@
 //   GRASP_FAULT_STEP=STEPS:WHAT    at global training steps STEPS (1-based: "4", "2-5", "2,4-6"):
 //     nan       the step's loss is NaN
 //     nan_grad  one gradient value is NaN after backward (the loss stays finite)
-//     kill      SIGKILL right after the step is applied (before anything of it is saved)
+//     kill      SIGKILL right after the step is applied (before anything of it is saved); with
+//               GRASP_FAULT_RANK=R only on MPI rank R (a data-parallel rank that dies)
 #pragma once
 #include <filesystem>
 

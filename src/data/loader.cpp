@@ -12,7 +12,7 @@ Batch make_batch(const Dataset& dataset, const std::vector<size_t>& indices, uin
                  const LoaderOptions& options) {
   GRASP_CHECK(!indices.empty(), "make_batch: expected at least one sample index, got none");
   Batch b;
-  b.n = indices.size();
+  b.n = b.global_n = indices.size();
   b.epoch = epoch;
   b.channels = channel_count(options.sample.channels);
   b.height = b.width = options.sample.output_size;
@@ -39,6 +39,8 @@ Batch make_batch(const Dataset& dataset, const std::vector<size_t>& indices, uin
 Loader::Loader(const Dataset& dataset, std::vector<size_t> indices, LoaderOptions options)
     : dataset_(dataset), indices_(std::move(indices)), options_(std::move(options)) {
   GRASP_CHECK(options_.batch_size > 0, "loader: expected batch_size > 0, got ", options_.batch_size);
+  GRASP_CHECK(options_.shards >= 1 && options_.shard < options_.shards, "loader: expected shard < shards, got shard ",
+              options_.shard, " of ", options_.shards);
   GRASP_CHECK(!indices_.empty(), "loader: expected at least one image index, got none");
   for (size_t i : indices_)
     GRASP_CHECK(i < dataset_.size(), "loader: expected indices < ", dataset_.size(), " (", dataset_.name(),
@@ -66,8 +68,14 @@ std::vector<size_t> Loader::epoch_order(uint64_t epoch) const {
 Batch Loader::build(size_t batch_index) const {
   const size_t begin = batch_index * options_.batch_size;
   const size_t end = std::min(order_.size(), begin + options_.batch_size);
-  Batch b = make_batch(dataset_, {order_.begin() + begin, order_.begin() + end}, epoch_, options_);
+  const size_t len = end - begin, k = options_.shard, p = options_.shards;
+  const size_t lo = begin + len * k / p, hi = begin + len * (k + 1) / p;
+  GRASP_CHECK(hi > lo, "loader: batch ", batch_index, " has ", len, " images, too few for ", p, " shards");
+  Batch b = make_batch(dataset_, {order_.begin() + static_cast<long>(lo), order_.begin() + static_cast<long>(hi)},
+                       epoch_, options_);
   b.batch_index = batch_index;
+  b.global_n = len;
+  b.global_offset = lo - begin;
   return b;
 }
 

@@ -22,6 +22,10 @@ struct LoaderOptions {
   SampleOptions sample;
   bool prefetch = true;     // build batch k + 1 on a worker thread while batch k is used
   bool keep_samples = false;  // also return the Sample structs (GT rectangles, RGB) in Batch::samples
+  // Data-parallel training: this loader builds only shard `shard` of `shards` of every batch, the
+  // samples at positions [len * shard / shards, len * (shard + 1) / shards) of the global batch (its
+  // order, augmentation and size are those of the unsharded loader's; a shard must not be empty).
+  size_t shard = 0, shards = 1;
 };
 
 // N samples stacked: input [N, C, H, W] and target [N, 4, H, W], row-major float32.
@@ -36,6 +40,8 @@ struct Batch {
   std::vector<Sample> samples;  // only with LoaderOptions::keep_samples
   uint64_t epoch = 0;
   size_t batch_index = 0;  // position within the epoch
+  size_t global_n = 0;       // samples in the whole (unsharded) batch; n when not sharded
+  size_t global_offset = 0;  // position of this batch's first sample in the whole batch
 
   std::vector<int64_t> input_shape() const { return {int64_t(n), channels, height, width}; }
   std::vector<int64_t> target_shape() const { return {int64_t(n), 4, height, width}; }

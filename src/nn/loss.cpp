@@ -5,7 +5,29 @@
 
 namespace grasp::nn {
 
-GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspLossOptions& o) {
+namespace {
+bool weighted(const GraspLossOptions& o) { return o.grasp_pixel_weight != 1.f || o.angle_width_on_grasps; }
+}  // namespace
+
+GraspLossDenominators grasp_loss_denominators(const Tensor& target, const GraspLossOptions& o) {
+  GRASP_CHECK(target.dim() == 4 && target.size(1) == 4, "grasp_loss: target should be [N, 4, H, W], got ", target.shape());
+  const int64_t plane = target.size(2) * target.size(3), pixels = target.size(0) * plane;
+  if (!weighted(o)) return {static_cast<double>(pixels), static_cast<double>(pixels)};
+  GraspLossDenominators d;
+  const float other = o.angle_width_on_grasps ? 0.f : 1.f;
+  for (int64_t n = 0; n < target.size(0); ++n) {
+    const float* q = target.data() + n * 4 * plane;  // channel 0: quality
+    for (int64_t i = 0; i < plane; ++i) {
+      const bool grasp = q[i] > 0.f;
+      d.quality += grasp ? o.grasp_pixel_weight : 1.f;
+      d.angle_width += grasp ? o.grasp_pixel_weight : other;
+    }
+  }
+  return d;
+}
+
+GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspLossOptions& o,
+                     const GraspLossDenominators* whole) {
   GRASP_CHECK(target.dim() == 4 && target.size(1) == 4, "grasp_loss: target should be [N, 4, H, W], got ", target.shape());
   GRASP_CHECK(o.kind == "smooth_l1" || o.kind == "mse", "grasp_loss: unknown loss '", o.kind,
               "' (expected smooth_l1 or mse)");
@@ -15,7 +37,7 @@ GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspL
   // (angle, width); undefined = the plain mean.
   Tensor w_quality, w_angle_width;
   int64_t grasp_pixels = 0;
-  if (o.grasp_pixel_weight != 1.f || o.angle_width_on_grasps) {
+  if (weighted(o)) {
     w_quality = Tensor::empty(quality.shape());
     w_angle_width = Tensor::empty(quality.shape());
     const float* q = quality.data();
@@ -44,6 +66,15 @@ GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspL
     l.cos = term(pred.cos, 1, w_angle_width);
     l.sin = term(pred.sin, 2, w_angle_width);
     l.width = term(pred.width, 3, w_angle_width);
+  }
+  if (whole != nullptr) {  // this shard's share of the whole batch's means
+    const GraspLossDenominators mine = grasp_loss_denominators(target, o);
+    auto share = [](double part, double all) { return static_cast<float>(all > 0 ? part / all : 0.0); };
+    l.pos = ag::mul(l.pos, share(mine.quality, whole->quality));
+    const float s = share(mine.angle_width, whole->angle_width);
+    l.cos = ag::mul(l.cos, s);
+    l.sin = ag::mul(l.sin, s);
+    l.width = ag::mul(l.width, s);
   }
   l.total = ag::add(ag::add(l.pos, l.cos), ag::add(l.sin, l.width));
   return l;

@@ -25,7 +25,18 @@ struct GraspLossOptions {
   bool angle_width_on_grasps = false;
 };
 
+// What the terms' means divide by: the pixel weights' sums of the quality term and of the angle
+// and width terms (the pixel count for a plain mean).
+struct GraspLossDenominators {
+  double quality = 0, angle_width = 0;
+};
+GraspLossDenominators grasp_loss_denominators(const Tensor& target, const GraspLossOptions& options = {});
+
 // pred: network outputs [N, 1, H, W] each; target [N, 4, H, W] = [pos, cos, sin, width].
-GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspLossOptions& options = {});
+// With `whole` (the denominators of a whole batch this one is a shard of: data-parallel
+// training), each term is this shard's share of the whole batch's weighted mean (its weighted sum
+// over the whole batch's denominator), so that the shards' losses add up to the whole batch's.
+GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspLossOptions& options = {},
+                     const GraspLossDenominators* whole = nullptr);
 
 }  // namespace grasp::nn

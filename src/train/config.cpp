@@ -113,6 +113,7 @@ void visit_keys(C& c, Visitor& v) {
   v.key("threads", c.train.threads);
   v.key("on_nonfinite", c.train.on_nonfinite);
   v.key("max_nonfinite_in_a_row", c.train.max_nonfinite_in_a_row);
+  v.key("sync_batchnorm", c.train.sync_batchnorm);
   v.section("optim");
   v.key("name", c.optim.name);
   v.key("lr", c.optim.lr);

@@ -61,6 +61,9 @@ struct TrainLoopConfig {
   // max_nonfinite_in_a_row skipped steps in a row stop the run as stop does).
   std::string on_nonfinite = "stop";
   int max_nonfinite_in_a_row = 5;
+  // Data-parallel runs (mpirun -np P grasp train): batch norm over the global batch (allreduce of
+  // its statistics, forward and backward) instead of each rank's shard, as PyTorch's SyncBatchNorm.
+  bool sync_batchnorm = false;
 };
 
 struct OptimConfig {

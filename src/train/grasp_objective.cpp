@@ -86,10 +86,17 @@ class GraspObjective : public Objective {
     return data::select_labelled(dataset.ids(), split.train, cfg_.data.labels);
   }
 
-  BatchLoss batch_loss(const data::Batch& batch) override {
+  std::vector<double> loss_denominators(const data::Batch& batch) const override {
+    const auto d = nn::grasp_loss_denominators(ag::Tensor::from_vector(batch.target_shape(), batch.target), cfg_.loss);
+    return {d.quality, d.angle_width};
+  }
+
+  BatchLoss batch_loss(const data::Batch& batch, const std::vector<double>* global) override {
     ag::Tensor x = ag::Tensor::from_vector(batch.input_shape(), batch.input);   // [N, C, S, S]
     ag::Tensor t = ag::Tensor::from_vector(batch.target_shape(), batch.target);  // [N, 4, S, S]
-    nn::GraspLoss l = nn::grasp_loss(model_->forward(x), t, cfg_.loss);
+    const nn::GraspLossDenominators whole = global ? nn::GraspLossDenominators{global->at(0), global->at(1)}
+                                                   : nn::GraspLossDenominators{};
+    nn::GraspLoss l = nn::grasp_loss(model_->forward(x), t, cfg_.loss, global ? &whole : nullptr);
     return {l.total, {l.total.item(), l.pos.item(), l.cos.item(), l.sin.item(), l.width.item()}};
   }
 

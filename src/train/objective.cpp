@@ -26,6 +26,10 @@ std::string Objective::reference_protocol() const {
   return cfg_.train.select_on == "test" ? "validation = TEST split" : "";
 }
 
+std::vector<double> Objective::loss_denominators(const data::Batch& batch) const {
+  return {static_cast<double>(batch.n)};
+}
+
 std::string Objective::describe() {
   return str_cat(cfg_.model.arch, " (", nn::num_trainable_parameters(model()), " trainable parameters)");
 }

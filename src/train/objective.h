@@ -57,7 +57,13 @@ class Objective {
   virtual bool writes_labelled() const { return false; }
   virtual std::string describe();  // for train.log, e.g. "ginnet (592300 trainable parameters)"
 
-  virtual BatchLoss batch_loss(const data::Batch& batch) = 0;  // model in training mode, gradients on
+  // What the batch's loss terms are means over (default: {images}; the grasp loss: its pixel
+  // weights' sums). A data-parallel loop sums them over the ranks into the global batch's.
+  virtual std::vector<double> loss_denominators(const data::Batch& batch) const;
+  // Model in training mode, gradients on. `global`: null alone; in a data-parallel run the global
+  // batch's loss_denominators, and the loss and terms returned are this shard's share of the global
+  // batch's (their sums over the ranks are the global batch's loss and terms).
+  virtual BatchLoss batch_loss(const data::Batch& batch, const std::vector<double>* global) = 0;
   virtual Validation validate(const data::Dataset& dataset, const std::vector<size_t>& val) = 0;
   // The checkpoint at `best` on the test images, once at the end; writes test_eval.* and test_sheet.jpg.
   virtual TestReport test(const std::filesystem::path& best, const data::Dataset& dataset,

@@ -60,8 +60,9 @@ int lock_run_dir(const std::filesystem::path& dir) {
 
 }  // namespace
 
-RunFiles::RunFiles(std::filesystem::path run_dir, bool progress) : dir_(std::move(run_dir)) {
+RunFiles::RunFiles(std::filesystem::path run_dir, bool progress, bool writes) : dir_(std::move(run_dir)), writes_(writes) {
   GRASP_CHECK(!dir_.empty(), "train: no run directory given");
+  if (!writes_) return;
   std::filesystem::create_directories(dir_);
   lock_fd_ = lock_run_dir(dir_);  // before anything in the directory is touched
   try {
@@ -79,10 +80,11 @@ RunFiles::RunFiles(std::filesystem::path run_dir, bool progress) : dir_(std::mov
 
 RunFiles::~RunFiles() {
   if (log_fd_ >= 0) ::close(log_fd_);
-  ::close(lock_fd_);  // releases the lock (the file stays: unlinking it would race a new holder)
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the lock (the file stays: unlinking it would race a new holder)
 }
 
 void RunFiles::append_log(const std::string& line) {
+  if (!writes_) return;
   const std::filesystem::path log = dir_ / "train.log";
   const off_t before = ::lseek(log_fd_, 0, SEEK_END);
   if (const int err = write_with_fault_point(log_fd_, log, line.data(), line.size())) {
@@ -114,19 +116,23 @@ void RunFiles::end_progress() {
 }
 
 void RunFiles::write_text(const std::string& name, const std::string& text) const {
+  if (!writes_) return;
   write_file_atomic(dir_ / name, text.data(), text.size());
 }
 
-void RunFiles::write_image(const std::string& name, const cv::Mat& bgr) const { eval::write_image(dir_ / name, bgr); }
+void RunFiles::write_image(const std::string& name, const cv::Mat& bgr) const {
+  if (writes_) eval::write_image(dir_ / name, bgr);
+}
 
 void RunFiles::write_metrics(const MetricSchema& schema, const std::vector<EpochMetrics>& history, int best_epoch) const {
+  if (!writes_) return;
   write_text("metrics.csv", metrics_csv(schema, history));
   draw_curves(schema, history, dir_ / "curves.png", best_epoch);
 }
 
 void RunFiles::save_checkpoint(const std::string& name, const nn::Module& model, const nn::Optimizer* optimizer,
                                const nn::CheckpointMeta& meta) const {
-  nn::save_checkpoint(checkpoint(name), model, optimizer, meta);
+  if (writes_) nn::save_checkpoint(checkpoint(name), model, optimizer, meta);
 }
 
 }  // namespace grasp::train

@@ -19,7 +19,8 @@ class RunFiles {
   // process, throws RuntimeFailure naming the holder's pid; a killed holder's lock is released by
   // the kernel). Then creates run_dir/checkpoints and removes the half-written temporaries of a
   // killed run (stale_temporaries() counts them). progress: draw the progress bar when stderr is a TTY.
-  RunFiles(std::filesystem::path run_dir, bool progress);
+  // writes = false (the ranks but rank 0 of a data-parallel run): touches nothing, prints nothing.
+  RunFiles(std::filesystem::path run_dir, bool progress, bool writes = true);
   ~RunFiles();
   RunFiles(const RunFiles&) = delete;
   RunFiles& operator=(const RunFiles&) = delete;
@@ -36,6 +37,7 @@ class RunFiles {
   // One line on stderr (ends a progress bar first).
   template <typename... A>
   void say(const A&... args) {
+    if (!writes_) return;
     end_progress();
     std::fprintf(stderr, "%s\n", str_cat(args...).c_str());
   }
@@ -57,6 +59,7 @@ class RunFiles {
 
   std::filesystem::path dir_;
   int stale_ = 0;
+  bool writes_ = true;
   bool tty_ = false, bar_open_ = false;
   int lock_fd_ = -1, log_fd_ = -1;
 };

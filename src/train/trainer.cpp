@@ -20,7 +20,9 @@
 #include "nn/checkpoint.h"
 #include "nn/info.h"
 #include "nn/serialize.h"
+#include "train/data_parallel.h"
 #include "train/objective.h"
+#include "train/process_group.h"
 #include "train/run_files.h"
 
 namespace grasp::train {
@@ -124,11 +126,13 @@ std::string epoch_text(const MetricSchema& schema, const EpochMetrics& m) {
 // metrics.csv's count of the steps train.on_nonfinite: skip left out (a column of skipping runs only).
 const MetricSpec kNonfiniteSkipped{"nonfinite_skipped", "", -1, {}};
 
+// metrics.csv's seconds a data-parallel epoch spent in collectives (mostly the gradient allreduce).
+const MetricSpec kCollectiveSeconds{"allreduce_s", "", -1, {}};
+
 // What is not finite in a step: "" (all finite), "loss (nan)" or "gradient of conv1.weight (inf)".
-std::string nonfinite_in(const BatchLoss& loss) {
-  const float total = loss.total.item();
+std::string nonfinite_in(double total, const std::vector<double>& terms) {
   if (!std::isfinite(total)) return str_cat("loss (", total, ")");
-  for (double t : loss.terms)
+  for (double t : terms)
     if (!std::isfinite(t)) return str_cat("loss term (", t, ")");
   return "";
 }
@@ -177,7 +181,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   GRASP_CHECK(!opt.run_dir.empty(), "train: no run directory given");
   const fs::path last_ckpt = opt.run_dir / "checkpoints" / "last.safetensors";
   if (opt.resume) GRASP_CHECK(fs::exists(last_ckpt), "train --resume: ", last_ckpt.string(), " does not exist");
-  RunFiles files(opt.run_dir, opt.progress);
+  // Data-parallel (mpirun -np P): every rank trains, rank 0 alone writes the run directory.
+  ProcessGroup& group = ProcessGroup::world();
+  RunFiles files(opt.run_dir, opt.progress, group.rank() == 0);
   if (cfg.train.threads > 0) omp_set_num_threads(cfg.train.threads);
 
   // Model first (seeded), so that a run's initial weights do not depend on its data.
@@ -186,6 +192,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   MetricSchema schema = objective->metrics();
   const bool skip_nonfinite = cfg.train.on_nonfinite == "skip";
   if (skip_nonfinite) schema.loop.push_back(kNonfiniteSkipped);
+  if (group.distributed()) schema.loop.push_back(kCollectiveSeconds);
   nn::Module& model = objective->model();
 
   // Data and splits.
@@ -206,7 +213,8 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   {
     data::Split fit = split;
     fit.train = train_idx;
-    data::write_split_file(opt.run_dir / "split.txt", ids, fit, objective->writes_labelled() ? &labelled : nullptr);
+    if (group.rank() == 0)
+      data::write_split_file(opt.run_dir / "split.txt", ids, fit, objective->writes_labelled() ? &labelled : nullptr);
     files.write_text("val_ids.txt", val_ids_text(ids, val_idx, select_on_test));
   }
   const std::string resolved = to_yaml(cfg);
@@ -226,6 +234,14 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   lo.seed = cfg.train.seed;
   lo.augment = cfg.augment;
   lo.sample = objective->sample_options();
+  lo.shard = static_cast<size_t>(group.rank());
+  lo.shards = static_cast<size_t>(group.size());
+  if (group.distributed()) {
+    const size_t b = lo.batch_size, rest = train_idx.size() % b, p = lo.shards;
+    GRASP_CHECK(std::min(b, train_idx.size()) >= p && (rest == 0 || rest >= p), "train: ", p,
+                " ranks need at least ", p, " images in every batch, but ", train_idx.size(), " training images in batches of ",
+                b, " leave ", rest == 0 ? std::min(b, train_idx.size()) : rest, " in the last one (change train.batch_size or the ranks)");
+  }
   data::Loader loader(*dataset, train_idx, lo);
   const int batches_per_epoch =
       cfg.train.steps_per_epoch > 0 ? cfg.train.steps_per_epoch : static_cast<int>(loader.batches_per_epoch());
@@ -255,6 +271,14 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   files.say("train: ", cfg.model.arch, ", ", train_idx.size(), " train / ", val_idx.size(), " val / ", split.test.size(),
             " test images, ", batches_per_epoch, " batches of ", cfg.train.batch_size, " per epoch, ", cfg.train.epochs,
             " epochs", protocol.empty() ? "" : " (reference protocol: " + protocol + ")");
+  DataParallel dp(group, model, params, cfg.train.sync_batchnorm);
+  if (dp.active()) {
+    dp.broadcast_state();  // the same start on every rank (they are seeded alike; this makes sure)
+    files.log("data-parallel: ", dp.ranks(), " ranks, each a shard of every batch of ", cfg.train.batch_size,
+              cfg.train.sync_batchnorm ? ", synchronised batch norm" : ", per-rank batch norm");
+    files.say("train: ", dp.ranks(), " ranks (", cfg.train.sync_batchnorm ? "synchronised" : "per-rank",
+              " batch norm), rank 0 writes ", opt.run_dir.string());
+  }
 
   bool have_last = opt.resume;  // last.safetensors holds this run's state
   auto save = [&](const std::string& name) {
@@ -303,7 +327,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     const double seconds_before = st.seconds;
     const long images_before = st.images;
     while (st.batch < batches_per_epoch) {
-      if (opt.stop && opt.stop->load()) {
+      if (dp.any(opt.stop && opt.stop->load())) {  // a signal on any rank stops every rank here
         save("last");
         files.log("interrupted at epoch ", st.epoch + 1, " batch ", st.batch, "; saved ", last_ckpt.string());
         files.say("train: interrupted; state saved to ", last_ckpt.string(), " (continue with --resume ",
@@ -319,15 +343,27 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       }
       const long step = static_cast<long>(st.epoch) * batches_per_epoch + st.batch + 1;  // global, from 1
       const StepFault fault = nonfinite_fault_at(step);  // crash tests only (common/fault.h)
+      dp.begin_step(batch);
       if (skip_nonfinite) state_before.take(model, params);
-      BatchLoss loss = objective->batch_loss(batch);
+      // Distributed: each rank's loss is its share of the global batch's (the objective divides by
+      // the global batch's denominators), so the ranks' losses and gradients add up to the global ones.
+      std::vector<double> global;
+      if (dp.active()) {
+        global = objective->loss_denominators(batch);
+        dp.sum(global);
+      }
+      BatchLoss loss = objective->batch_loss(batch, dp.active() ? &global : nullptr);
       if (fault == StepFault::nan_loss) loss.total = loss.total * std::numeric_limits<float>::quiet_NaN();
       optimizer->zero_grad();
-      // Checked: the loss, then (after backward) every value of every parameter gradient.
-      std::string nonfinite = nonfinite_in(loss);
+      double total = loss.total.item();
+      dp.sum(total, loss.terms);  // the global batch's loss terms, on every rank
+      // Checked: the loss, then (after backward) every value of every parameter gradient; both
+      // global when distributed, so every rank takes the same decision.
+      std::string nonfinite = nonfinite_in(total, loss.terms);
       if (nonfinite.empty()) {
         loss.total.backward();
         if (fault == StepFault::nan_gradient) poison_first_gradient(params);
+        dp.reduce_gradients();
         nonfinite = nonfinite_in(params);
       }
       if (!nonfinite.empty()) {
@@ -343,9 +379,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       } else {
         optimizer->step();
         st.nonfinite_in_a_row = 0;
-        const double w = static_cast<double>(batch.n);
+        const double w = static_cast<double>(batch.global_n);
         for (size_t i = 0; i < st.sums.size(); ++i) st.sums[i] += loss.terms.at(i) * w;
-        st.images += static_cast<long>(batch.n);
+        st.images += static_cast<long>(batch.global_n);
       }
       ++st.batch;
       if (opt.after_step) opt.after_step(st.epoch, st.batch);
@@ -364,14 +400,18 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     const double n = static_cast<double>(std::max<long>(st.images, 1));
     for (size_t i = 0; i < schema.train.size(); ++i) m.values[schema.train[i].name] = st.sums[i] / n;
     if (skip_nonfinite) m.values[kNonfiniteSkipped.name] = st.nonfinite_skipped;
+    if (dp.active()) m.values[kCollectiveSeconds.name] = dp.take_collective_seconds();
     m.seconds = st.seconds;
     m.images_per_s = st.images / std::max(st.seconds, 1e-9);
     bool improved = false;
     if (!val_idx.empty() && ((st.epoch + 1) % cfg.train.val_every == 0 || st.epoch + 1 == cfg.train.epochs)) {
-      const Validation v = objective->validate(*dataset, val_idx);
-      for (const auto& [k, x] : v.values) m.values[k] = x;
-      improved = !st.has_best || v.score > st.best_score;
-      if (improved) st.best_score = v.score;
+      if (dp.writer()) {  // rank 0 validates; its decision is every rank's
+        const Validation v = objective->validate(*dataset, val_idx);
+        for (const auto& [k, x] : v.values) m.values[k] = x;
+        improved = !st.has_best || v.score > st.best_score;
+        if (improved) st.best_score = v.score;
+      }
+      improved = dp.from_writer(improved);
       if (!improved) ++st.stale_epochs;
     } else if (val_idx.empty()) {
       improved = true;  // no validation images: keep the latest as best
@@ -414,7 +454,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
 
   // Final honest number: the best checkpoint on the test split.
   const fs::path best_ckpt = files.checkpoint("best");
-  if (!split.test.empty() && fs::exists(best_ckpt)) {
+  if (dp.writer() && !split.test.empty() && fs::exists(best_ckpt)) {
     const std::string label = select_on_test ? "best (selected on TEST: reference protocol)"
                               : val_idx.empty() ? "last epoch (no validation images)"
                                                 : "best (selected on val)";

@@ -90,16 +90,20 @@ class VQVAEObjective : public Objective {
     return base.empty() ? "the VQ-VAE trains on the TEST images too" : base + "; the VQ-VAE trains on the TEST images too";
   }
 
-  BatchLoss batch_loss(const data::Batch& batch) override {
+  BatchLoss batch_loss(const data::Batch& batch, const std::vector<double>* global) override {
     const ag::Tensor x = ag::Tensor::from_vector(batch.input_shape(), batch.input);  // [N, 3, S, S]
     nn::VQVAEOutput out = model_->forward(x);
     const ag::Tensor recon = ag::mse_loss(out.reconstruction, x);
-    const ag::Tensor total = model_->loss(out, x);
+    ag::Tensor total = model_->loss(out, x);
+    // Means over the images (and their pixels): a shard's share of the global batch's is n / N.
+    const double share = global ? static_cast<double>(batch.n) / global->at(0) : 1.0;
     // Buffers only (the quantised values of this batch are already taken): safe before backward.
     int restarted = 0;
     if (cfg_.vqvae.restart_dead_codes)
       restarted = model_->vq->restart_dead_codes(out.z, cfg_.vqvae.dead_code_threshold, nn::generator());
-    return {total, {total.item(), recon.item(), out.vq_loss.item(), out.perplexity.item(), double(restarted)}};
+    if (global) total = ag::mul(total, static_cast<float>(share));
+    return {total, {total.item(), recon.item() * share, out.vq_loss.item() * share, out.perplexity.item() * share,
+                    restarted * share}};
   }
 
   Validation validate(const data::Dataset& dataset, const std::vector<size_t>& val) override {

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <set>
 
 #include "common/check.h"
@@ -178,4 +179,66 @@ TEST(Loader, RejectsBadOptions) {
   Loader l(ds, {0}, LoaderOptions{});
   Batch b;
   EXPECT_THROW(l.next(b), Error);  // before start_epoch
+}
+
+TEST(Loader, ShardsOfEveryBatchConcatenateToTheWholeBatch) {
+  grasp::testing::Scratch tmp("shards");
+  grasp::testing::write_cornell_fixture(tmp.path(), 11);
+  const CornellDataset ds(tmp.path());
+  LoaderOptions o;
+  o.batch_size = 5;  // 10 images (the 11th is left out until the end): two batches of 5
+  o.augment = AugmentOptions::reference();
+  o.augment.flip = true;
+  o.augment.rotate_deg = 10;
+  std::vector<size_t> ten = all_indices(ds);
+  ten.pop_back();
+  Loader whole(ds, ten, o);
+  std::vector<std::unique_ptr<Loader>> shards;
+  for (size_t k = 0; k < 3; ++k) {
+    LoaderOptions so = o;
+    so.shard = k;
+    so.shards = 3;
+    shards.push_back(std::make_unique<Loader>(ds, ten, so));
+  }
+  for (uint64_t epoch : {0, 3}) {
+    const auto all = run_epoch(whole, epoch);
+    ASSERT_EQ(all.size(), 2u);
+    std::vector<std::vector<Batch>> parts;
+    for (auto& l : shards) parts.push_back(run_epoch(*l, epoch));
+    for (size_t b = 0; b < all.size(); ++b) {
+      std::vector<size_t> indices;
+      std::vector<float> input, target;
+      size_t offset = 0;
+      for (size_t k = 0; k < 3; ++k) {
+        const Batch& p = parts[k][b];
+        EXPECT_EQ(p.global_n, 5u);
+        EXPECT_EQ(p.global_offset, offset) << "shard " << k;
+        EXPECT_EQ(p.n, k == 0 ? 1u : 2u) << "positions [floor(5k/3), floor(5(k+1)/3)): 1, 2 and 2 samples";
+        offset += p.n;
+        indices.insert(indices.end(), p.indices.begin(), p.indices.end());
+        input.insert(input.end(), p.input.begin(), p.input.end());
+        target.insert(target.end(), p.target.begin(), p.target.end());
+      }
+      EXPECT_EQ(indices, all[b].indices);
+      EXPECT_EQ(input, all[b].input);  // the same augmentation: drawn per sample index, not per shard
+      EXPECT_EQ(target, all[b].target);
+    }
+  }
+  // 11 images in batches of 5 end with a batch of 1: three shards cannot share it.
+  LoaderOptions so = o;
+  so.shard = 0;
+  so.shards = 3;
+  Loader short_last(ds, all_indices(ds), so);
+  short_last.start_epoch(0);
+  Batch b;
+  ASSERT_TRUE(short_last.next(b));
+  ASSERT_TRUE(short_last.next(b));
+  try {
+    short_last.next(b);
+    ADD_FAILURE() << "a batch of 1 image for 3 shards was served";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("too few for 3 shards"), std::string::npos) << e.what();
+  }
+  so.shard = 3;
+  EXPECT_THROW(Loader(ds, all_indices(ds), so), Error);
 }

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "common/check.h"
 #include "nn/loss.h"
@@ -102,4 +104,75 @@ TEST(GraspLoss, BadOptionsAreErrors) {
   o = {};
   o.kind = "l1";
   EXPECT_THROW(grasp_loss(p, t, o), Error);
+}
+
+// Data-parallel shards: with the whole batch's denominators, the shards' losses (every term) and
+// their gradients add up to the whole batch's, weighted or not; a shard without grasp pixels
+// contributes nothing to angle and width, even though the batch has some.
+TEST(GraspLoss, ShardsWithTheWholeBatchsDenominatorsAddUpToTheWholeBatch) {
+  // Three images [3, ., 4, 4]: a grasp in images 0 and 2, none in image 1.
+  const Tensor one = target_with_grasp(), none = target_with_grasp(false);
+  std::vector<float> tv = one.to_vector(), nv = none.to_vector();
+  std::vector<float> all = tv;
+  all.insert(all.end(), nv.begin(), nv.end());
+  all.insert(all.end(), tv.begin(), tv.end());
+  const Tensor whole_t = Tensor::from_vector({3, 4, 4, 4}, all);
+  auto predictions = [](int64_t n, float shift) {
+    std::vector<Tensor> maps;
+    for (int m = 0; m < 4; ++m) {
+      Tensor p = Tensor::empty({n, 1, 4, 4});
+      for (int64_t i = 0; i < p.numel(); ++i) p.data()[i] = 0.1f * static_cast<float>((i * 7 + m * 3) % 11) + shift;
+      p.set_requires_grad(true);
+      maps.push_back(p);
+    }
+    return maps;
+  };
+  for (const bool weighted : {false, true}) {
+    SCOPED_TRACE(weighted ? "grasp_pixel_weight 5, angle_width_on_grasps" : "plain means");
+    GraspLossOptions o;
+    if (weighted) {
+      o.grasp_pixel_weight = 5.f;
+      o.angle_width_on_grasps = true;
+    }
+    const auto pw = predictions(3, 0.f);
+    const GraspLoss whole = grasp_loss({pw[0], pw[1], pw[2], pw[3]}, whole_t, o);
+    whole.total.backward();
+    const GraspLossDenominators d = grasp_loss_denominators(whole_t, o);
+    // Shards [0, 1) and [1, 3): the same predictions, split.
+    double pos = 0, cos = 0, sin = 0, width = 0, own_means = 0;
+    std::vector<std::vector<float>> grads(4);
+    for (const auto& [from, to] : std::vector<std::pair<int64_t, int64_t>>{{0, 1}, {1, 3}}) {
+      const int64_t plane = 16;
+      std::vector<Tensor> ps;
+      for (int m = 0; m < 4; ++m) {
+        std::vector<float> v(pw[m].data() + from * plane, pw[m].data() + to * plane);
+        Tensor p = Tensor::from_vector({to - from, 1, 4, 4}, v);
+        p.set_requires_grad(true);
+        ps.push_back(p);
+      }
+      std::vector<float> tshard(all.begin() + from * 64, all.begin() + to * 64);
+      const GraspLoss part = grasp_loss({ps[0], ps[1], ps[2], ps[3]}, Tensor::from_vector({to - from, 4, 4, 4}, tshard), o, &d);
+      part.total.backward();
+      own_means += grasp_loss({ps[0], ps[1], ps[2], ps[3]}, Tensor::from_vector({to - from, 4, 4, 4}, tshard), o).total.item();
+      pos += part.pos.item();
+      cos += part.cos.item();
+      sin += part.sin.item();
+      width += part.width.item();
+      for (int m = 0; m < 4; ++m) {
+        const auto g = ps[m].grad().to_vector();
+        grads[m].insert(grads[m].end(), g.begin(), g.end());
+      }
+    }
+    EXPECT_NEAR(pos, whole.pos.item(), 1e-6);
+    EXPECT_NEAR(cos, whole.cos.item(), 1e-6);
+    EXPECT_NEAR(sin, whole.sin.item(), 1e-6);
+    EXPECT_NEAR(width, whole.width.item(), 1e-6);
+    for (int m = 0; m < 4; ++m) {
+      const auto g = pw[m].grad().to_vector();
+      ASSERT_EQ(g.size(), grads[m].size());
+      for (size_t i = 0; i < g.size(); ++i) EXPECT_NEAR(grads[m][i], g[i], 1e-7) << "map " << m << " value " << i;
+    }
+    // Without them each shard's loss is its own mean: their sum is not the whole batch's loss.
+    EXPECT_GT(std::fabs(own_means - whole.total.item()), 0.1) << own_means << " vs " << whole.total.item();
+  }
 }

@@ -129,7 +129,7 @@ Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& 
   GRASP_CHECK(p >= 0.f && p < 1.f, "dropout_conv2d: probability must be in [0, 1), got ", p);
   if (!training || p == 0.f) return conv2d(x, weight, bias, o);
   conv2d_geometry(x, weight, bias, o);  // check the operands before drawing from the generator
-  return conv2d_masked("dropout_conv2d", x, weight, bias, o, DropoutMask::draw(p, gen));
+  return conv2d_masked("dropout_conv2d", x, weight, bias, o, DropoutMask::draw(p, gen, x));
 }
 
 Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bias, ConvTranspose2dOptions o) {

@@ -1,6 +1,7 @@
 // Inverted dropout; the keep mask is a counter-based hash of (seed, index), recomputed in backward.
 #include "autograd/ops/dropout_mask.h"
 
+#include "autograd/data_parallel.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
 #include "common/check.h"
@@ -20,16 +21,18 @@ inline uint64_t mix64(uint64_t z) {
 
 }  // namespace
 
-DropoutMask DropoutMask::draw(float p, std::mt19937_64& gen) {
+DropoutMask DropoutMask::draw(float p, std::mt19937_64& gen, const Tensor& x) {
   DropoutMask m;
   m.seed = gen();
+  const int64_t offset = data_parallel().batch_offset;
+  if (offset > 0 && x.dim() > 0 && x.size(0) > 0) m.first = static_cast<uint64_t>(offset * (x.numel() / x.size(0)));
   m.keep_threshold = static_cast<uint64_t>((1.0 - static_cast<double>(p)) * 4294967296.0);
   m.scale = 1.f / (1.f - p);
   return m;
 }
 
 void DropoutMask::apply(const float* x, float* y, int64_t n) const {
-  const uint64_t s = seed, t = keep_threshold;
+  const uint64_t s = seed + first * 0x9e3779b97f4a7c15ULL, t = keep_threshold;
   const float k = scale;
 #pragma omp parallel for if (n > kParallelMin) schedule(static)
   for (int64_t i = 0; i < n; ++i) {
@@ -41,7 +44,7 @@ void DropoutMask::apply(const float* x, float* y, int64_t n) const {
 Tensor dropout(const Tensor& x, float p, bool training, std::mt19937_64& gen) {
   GRASP_CHECK(p >= 0.f && p < 1.f, "dropout: probability must be in [0, 1), got ", p);
   if (!training || p == 0.f) return x;
-  const DropoutMask mask = DropoutMask::draw(p, gen);
+  const DropoutMask mask = DropoutMask::draw(p, gen, x);
   const int64_t n = x.numel();
   Tensor y = Tensor::empty(x.shape());
   mask.apply(x.data(), y.data(), n);

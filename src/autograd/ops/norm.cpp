@@ -1,7 +1,10 @@
 // Fused 2-d batch normalisation: forward, running-statistics update and backward in single loops.
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <vector>
 
+#include "autograd/data_parallel.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
 #include "autograd/trace.h"
@@ -25,10 +28,38 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
   float *prm = running_mean.data(), *prv = running_var.data();
   Tensor y = Tensor::empty(x.shape());
   float* py = y.data();
+  // Synchronised batch norm (data-parallel training): the statistics of the global batch, from
+  // the count, sums and sums of squares of every process (in double: no cancellation to fear).
+  const SumAcrossProcesses sync = o.training ? data_parallel().sync_batch_norm : SumAcrossProcesses();
+  std::vector<double> stats;  // [count, sum x [C], sum x^2 [C]], summed over the processes
+  if (sync) {
+    stats.assign(static_cast<size_t>(1 + 2 * c), 0.0);
+    stats[0] = static_cast<double>(m);
+#pragma omp parallel for schedule(static)
+    for (int64_t ch = 0; ch < c; ++ch) {
+      double s = 0, s2 = 0;
+      for (int64_t i = 0; i < n; ++i) {
+        const float* p = px + (i * c + ch) * hw;
+        for (int64_t k = 0; k < hw; ++k) {
+          s += p[k];
+          s2 += static_cast<double>(p[k]) * p[k];
+        }
+      }
+      stats[static_cast<size_t>(1 + ch)] = s;
+      stats[static_cast<size_t>(1 + c + ch)] = s2;
+    }
+    sync(stats.data(), stats.size());
+  }
+  const double m_all = sync ? stats[0] : static_cast<double>(m);  // values per channel in the (global) batch
 #pragma omp parallel for schedule(static)
   for (int64_t ch = 0; ch < c; ++ch) {
     double mu, var;
-    if (o.training) {
+    if (o.training && sync) {
+      mu = stats[static_cast<size_t>(1 + ch)] / m_all;
+      var = std::max(stats[static_cast<size_t>(1 + c + ch)] / m_all - mu * mu, 0.0);
+      prm[ch] = static_cast<float>((1.0 - o.momentum) * prm[ch] + o.momentum * mu);
+      prv[ch] = static_cast<float>((1.0 - o.momentum) * prv[ch] + o.momentum * var * m_all / (m_all - 1));
+    } else if (o.training) {
       double s = 0, s2 = 0;
       for (int64_t i = 0; i < n; ++i) {
         const float* p = px + (i * c + ch) * hw;
@@ -65,7 +96,7 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
             {{"eps", static_cast<double>(o.eps)}, {"momentum", static_cast<double>(o.momentum)},
              {"training", static_cast<int64_t>(o.training)}});
   return record("batch_norm2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
-                [mean, invstd, n, c, hw, m, training](Node& node, const Tensor& g) -> std::vector<Tensor> {
+                [mean, invstd, n, c, hw, m_all, training, sync](Node& node, const Tensor& g) -> std::vector<Tensor> {
                   const float* px = node.saved[0].data();
                   const float* pw = node.saved[1].data();
                   const float* pg = g.data();
@@ -73,10 +104,26 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
                   Tensor gw = Tensor::empty({c});
                   Tensor gb = Tensor::empty({c});
                   float* pgx = gx.data();
+                  // Channel ch of the input gradient from the (global batch's) sums of g and g * xhat.
+                  auto input_gradient = [&](int64_t ch, double sg, double sgx) {
+                    const float mu = (*mean)[ch], is = (*invstd)[ch];
+                    const float wi = pw[ch] * is;
+                    const float a = training ? static_cast<float>(sg / m_all) : 0.f;
+                    const float b = training ? static_cast<float>(sgx / m_all) : 0.f;
+                    for (int64_t i = 0; i < n; ++i) {
+                      const float* p = px + (i * c + ch) * hw;
+                      const float* q = pg + (i * c + ch) * hw;
+                      float* r = pgx + (i * c + ch) * hw;
+                      for (int64_t k = 0; k < hw; ++k) r[k] = wi * (q[k] - a - (p[k] - mu) * is * b);
+                    }
+                  };
+                  // sum g and sum g * xhat per channel ([C] and [C]): this process's values are the
+                  // weight and bias gradients (a data-parallel run's gradient allreduce sums them).
+                  std::vector<double> sums(static_cast<size_t>(2 * c));
 #pragma omp parallel for schedule(static)
                   for (int64_t ch = 0; ch < c; ++ch) {
                     const float mu = (*mean)[ch], is = (*invstd)[ch];
-                    double sg = 0, sgx = 0;  // sum g, sum g * xhat
+                    double sg = 0, sgx = 0;
                     for (int64_t i = 0; i < n; ++i) {
                       const float* p = px + (i * c + ch) * hw;
                       const float* q = pg + (i * c + ch) * hw;
@@ -85,17 +132,17 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
                         sgx += q[k] * ((p[k] - mu) * is);
                       }
                     }
+                    sums[static_cast<size_t>(ch)] = sg;
+                    sums[static_cast<size_t>(c + ch)] = sgx;
                     gw.data()[ch] = static_cast<float>(sgx);
                     gb.data()[ch] = static_cast<float>(sg);
-                    const float wi = pw[ch] * is;
-                    const float a = training ? static_cast<float>(sg / m) : 0.f;
-                    const float b = training ? static_cast<float>(sgx / m) : 0.f;
-                    for (int64_t i = 0; i < n; ++i) {
-                      const float* p = px + (i * c + ch) * hw;
-                      const float* q = pg + (i * c + ch) * hw;
-                      float* r = pgx + (i * c + ch) * hw;
-                      for (int64_t k = 0; k < hw; ++k) r[k] = wi * (q[k] - a - (p[k] - mu) * is * b);
-                    }
+                    if (!sync) input_gradient(ch, sg, sgx);  // while the channel is in cache
+                  }
+                  if (sync) {  // synchronised: the input gradient needs the sums over the global batch
+                    sync(sums.data(), sums.size());
+#pragma omp parallel for schedule(static)
+                    for (int64_t ch = 0; ch < c; ++ch)
+                      input_gradient(ch, sums[static_cast<size_t>(ch)], sums[static_cast<size_t>(c + ch)]);
                   }
                   return {gx, gw, gb};
                 });
