@@ -1,4 +1,6 @@
 // `grasp train CONFIG.yaml [--set key=value]... [--out RUN_DIR] [--resume RUN_DIR] [--print-config]`.
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdio>
 #include <ctime>
@@ -12,7 +14,17 @@
 namespace {
 
 std::atomic<bool> stop_requested{false};
-extern "C" void on_signal(int) { stop_requested.store(true); }
+// Under mpirun: the line a signalled rank prints at once (prepared before training: a signal
+// handler may only write). The launcher SIGTERMs the ranks left when one dies, and a rank blocked
+// in a collective with the dead one never reaches the loop's own "interrupted" line.
+std::string signal_line[2];  // SIGINT, SIGTERM
+extern "C" void on_signal(int sig) {
+  const std::string& line = signal_line[sig == SIGTERM ? 1 : 0];
+  if (!stop_requested.exchange(true) && !line.empty()) {
+    const ssize_t written = ::write(2, line.data(), line.size());
+    (void)written;
+  }
+}
 
 struct TrainArgs {
   std::string config;
@@ -42,6 +54,13 @@ int train_here(const TrainArgs& a) {
     std::fputs(train::to_yaml(cfg).c_str(), stdout);
     return 0;
   }
+  const train::ProcessGroup& group = train::ProcessGroup::world();
+  if (group.distributed())
+    for (int k = 0; k < 2; ++k)
+      signal_line[k] = str_cat("grasp: rank ", group.rank(), " of ", group.size(), ": ", k ? "SIGTERM" : "SIGINT",
+                               ": stopping at the next step (if a rank has died, the launcher ends this one: the last "
+                               "checkpoint, ", (run_dir / "checkpoints" / "last.safetensors").string(),
+                               ", is whole; --resume ", run_dir.string(), " continues)\n");
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   train::RunOptions o;

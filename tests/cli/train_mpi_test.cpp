@@ -259,6 +259,12 @@ TEST(TrainMpi, ARankThatDiesLeavesTheLastCheckpointAndTheRunResumesWithOtherRank
       s, "GRASP_FAULT_STEP=5:kill GRASP_FAULT_RANK=1 " + kMpirun + "2 " + GRASP_BINARY + " train " + cfg.string() +
              " --quiet --set train.epochs=8 --out " + run.string());
   EXPECT_NE(died.code, 0);
+  // mpirun SIGTERMs rank 0, blocked in a collective with the dead rank: its one line names the checkpoint.
+  EXPECT_NE(died.err.find("grasp: rank 0 of 2: SIGTERM: stopping at the next step (if a rank has died, the launcher "
+                          "ends this one: the last checkpoint, " + (run / "checkpoints" / "last.safetensors").string() +
+                          ", is whole"),
+            std::string::npos)
+      << died.err;
   // Epochs 1-4 were saved; rank 0 may have saved epoch 5 too (it needs rank 1 again only at step 6).
   EXPECT_TRUE(rows(run) == 4 || rows(run) == 5) << rows(run);
   const CliRun resumed_alone = train(s, 0, "--resume " + run.string() + " --set train.epochs=6");
