@@ -1,8 +1,10 @@
 // The reverse-mode engine: graph recording, iterative backward with dependency counts, grad mode.
+#include <chrono>
 #include <unordered_map>
 
 #include "autograd/grad_mode.h"
 #include "autograd/node.h"
+#include "autograd/profile.h"
 #include "common/check.h"
 
 namespace grasp::ag {
@@ -48,6 +50,8 @@ bool needs_grad(const std::vector<Tensor>& inputs) {
 
 Tensor record(const char* name, Tensor out, const std::vector<Tensor>& inputs, std::vector<Tensor> saved,
               BackwardFn backward) {
+  // Forward ops only: backward functions that call ops run with grad mode off.
+  if (detail::op_profiling() && GradMode::is_enabled()) detail::note_forward(name);
   if (!needs_grad(inputs)) return out;
   auto node = std::make_shared<Node>();
   node->name = name;
@@ -136,7 +140,10 @@ void Tensor::backward(Tensor grad_output, bool retain_graph) const {
     }
     std::vector<Tensor> input_grads;
     if (g.defined()) {
+      const bool timed = detail::op_profiling();
+      const auto t0 = timed ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
       input_grads = n->backward(*n, g);
+      if (timed) detail::note_backward(n->name.c_str(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       GRASP_CHECK(input_grads.size() == n->next.size(), "backward of '", n->name, "' returned ", input_grads.size(),
                   " gradients for ", n->next.size(), " inputs");
     }

@@ -6,6 +6,7 @@
 
 #include "cli/command.h"
 #include "common/check.h"
+#include "train/layer_bench.h"
 #include "train/onnx_bench.h"
 #include "train/speed_bench.h"
 
@@ -15,7 +16,8 @@ struct Args {
   grasp::train::SpeedBenchOptions options;
   grasp::train::OnnxBenchOptions onnx_options;
   std::string json_path;
-  bool quick = false, onnx = false;
+  bool quick = false, onnx = false, layers = false;
+  std::string layers_png;
 };
 
 void write_json(const std::string& path, const std::string& json) {
@@ -56,10 +58,20 @@ const bool registered = grasp::cli::register_command(
            ->check(CLI::ExistingFile);
        sub.add_option("--batches", a->onnx_options.batches, "--onnx: inference batch sizes")->delimiter(',')->capture_default_str();
        sub.add_option("--threads", a->onnx_options.threads, "--onnx: threads of each runtime")->capture_default_str();
+       sub.add_flag("--layers", a->layers,
+                    "Instead: a GI-NNet training step per convolution layer and pass (algorithm, executed FLOPs, time, "
+                    "rate against the same-run SGEMM) and the rest by op");
+       sub.add_option("--layers-png", a->layers_png, "--layers: also draw the time per layer as stacked bars (PNG)");
        return [a] {
          if (a->onnx) return run_onnx(*a);
          grasp::train::SpeedBenchOptions opt = a->options;
          if (a->quick) opt.warmup = 0, opt.repeats = 1, opt.gemm_size = 512;
+         if (a->layers) {
+           const grasp::train::LayerBenchResult r = grasp::train::run_layer_bench(opt);
+           std::fputs(grasp::train::format_layer_table(r).c_str(), stdout);
+           if (!a->layers_png.empty()) grasp::train::draw_layer_chart(r, a->layers_png);
+           return 0;
+         }
          const grasp::train::SpeedBenchResult r = grasp::train::run_speed_bench(opt);
          std::fputs(grasp::train::format_bench_table(r).c_str(), stdout);
          if (!a->json_path.empty()) write_json(a->json_path, grasp::train::format_bench_json(r));

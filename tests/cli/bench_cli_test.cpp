@@ -2,7 +2,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
 #include <string>
 
 #include "support/cli_run.h"
@@ -10,6 +14,7 @@
 
 namespace {
 
+namespace fs = std::filesystem;
 using grasp::testing::CliRun;
 using grasp::testing::Scratch;
 
@@ -100,4 +105,40 @@ TEST(BenchCli, OnnxBadOptionsAreRefused) {
   const CliRun r = grasp::testing::run_grasp(s, "bench --onnx --quick --batches 0");
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("batch"), std::string::npos) << r.err;
+}
+
+// --layers: every convolution of GI-NNet, each with its forward, input-gradient and weight-gradient
+// pass (conv1's input is the image: no input gradient), the algorithm and FLOPs of each, and the
+// convolutions' time within the step's.
+TEST(BenchCli, LayersProfileEveryConvolutionPassOfTheTrainingStep) {
+  const Scratch s("bench_layers");
+  const auto png = s.dir / "layers.png";
+  const CliRun r = grasp::testing::run_grasp(s, "bench --layers --quick --batch 1 --size 32 --layers-png " + png.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  int rows = 0, forward = 0, input = 0, weight = 0;
+  std::set<std::string> layers;
+  std::istringstream lines(r.out);
+  for (std::string line; std::getline(lines, line);) {
+    std::smatch m;
+    static const std::regex row(R"(^\| ([a-z0-9_.]+) \| (forward|input grad|weight grad) \| (gemm|fft|direct) \| [0-9]+x.* \| ([0-9.]+) \| ([0-9.]+) \| )");
+    if (!std::regex_search(line, m, row)) continue;
+    ++rows;
+    layers.insert(m[1]);
+    forward += m[2] == "forward";
+    input += m[2] == "input grad";
+    weight += m[2] == "weight grad";
+    if (m[1] == "conv1") EXPECT_NE(m[2], "input grad") << line;
+  }
+  // GI-NNet: conv1-3, five inception blocks of six convolutions, conv4-6 (transposed), four heads.
+  EXPECT_EQ(layers.size(), 3u + 5 * 6 + 3 + 4) << r.out;
+  EXPECT_EQ(forward, static_cast<int>(layers.size()));
+  EXPECT_EQ(weight, static_cast<int>(layers.size()));
+  EXPECT_EQ(input, static_cast<int>(layers.size()) - 1);
+  EXPECT_EQ(rows, forward + input + weight);
+  std::smatch head;
+  ASSERT_TRUE(std::regex_search(r.out, head, std::regex(R"(steps: ([0-9.e-]+) s \(convolutions ([0-9.e-]+) s, Adam ([0-9.e-]+) s\))"))) << r.out;
+  EXPECT_GT(std::stod(head[2]), 0.0);
+  EXPECT_LT(std::stod(head[2]) + std::stod(head[3]), std::stod(head[1]));
+  for (const char* op : {"| batch_norm2d |", "| relu |", "| Adam |"}) EXPECT_NE(r.out.find(op), std::string::npos) << op;
+  EXPECT_TRUE(fs::exists(png) && fs::file_size(png) > 1000);
 }

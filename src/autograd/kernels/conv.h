@@ -1,6 +1,7 @@
 // Raw float32 convolution kernels shared by conv2d and conv_transpose2d (NCHW, PyTorch layouts).
 #pragma once
 #include <cstdint>
+#include <vector>
 
 namespace grasp::kernels {
 
@@ -48,6 +49,38 @@ void set_conv_algo(ConvAlgo algo);
 double conv_flops_dispatched();
 // True when the FFT path can run g (stride 1 in both directions).
 bool fft_supports(const ConvGeom& g);
+
+// Optional record of every call of the three kernels above (`grasp bench --layers`), off by
+// default: which pass, the algorithm that ran, the geometry, the time, the FLOPs that algorithm
+// executes, and the layer (the ConvProfileTag of the calling thread: conv2d tags its weight; a
+// transposed convolution runs its forward as input_grad and its input gradient as forward).
+enum class ConvPass { forward, input_grad, weight_grad };
+struct ConvCall {
+  ConvPass pass = ConvPass::forward;
+  ConvAlgo algo = ConvAlgo::Gemm;
+  ConvGeom geom;
+  double seconds = 0, flops = 0;
+  const void* tag = nullptr;
+  bool transposed = false;  // the tag is a transposed convolution's
+};
+void start_conv_profile();               // clears the record and starts it
+std::vector<ConvCall> stop_conv_profile();  // stops it; the calls in order
+bool conv_profiling();
+void note_conv_call(const ConvCall& call);
+class ConvProfileTag {
+ public:
+  explicit ConvProfileTag(const void* layer, bool transposed = false);
+  ~ConvProfileTag();
+  ConvProfileTag(const ConvProfileTag&) = delete;
+  ConvProfileTag& operator=(const ConvProfileTag&) = delete;
+
+ private:
+  const void* previous_;
+  bool previous_transposed_;
+};
+// FLOPs `algo` executes for one call on g: GEMM and direct the direct count (im2col keeps the
+// padding zeros); FFT its real transforms (2.5 n log2 n each) and per-bin channel products.
+double executed_flops(ConvAlgo algo, const ConvGeom& g);
 
 // im2col / col2im + SGEMM (sgemm.h), parallel over (image, output-row tile) with OpenMP.
 namespace gemm {

@@ -1,6 +1,7 @@
 // Picks the convolution algorithm per geometry (cost model, measured rules) and forwards the kernels to it.
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 
 #include "autograd/kernels/conv.h"
 
@@ -45,33 +46,58 @@ ConvAlgo choose_conv_algo(const ConvGeom& g) {
   return direct::supports(g) && g.C_out <= kDirectMaxOutChannels && !pointwise ? ConvAlgo::Direct : ConvAlgo::Gemm;
 }
 
+namespace {
+// Runs one kernel call, timed into the profile when it is on.
+template <typename F>
+void dispatch(ConvPass pass, const ConvGeom& g, ConvAlgo algo, F&& run) {
+  if (!conv_profiling()) return run();
+  const auto t0 = std::chrono::steady_clock::now();
+  run();
+  ConvCall c;
+  c.pass = pass;
+  c.algo = algo;
+  c.geom = g;
+  c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  c.flops = executed_flops(algo, g);
+  note_conv_call(c);
+}
+}  // namespace
+
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y) {
   count(g);
-  switch (choose_conv_algo(g)) {
-    case ConvAlgo::Fft: return fft::conv2d_forward(g, x, w, bias, y);
-    case ConvAlgo::Direct: return direct::conv2d_forward(g, x, w, bias, y);
-    default: return gemm::conv2d_forward(g, x, w, bias, y);
-  }
+  const ConvAlgo algo = choose_conv_algo(g);
+  dispatch(ConvPass::forward, g, algo, [&] {
+    switch (algo) {
+      case ConvAlgo::Fft: return fft::conv2d_forward(g, x, w, bias, y);
+      case ConvAlgo::Direct: return direct::conv2d_forward(g, x, w, bias, y);
+      default: return gemm::conv2d_forward(g, x, w, bias, y);
+    }
+  });
 }
 
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx) {
   count(g);
-  switch (choose_conv_algo(g)) {
-    case ConvAlgo::Fft: return fft::conv2d_backward_input(g, gy, w, gx);
-    case ConvAlgo::Direct: return direct::conv2d_backward_input(g, gy, w, gx);
-    default: return gemm::conv2d_backward_input(g, gy, w, gx);
-  }
+  const ConvAlgo algo = choose_conv_algo(g);
+  dispatch(ConvPass::input_grad, g, algo, [&] {
+    switch (algo) {
+      case ConvAlgo::Fft: return fft::conv2d_backward_input(g, gy, w, gx);
+      case ConvAlgo::Direct: return direct::conv2d_backward_input(g, gy, w, gx);
+      default: return gemm::conv2d_backward_input(g, gy, w, gx);
+    }
+  });
 }
 
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias) {
   count(g);
-  switch (choose_conv_algo(g)) {
-    case ConvAlgo::Fft: return fft::conv2d_backward_weight(g, x, gy, gw, gbias);
-    case ConvAlgo::Direct:
-      if (direct::supports_weight_grad(g)) return direct::conv2d_backward_weight(g, x, gy, gw, gbias);
-      return gemm::conv2d_backward_weight(g, x, gy, gw, gbias);
-    default: return gemm::conv2d_backward_weight(g, x, gy, gw, gbias);
-  }
+  ConvAlgo algo = choose_conv_algo(g);
+  if (algo == ConvAlgo::Direct && !direct::supports_weight_grad(g)) algo = ConvAlgo::Gemm;
+  dispatch(ConvPass::weight_grad, g, algo, [&] {
+    switch (algo) {
+      case ConvAlgo::Fft: return fft::conv2d_backward_weight(g, x, gy, gw, gbias);
+      case ConvAlgo::Direct: return direct::conv2d_backward_weight(g, x, gy, gw, gbias);
+      default: return gemm::conv2d_backward_weight(g, x, gy, gw, gbias);
+    }
+  });
 }
 
 }  // namespace grasp::kernels

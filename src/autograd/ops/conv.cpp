@@ -85,6 +85,7 @@ Tensor conv2d_masked(const char* op, const Tensor& x, const Tensor& weight, cons
       xd = Tensor::empty(x.shape());
       mask->apply(x.data(), xd.data(), n);
     }
+    const kernels::ConvProfileTag tag(weight.data());
     kernels::conv2d_forward(g, mask ? xd.data() : x.data(), weight.data(), bias.defined() ? bias.data() : nullptr,
                             y.data());
   }
@@ -97,6 +98,7 @@ Tensor conv2d_masked(const char* op, const Tensor& x, const Tensor& weight, cons
                 [g, gx, gw, gb, mask, n](Node& node, const Tensor& gy) -> std::vector<Tensor> {
                   const Tensor& xs = node.saved[0];
                   const Tensor& ws = node.saved[1];
+                  const kernels::ConvProfileTag tag(ws.data());
                   Tensor dx, dw, db;
                   if (gx) {
                     dx = Tensor::empty(xs.shape());
@@ -156,7 +158,10 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bia
   GRASP_CHECK(g.H_out() == x.size(2) && g.W_out() == x.size(3), "conv_transpose2d: inconsistent geometry for input ",
               x.shape());
   Tensor y = Tensor::empty({g.N, g.C_in, g.H, g.W});
-  kernels::conv2d_backward_input(g, x.data(), weight.data(), y.data());
+  {
+    const kernels::ConvProfileTag tag(weight.data(), true);
+    kernels::conv2d_backward_input(g, x.data(), weight.data(), y.data());
+  }
   if (bias.defined()) add_channel_bias(y.data(), bias.data(), g.N, g.C_in, static_cast<int64_t>(g.H) * g.W);
   if (tracing())
     note_op("conv_transpose2d", y, {x, weight, bias},
@@ -167,6 +172,7 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bia
                 [g, gx, gw, gb](Node& node, const Tensor& gy) -> std::vector<Tensor> {
                   const Tensor& xs = node.saved[0];
                   const Tensor& ws = node.saved[1];
+                  const kernels::ConvProfileTag tag(ws.data(), true);
                   Tensor dx, dw, db;
                   if (gx) {
                     dx = Tensor::empty(xs.shape());
