@@ -66,35 +66,20 @@ ProcessGroup::~ProcessGroup() {
 #endif
 }
 
-void ProcessGroup::sum(float* values, size_t n) {
-  if (!distributed() || n == 0) return;
-#ifdef GRASP_HAVE_MPI
-  Timed t{collective_seconds_};
-  MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD);
-#endif
-}
+void ProcessGroup::sum(float* values, size_t n) { collective(values, n, Kind::floats, Op::sum); }
+void ProcessGroup::sum(double* values, size_t n) { collective(values, n, Kind::doubles, Op::sum); }
+void ProcessGroup::broadcast(float* values, size_t n) { collective(values, n, Kind::floats, Op::broadcast); }
+void ProcessGroup::broadcast(double* values, size_t n) { collective(values, n, Kind::doubles, Op::broadcast); }
 
-void ProcessGroup::sum(double* values, size_t n) {
+void ProcessGroup::collective(void* values, size_t n, Kind kind, Op op) {
   if (!distributed() || n == 0) return;
 #ifdef GRASP_HAVE_MPI
   Timed t{collective_seconds_};
-  MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-#endif
-}
-
-void ProcessGroup::broadcast(float* values, size_t n) {
-  if (!distributed() || n == 0) return;
-#ifdef GRASP_HAVE_MPI
-  Timed t{collective_seconds_};
-  MPI_Bcast(values, static_cast<int>(n), MPI_FLOAT, 0, MPI_COMM_WORLD);
-#endif
-}
-
-void ProcessGroup::broadcast(double* values, size_t n) {
-  if (!distributed() || n == 0) return;
-#ifdef GRASP_HAVE_MPI
-  Timed t{collective_seconds_};
-  MPI_Bcast(values, static_cast<int>(n), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  const MPI_Datatype type = kind == Kind::floats ? MPI_FLOAT : MPI_DOUBLE;
+  if (op == Op::sum) MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(n), type, MPI_SUM, MPI_COMM_WORLD);
+  else MPI_Bcast(values, static_cast<int>(n), type, 0, MPI_COMM_WORLD);
+#else
+  (void)values, (void)kind, (void)op;
 #endif
 }
 

@@ -38,6 +38,9 @@ class ProcessGroup {
 
  private:
   ProcessGroup();
+  enum class Kind { floats, doubles };
+  enum class Op { sum, broadcast };
+  void collective(void* values, size_t n, Kind kind, Op op);  // in place, rank 0 the broadcast root
   int rank_ = 0, size_ = 1;
   bool mpi_ = false;
   double collective_seconds_ = 0;
