@@ -126,14 +126,15 @@ BenchCase grasp_train_case(const std::string& name, const std::string& arch, con
   }, true);
 }
 
-BenchCase ginnet_infer_case(const SpeedBenchOptions& o) {
+// GI-NNet inference of `batch` images per forward pass (eval mode, no graph).
+BenchCase ginnet_infer_case(const std::string& name, int batch, const SpeedBenchOptions& o) {
   nn::manual_seed(0);
   nn::ModelConfig mc;
   auto model = nn::make_model(mc);
   model->eval();
   std::mt19937_64 gen(2);
-  const Tensor x = Tensor::randn({1, mc.input_channels, o.size, o.size}, gen);  // [1, 4, S, S]
-  BenchCase c = time_case("ginnet_infer", o, [&] {
+  const Tensor x = Tensor::randn({batch, mc.input_channels, o.size, o.size}, gen);  // [B, 4, S, S]
+  BenchCase c = time_case(name, o, [&] {
     ag::NoGradGuard no_grad;
     nn::GraspOutput out = model->forward(x);
   }, false);
@@ -169,17 +170,20 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {
   GRASP_CHECK(o.warmup >= 0, "bench: --warmup must be >= 0, got ", o.warmup);
   GRASP_CHECK(o.repeats >= 1, "bench: --repeats must be >= 1, got ", o.repeats);
   GRASP_CHECK(o.gemm_size >= 16, "bench: --gemm-size must be >= 16, got ", o.gemm_size);
-  const std::vector<std::string> known = {"gemm", "ginnet_train", "ginnet_infer", "grconvnet_train", "vqvae_train", "rginnet_train"};
+  const std::vector<std::string> known = {"gemm",           "ginnet_train", "ginnet_infer", "ginnet_infer_batch",
+                                          "grconvnet_train", "vqvae_train",  "rginnet_train"};
   for (const auto& n : o.only)
     GRASP_CHECK(std::find(known.begin(), known.end(), n) != known.end(), "bench: unknown case '", n,
-                "' (known: gemm, ginnet_train, ginnet_infer, grconvnet_train, vqvae_train, rginnet_train)");
+                "' (known: gemm, ginnet_train, ginnet_infer, ginnet_infer_batch, grconvnet_train, vqvae_train, "
+                "rginnet_train)");
   SpeedBenchResult r;
   r.options = o;
   r.threads = omp_get_max_threads();
   r.cpu = cpu_model();
   if (wanted(o, "gemm")) r.cases.push_back(gemm_case(o));
   if (wanted(o, "ginnet_train")) r.cases.push_back(grasp_train_case("ginnet_train", "ginnet", o));
-  if (wanted(o, "ginnet_infer")) r.cases.push_back(ginnet_infer_case(o));
+  if (wanted(o, "ginnet_infer")) r.cases.push_back(ginnet_infer_case("ginnet_infer", 1, o));
+  if (wanted(o, "ginnet_infer_batch")) r.cases.push_back(ginnet_infer_case("ginnet_infer_batch", o.batch, o));
   if (wanted(o, "grconvnet_train")) r.cases.push_back(grasp_train_case("grconvnet_train", "grconvnet", o));
   if (wanted(o, "vqvae_train")) r.cases.push_back(vqvae_train_case(o));
   if (wanted(o, "rginnet_train")) r.cases.push_back(grasp_train_case("rginnet_train", "rginnet", o));
@@ -220,6 +224,10 @@ std::string format_bench_json(const SpeedBenchResult& r) {
   put("ginnet_train_peak_rss_mb", "ginnet_train", [](const BenchCase& c) { return c.peak_rss_mb; });
   put("ginnet_infer_ms", "ginnet_infer", [](const BenchCase& c) { return c.median_s * 1e3; });
   put("ginnet_infer_gflops", "ginnet_infer", [](const BenchCase& c) { return c.gflops(); });
+  put("ginnet_infer_images_per_s", "ginnet_infer", [](const BenchCase& c) { return 1.0 / c.median_s; });
+  // Batch inference (grasp eval --batch): images per second at the training batch size.
+  const std::string batch_key = "ginnet_infer_b" + std::to_string(r.options.batch) + "_images_per_s";
+  put(batch_key.c_str(), "ginnet_infer_batch", [&](const BenchCase& c) { return r.options.batch / c.median_s; });
   put("grconvnet_train_step_s", "grconvnet_train", [](const BenchCase& c) { return c.median_s; });
   put("vqvae_train_step_s", "vqvae_train", [](const BenchCase& c) { return c.median_s; });
   put("rginnet_train_step_s", "rginnet_train", [](const BenchCase& c) { return c.median_s; });

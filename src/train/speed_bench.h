@@ -11,8 +11,9 @@ struct SpeedBenchOptions {
   int warmup = 1;        // untimed runs before each case
   int repeats = 5;       // timed runs per case; the median is reported
   int gemm_size = 2048;  // Eigen SGEMM n x n x n, measured in the same run as the reference rate
-  // Cases to run (empty: all): gemm, ginnet_train, ginnet_infer, grconvnet_train, vqvae_train,
-  // rginnet_train (frozen VQ-VAE encoder + decoder + GI-NNet RGB).
+  // Cases to run (empty: all): gemm, ginnet_train, ginnet_infer (batch 1), ginnet_infer_batch
+  // (`batch` images a pass), grconvnet_train, vqvae_train, rginnet_train (frozen VQ-VAE encoder +
+  // decoder + GI-NNet RGB).
   std::vector<std::string> only;
 };
 
@@ -43,7 +44,8 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& options);
 
 // Markdown table: case, median s, min-max, GFLOP/s, ratio to the same-run GEMM, peak RSS and tensors.
 std::string format_bench_table(const SpeedBenchResult& r);
-// The flat keys of the issue (gemm_gflops, ginnet_train_step_s, ginnet_train_gflops, ginnet_infer_ms,
+// The flat keys of the issues (gemm_gflops, ginnet_train_step_s, ginnet_train_gflops, ginnet_infer_ms,
+// ginnet_infer_images_per_s, ginnet_infer_bB_images_per_s (B = the batch),
 // ginnet_train_peak_rss_mb, grconvnet_train_step_s, vqvae_train_step_s, threads, cpu) plus every
 // case in full under "cases".
 std::string format_bench_json(const SpeedBenchResult& r);

@@ -39,12 +39,13 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
   const auto json_path = s.dir / "bench.json";
   const CliRun r = grasp::testing::run_grasp(s, "bench --quick --json " + json_path.string());
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* name : {"gemm", "ginnet_train", "ginnet_infer", "grconvnet_train", "vqvae_train", "rginnet_train"})
+  for (const char* name :
+       {"gemm", "ginnet_train", "ginnet_infer", "ginnet_infer_batch", "grconvnet_train", "vqvae_train", "rginnet_train"})
     EXPECT_NE(r.out.find("| " + std::string(name) + " |"), std::string::npos) << name << " missing from\n" << r.out;
   const nlohmann::json j = nlohmann::json::parse(grasp::testing::slurp(json_path));
   for (const char* key : {"gemm_gflops", "ginnet_train_step_s", "ginnet_train_gflops", "ginnet_infer_ms",
                           "ginnet_train_peak_rss_mb", "grconvnet_train_step_s", "vqvae_train_step_s",
-                          "rginnet_train_step_s"}) {
+                          "rginnet_train_step_s", "ginnet_infer_images_per_s", "ginnet_infer_b8_images_per_s"}) {
     ASSERT_TRUE(j.contains(key)) << key;
     const double v = j[key];
     EXPECT_TRUE(std::isfinite(v) && v > 0) << key << " = " << v;
@@ -56,6 +57,7 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
   double infer_flops = 0, train_flops = 0;
   for (const auto& c : j["cases"]) {
     if (c["name"] == "ginnet_infer") infer_flops = c["flops"];
+    if (c["name"] == "ginnet_infer_batch") EXPECT_NEAR(c["flops"].get<double>() / (8 * fwd), 1.0, 1e-9);
     if (c["name"] == "ginnet_train") train_flops = c["flops"];
   }
   EXPECT_NEAR(infer_flops / fwd, 1.0, 1e-9);
