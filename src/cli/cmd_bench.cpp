@@ -17,7 +17,7 @@ struct Args {
   grasp::train::OnnxBenchOptions onnx_options;
   std::string json_path;
   bool quick = false, onnx = false, layers = false;
-  std::string layers_png;
+  std::string layers_png, layers_arch = "ginnet";
 };
 
 void write_json(const std::string& path, const std::string& json) {
@@ -62,12 +62,13 @@ const bool registered = grasp::cli::register_command(
                     "Instead: a GI-NNet training step per convolution layer and pass (algorithm, executed FLOPs, time, "
                     "rate against the same-run SGEMM) and the rest by op");
        sub.add_option("--layers-png", a->layers_png, "--layers: also draw the time per layer as stacked bars (PNG)");
+       sub.add_option("--arch", a->layers_arch, "--layers: the model (ginnet, rginnet, grconvnet)")->capture_default_str();
        return [a] {
          if (a->onnx) return run_onnx(*a);
          grasp::train::SpeedBenchOptions opt = a->options;
          if (a->quick) opt.warmup = 0, opt.repeats = 1, opt.gemm_size = 512;
          if (a->layers) {
-           const grasp::train::LayerBenchResult r = grasp::train::run_layer_bench(opt);
+           const grasp::train::LayerBenchResult r = grasp::train::run_layer_bench(opt, a->layers_arch);
            std::fputs(grasp::train::format_layer_table(r).c_str(), stdout);
            if (!a->layers_png.empty()) grasp::train::draw_layer_chart(r, a->layers_png);
            return 0;

@@ -1,4 +1,4 @@
-// The per-layer profile of a GI-NNet training step (kernels' call record and the engine's op times).
+// The per-layer profile of a training step (kernels' call record and the engine's op times).
 #include "train/layer_bench.h"
 
 #include <omp.h>
@@ -64,17 +64,22 @@ double sgemm_gflops(int n) {
 
 }  // namespace
 
-LayerBenchResult run_layer_bench(const SpeedBenchOptions& o) {
+LayerBenchResult run_layer_bench(const SpeedBenchOptions& o, const std::string& arch) {
+  GRASP_CHECK(arch == "ginnet" || arch == "rginnet" || arch == "grconvnet",
+              "bench --layers: --arch expects ginnet, rginnet or grconvnet, got '", arch, "'");
   GRASP_CHECK(o.batch >= 1 && o.size >= 8 && o.size % 4 == 0 && o.repeats >= 1,
               "bench --layers: expected batch >= 1, size a multiple of 4 (>= 8) and repeats >= 1, got batch ", o.batch,
               ", size ", o.size, ", repeats ", o.repeats);
   LayerBenchResult r;
   r.options = o;
+  r.arch = arch;
   r.threads = omp_get_max_threads();
   r.steps = o.repeats;
   r.sgemm_gflops = sgemm_gflops(o.gemm_size);
   nn::manual_seed(0);
-  nn::ModelConfig mc;  // GI-NNet RGB-D
+  nn::ModelConfig mc;  // GI-NNet RGB-D by default
+  mc.arch = arch;
+  if (arch == "rginnet") mc.input_channels = 3;  // RGB through the (frozen) VQ-VAE front end
   auto model = nn::make_model(mc);
   model->train();
   nn::Adam adam(nn::trainable_parameters(*model), nn::AdamOptions{});
@@ -90,8 +95,8 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o) {
     adam.step();
     return seconds_since(t0);
   };
-  std::fprintf(stderr, "bench --layers: GI-NNet training step, batch %d at %d px, %d warm-up + %d profiled steps\n",
-               o.batch, o.size, o.warmup, o.repeats);
+  std::fprintf(stderr, "bench --layers: %s training step, batch %d at %d px, %d warm-up + %d profiled steps\n",
+               arch.c_str(), o.batch, o.size, o.warmup, o.repeats);
   for (int i = 0; i < o.warmup; ++i) step(false);
   kernels::start_conv_profile();
   ag::start_op_profile();
@@ -137,7 +142,7 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o) {
 }
 
 std::string format_layer_table(const LayerBenchResult& r) {
-  std::string s = str_cat("GI-NNet training step, batch ", r.options.batch, " at ", r.options.size, " px, ", r.threads,
+  std::string s = str_cat(r.arch, " training step, batch ", r.options.batch, " at ", r.options.size, " px, ", r.threads,
                           " threads, mean of ", r.steps, " steps: ", r.step_s, " s (convolutions ", r.conv_s, " s, Adam ",
                           r.adam_s, " s); same-run SGEMM ", r.sgemm_gflops, " GFLOP/s (Eigen ", r.options.gemm_size, "^3)\n\n");
   s += "| layer | pass | algorithm | geometry (N x C x H x W -> C_out) | GFLOP executed | ms | GFLOP/s | of SGEMM |\n";

@@ -27,11 +27,13 @@ struct LayerBenchResult {
   double conv_s = 0, adam_s = 0;       // per step
   double sgemm_gflops = 0;             // Eigen SGEMM n^3 in the same run, all threads
   int threads = 0, steps = 0;
+  std::string arch;
   SpeedBenchOptions options;
 };
 
-// GI-NNet (RGB-D, 592,300 parameters) training steps at options.batch x options.size, profiled.
-LayerBenchResult run_layer_bench(const SpeedBenchOptions& options);
+// Training steps of `arch` (ginnet: RGB-D, 592,300 parameters; rginnet: RGB through the frozen
+// VQ-VAE; grconvnet) at options.batch x options.size, profiled.
+LayerBenchResult run_layer_bench(const SpeedBenchOptions& options, const std::string& arch = "ginnet");
 std::string format_layer_table(const LayerBenchResult& r);  // Markdown
 // Stacked bars per convolution layer (forward, input gradient, weight gradient) plus the rest.
 void draw_layer_chart(const LayerBenchResult& r, const std::filesystem::path& png);
