@@ -111,10 +111,40 @@ endif()
 if(GRASP_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   file(GLOB bench_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
+  # bench/onednn_ginnet.cpp, the oneDNN anchor (issue 22): GI-NNet written in oneDNN primitives. It links
+  # oneDNN (Debian's libdnnl-dev), Google Benchmark, OpenMP and the header-only nlohmann_json, none of the
+  # grasp libraries: the product never depends on oneDNN. Skipped when oneDNN is absent. Debian's dnnl
+  # config requires OpenCL (ocl-icd-opencl-dev) and fails hard without it, so that is looked for first.
+  set(GRASP_ONEDNN_BENCH OFF)
+  find_package(OpenCL QUIET)
+  if(OpenCL_FOUND)
+    find_package(dnnl CONFIG QUIET)
+  endif()
+  if(dnnl_FOUND)
+    set(GRASP_ONEDNN_BENCH ON)
+    message(STATUS "grasp: oneDNN ${dnnl_VERSION} found, building bench/onednn_ginnet (the oneDNN anchor)")
+  else()
+    message(STATUS "grasp: oneDNN not found (apt-get install libdnnl-dev ocl-icd-opencl-dev): skipping bench/onednn_ginnet")
+  endif()
   foreach(src ${bench_srcs})
     get_filename_component(bname ${src} NAME_WE)
-    add_executable(${bname} ${src})
-    target_link_libraries(${bname} PRIVATE grasp_train grasp_eval grasp_robot benchmark::benchmark)
+    if(bname STREQUAL "onednn_ginnet")
+      if(NOT GRASP_ONEDNN_BENCH)
+        continue()
+      endif()
+      add_executable(${bname} ${src})
+      target_link_libraries(${bname} PRIVATE DNNL::dnnl benchmark::benchmark OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+      if(GRASP_BUILD_TESTS)
+        # The oneDNN graph against PyTorch's golden forward, gradients and Adam step (the anchor is the same
+        # network); skipped (77) without ../shared, failed then under GRASP_REQUIRE_SHARED=1.
+        add_test(NAME OneDnnAnchor.ParityWithPyTorch COMMAND ${bname} --parity WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+        set_tests_properties(OneDnnAnchor.ParityWithPyTorch PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
+                             ENVIRONMENT "OMP_WAIT_POLICY=passive")
+      endif()
+    else()
+      add_executable(${bname} ${src})
+      target_link_libraries(${bname} PRIVATE grasp_train grasp_eval grasp_robot benchmark::benchmark)
+    endif()
     if(GRASP_BUILD_TESTS)
       # Smoke run in CTest: every case at least once, so a benchmark that breaks or crashes shows up
       # in CI (no timing thresholds: speed is read from the benchmark output, not asserted).

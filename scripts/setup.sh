@@ -9,6 +9,7 @@ PACKAGES=(
   libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   liborocos-kdl-dev libonnx-dev libprotobuf-dev python3-onnx python3-opencv
   libopenmpi-dev openmpi-bin parallel
+  libdnnl-dev ocl-icd-opencl-dev  # bench/onednn_ginnet only (the oneDNN anchor); the product does not link it
 )
 # Node.js for the ONNX Runtime parity test and `grasp bench --onnx` (a machine may have its own).
 command -v npm > /dev/null || PACKAGES+=(nodejs npm)
