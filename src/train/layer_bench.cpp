@@ -76,16 +76,10 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o, const std::string& 
   r.threads = omp_get_max_threads();
   r.steps = o.repeats;
   r.sgemm_gflops = sgemm_gflops(o.gemm_size);
-  nn::manual_seed(0);
-  nn::ModelConfig mc;  // GI-NNet RGB-D by default
-  mc.arch = arch;
-  if (arch == "rginnet") mc.input_channels = 3;  // RGB through the (frozen) VQ-VAE front end
-  auto model = nn::make_model(mc);
-  model->train();
-  nn::Adam adam(nn::trainable_parameters(*model), nn::AdamOptions{});
-  std::mt19937_64 gen(1);
-  const Tensor x = Tensor::randn({o.batch, mc.input_channels, o.size, o.size}, gen);  // [N, 4, S, S]
-  const Tensor t = Tensor::uniform({o.batch, 4, o.size, o.size}, gen, 0.f, 1.f);      // [N, 4, S, S]
+  BenchTraining b = make_bench_training(arch, o.batch, o.size);
+  auto& model = b.model;
+  nn::Adam& adam = *b.adam;
+  const Tensor &x = b.input, &t = b.target;
   auto step = [&](bool profiled) {
     if (profiled) ag::op_profile_mark();
     nn::GraspLoss loss = nn::grasp_loss(model->forward(x), t);

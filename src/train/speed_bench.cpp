@@ -108,16 +108,10 @@ Tensor random_target(int n, int size, std::mt19937_64& gen) {
 }
 
 BenchCase grasp_train_case(const std::string& name, const std::string& arch, const SpeedBenchOptions& o) {
-  nn::manual_seed(0);
-  nn::ModelConfig mc;
-  mc.arch = arch;
-  if (arch == "rginnet") mc.input_channels = 3;  // RGB through the (frozen) VQ-VAE front end
-  auto model = nn::make_model(mc);
-  model->train();
-  nn::Adam adam(nn::trainable_parameters(*model), nn::AdamOptions{});
-  std::mt19937_64 gen(1);
-  const Tensor x = Tensor::randn({o.batch, mc.input_channels, o.size, o.size}, gen);  // [N, 4, S, S]
-  const Tensor t = random_target(o.batch, o.size, gen);                                // [N, 4, S, S]
+  BenchTraining b = make_bench_training(arch, o.batch, o.size);
+  auto& model = b.model;
+  auto& adam = *b.adam;
+  const Tensor &x = b.input, &t = b.target;
   return time_case(name, o, [&] {
     nn::GraspLoss loss = nn::grasp_loss(model->forward(x), t);
     adam.zero_grad();
@@ -162,6 +156,21 @@ const BenchCase* SpeedBenchResult::find(const std::string& name) const {
   for (const auto& c : cases)
     if (c.name == name) return &c;
   return nullptr;
+}
+
+BenchTraining make_bench_training(const std::string& arch, int batch, int size) {
+  nn::manual_seed(0);
+  nn::ModelConfig mc;
+  mc.arch = arch;
+  if (arch == "rginnet") mc.input_channels = 3;  // RGB through the (frozen) VQ-VAE front end
+  BenchTraining b;
+  b.model = nn::make_model(mc);
+  b.model->train();
+  b.adam = std::make_unique<nn::Adam>(nn::trainable_parameters(*b.model), nn::AdamOptions{});
+  std::mt19937_64 gen(1);
+  b.input = Tensor::randn({batch, mc.input_channels, size, size}, gen);  // [N, C, S, S]
+  b.target = random_target(batch, size, gen);                            // [N, 4, S, S]
+  return b;
 }
 
 SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {

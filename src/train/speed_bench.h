@@ -1,7 +1,11 @@
 // `grasp bench`: training-step, inference and GEMM speed of the models on this machine, in one run.
 #pragma once
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "nn/models/grasp_model.h"
+#include "nn/optim.h"
 
 namespace grasp::train {
 
@@ -35,6 +39,15 @@ struct SpeedBenchResult {
   SpeedBenchOptions options;
   const BenchCase* find(const std::string& name) const;  // nullptr when not run
 };
+
+// A grasp model (ginnet, rginnet: RGB through the frozen VQ-VAE, grconvnet) seeded and in training
+// mode, its Adam, and a random batch: input [N, C, S, S], a valid target [N, 4, S, S].
+struct BenchTraining {
+  std::shared_ptr<nn::GraspModel> model;
+  std::unique_ptr<nn::Adam> adam;
+  ag::Tensor input, target;
+};
+BenchTraining make_bench_training(const std::string& arch, int batch, int size);
 
 // The "model name" of /proc/cpuinfo ("unknown" when absent).
 std::string cpu_model();
