@@ -8,6 +8,11 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libsuitesparse-dev libyaml-cpp-dev nlohmann-json3-dev
   libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   liborocos-kdl-dev libonnx-dev libprotobuf-dev python3-onnx python3-opencv
+  # ROS 1 for `grasp ros-node` (optional at build time; CMake skips the node without them): roscpp, the
+  # messages it speaks (headers and .msg definitions: the build regenerates the headers for C++20),
+  # gencpp for them and for baxter_core_msgs/JointCommand, and rosmaster for the tests.
+  libroscpp-dev libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
+  ros-sensor-msgs ros-geometry-msgs ros-std-msgs ros-std-srvs python3-gencpp python3-genmsg python3-rosmaster
 )
 # Node.js for the ONNX Runtime parity test and `grasp bench --onnx` (a machine may have its own).
 command -v npm > /dev/null || PACKAGES+=(nodejs npm)

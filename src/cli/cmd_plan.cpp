@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "cli/command.h"
+#include "cli/frame_options.h"
 #include "common/check.h"
 #include "robot/camera.h"
 #include "robot/grasp_plan.h"
@@ -12,25 +13,19 @@
 
 namespace {
 
-struct PlanArgs {
-  std::string robot, camera, grasp, depth, json, seed;
-  double pregrasp_m = 0.10, depth_offset_m = 0.0, budget_ms = 5.0;
-  int window_px = 5;
+struct PlanCommandArgs {
+  std::string robot, camera, grasp, depth, json;
+  grasp::cli::PlanArgs plan;
 };
 
-int run_plan(const PlanArgs& a) {
+int run_plan(const PlanCommandArgs& a) {
   using namespace grasp::robot;
   const RobotModel model = RobotModel::load(a.robot);
   const Camera camera = Camera::load(a.camera);
   const std::vector<double> g = parse_number_list(a.grasp, 4, "--grasp");
   const ImageGrasp grasp{g[0], g[1], g[2], g[3]};
   const cv::Mat depth = read_depth_image(a.depth);
-  PlanOptions opt;
-  opt.pregrasp_distance_m = a.pregrasp_m;
-  opt.grasp_depth_offset_m = a.depth_offset_m;
-  opt.depth_window_radius_px = a.window_px;
-  opt.ik.time_budget_ms = a.budget_ms;
-  if (!a.seed.empty()) opt.seed = parse_joint_vector(model, a.seed, "--seed");
+  const PlanOptions opt = a.plan.plan_options(model);
   const PlanResult r = plan_grasp(model, camera, depth, grasp, opt);
   const std::string text = to_json(r).dump(2);
   if (a.json.empty()) {
@@ -51,19 +46,14 @@ int run_plan(const PlanArgs& a) {
 
 const bool registered = grasp::cli::register_command(
     {"plan", "Image grasp + depth image -> grasp / pre-grasp joint targets for the arm (JSON)", [](CLI::App& sub) {
-       auto a = std::make_shared<PlanArgs>();
+       auto a = std::make_shared<PlanCommandArgs>();
        sub.add_option("--robot", a->robot, "Robot YAML (e.g. configs/robots/baxter_left.yaml)")->required();
        sub.add_option("--camera", a->camera, "Camera YAML (e.g. configs/cameras/realsense_d435_640x480.yaml)")->required();
        sub.add_option("--grasp", a->grasp, "x,y,angle_rad,width_px: centre column,row; angle CCW on screen; opening (px)")
            ->required();
        sub.add_option("--depth", a->depth, "Depth image (TIFF/PNG, read unchanged, times the camera's depth_scale)")->required();
        sub.add_option("--json", a->json, "Write the JSON here (default: stdout)");
-       sub.add_option("--pregrasp-m", a->pregrasp_m, "Pre-grasp distance back along the approach (m)")->capture_default_str();
-       sub.add_option("--depth-offset-m", a->depth_offset_m, "Tool frame this far beyond the observed surface (m)")
-           ->capture_default_str();
-       sub.add_option("--window-px", a->window_px, "Depth median window radius (px)")->capture_default_str();
-       sub.add_option("--budget-ms", a->budget_ms, "IK time budget per solve (ms)")->capture_default_str();
-       sub.add_option("--seed", a->seed, "IK seed joint values (default: YAML neutral)");
+       a->plan.add_to(sub);
        return [a] { return run_plan(*a); };
      }});
 

@@ -9,11 +9,13 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.h"
+#include "cli/frame_options.h"
 #include "common/check.h"
 #include "common/safetensors.h"
 #include "data/depth_validity.h"
 #include "data/image_io.h"
 #include "eval/eval_run.h"
+#include "eval/predict_plan.h"
 #include "eval/visualize.h"
 #include "nn/checkpoint.h"
 #include "robot/camera.h"
@@ -26,27 +28,11 @@ namespace fs = std::filesystem;
 using namespace grasp;
 
 struct PredictArgs {
-  std::string checkpoint, arch, rgb, depth, crop = "center", vis, json, camera, robot, save_input;
-  int channel_size = 0, input_channels = 0;
-  int top_k = 1, min_distance = 20;
-  double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
-  bool smooth_angle = false;
+  cli::ModelArgs model;
+  cli::DetectArgs detect;
+  cli::PlanArgs plan;
+  std::string rgb, depth, vis, json, camera, robot, save_input;
 };
-
-// --crop: "center" (the image centre) or "x,y" (column, row in full-image pixels).
-PointRC parse_crop_center(const std::string& text, int rows, int cols) {
-  if (text == "center" || text == "centre") return {double(rows / 2), double(cols / 2)};
-  const size_t comma = text.find(',');
-  GRASP_CHECK(comma != std::string::npos, "--crop: expected 'center' or 'x,y' (column,row), got '", text, "'");
-  const std::string xs = text.substr(0, comma), ys = text.substr(comma + 1);
-  char *x_end = nullptr, *y_end = nullptr;
-  const double x = std::strtod(xs.c_str(), &x_end), y = std::strtod(ys.c_str(), &y_end);
-  GRASP_CHECK(!xs.empty() && !ys.empty() && *x_end == 0 && *y_end == 0 && std::isfinite(x) && std::isfinite(y),
-              "--crop: expected 'center' or 'x,y' with two numbers, got '", text, "'");
-  GRASP_CHECK(x >= 0 && x < cols && y >= 0 && y < rows, "--crop: expected a pixel inside the ", cols, " x ", rows,
-              " image, got x=", x, ", y=", y);
-  return {y, x};
-}
 
 nlohmann::ordered_json grasp_json(const Grasp& g) {
   nlohmann::ordered_json corners = nlohmann::ordered_json::array();
@@ -62,21 +48,16 @@ nlohmann::ordered_json grasp_json(const Grasp& g) {
 }
 
 int run_predict(const PredictArgs& a) {
-  for (const auto& [flag, file] : {std::pair{"--checkpoint", a.checkpoint}, {"--rgb", a.rgb}, {"--depth", a.depth}})
+  for (const auto& [flag, file] : {std::pair{"--checkpoint", a.model.checkpoint}, {"--rgb", a.rgb}, {"--depth", a.depth}})
     GRASP_CHECK(file.empty() || fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'");
-  GRASP_CHECK(a.top_k >= 1, "--top-k: expected at least 1, got ", a.top_k);
-  GRASP_CHECK(a.min_distance >= 1, "--min-distance: expected at least 1 pixel, got ", a.min_distance);
+  const eval::FrameOptions frame_options = a.detect.frame_options();
   GRASP_CHECK(a.camera.empty() == a.robot.empty(), "--camera and --robot: expected both or neither, got only ",
               a.camera.empty() ? "--robot" : "--camera");
 
-  nn::ModelOverrides overrides;
-  if (!a.arch.empty()) overrides.arch = a.arch;
-  if (a.channel_size > 0) overrides.channel_size = a.channel_size;
-  if (a.input_channels > 0) overrides.input_channels = a.input_channels;
-  const auto model = nn::load_model(a.checkpoint, overrides);
+  const auto model = a.model.load();
   // An RGB-only model (RGI-NNet, GI-NNet RGB) predicts from colour alone; the 3-D plan needs depth.
   GRASP_CHECK(!a.depth.empty() || model->config.input_channels == 3, "--depth: model '", model->config.arch, "' of ",
-              a.checkpoint, " takes ", model->config.input_channels, " input channels (",
+              a.model.checkpoint, " takes ", model->config.input_channels, " input channels (",
               model->config.input_channels == 1 ? "depth" : "RGB-D", "), so it needs a depth image; got none");
   GRASP_CHECK(!a.depth.empty() || a.robot.empty(), "--camera/--robot: planning the 3-D grasp needs --depth, got none");
   // Robot files are read before the network runs, so a bad YAML fails at once.
@@ -89,26 +70,25 @@ int run_predict(const PredictArgs& a) {
 
   std::vector<std::string> warnings;  // what decoding changed, on stderr and in the JSON
   std::string note;
-  const cv::Mat rgb = data::read_rgb_image(a.rgb, &note);
+  eval::Frame frame;
+  frame.rgb_name = a.rgb;
+  frame.depth_name = a.depth;
+  frame.rgb = data::read_rgb_image(a.rgb, &note);
   if (!note.empty()) warnings.push_back(note);
-  cv::Mat depth = a.depth.empty() ? cv::Mat() : data::read_depth_image(a.depth);
-  GRASP_CHECK(depth.empty() || rgb.size() == depth.size(), "--rgb ", a.rgb, " and --depth ", a.depth,
-              ": expected the same size, got ", rgb.cols, " x ", rgb.rows, " and ", depth.cols, " x ", depth.rows);
-  if (model->config.input_channels == 3) {
-    depth = cv::Mat();  // an RGB-only network reads no depth (the plan reads the file itself)
-  } else {
-    note = data::repair_depth(depth, a.depth, a.min_valid_depth);
-    if (!note.empty()) warnings.push_back(note);
+  const cv::Mat& rgb = frame.rgb;
+  if (!a.depth.empty()) {
+    frame.depth_m = data::read_depth_image(a.depth);
+    GRASP_CHECK(rgb.size() == frame.depth_m.size(), "--rgb ", a.rgb, " and --depth ", a.depth,
+                ": expected the same size, got ", rgb.cols, " x ", rgb.rows, " and ", frame.depth_m.cols, " x ",
+                frame.depth_m.rows);
+    if (robot_model) frame.plan_depth = robot::read_depth_image(a.depth);  // unchanged, times depth_scale
   }
+  std::optional<eval::FramePlanner> planner;
+  if (robot_model) planner.emplace(eval::FramePlanner{*robot_model, *camera, a.plan.plan_options(*robot_model)});
+  const eval::FrameResult fr = eval::predict_and_plan(*model, frame, frame_options, planner ? &*planner : nullptr);
+  warnings.insert(warnings.end(), fr.warnings.begin(), fr.warnings.end());
   for (const auto& w : warnings) std::fprintf(stderr, "predict: warning: %s\n", w.c_str());
-  const PointRC center = parse_crop_center(a.crop, rgb.rows, rgb.cols);
-
-  eval::EvalOptions opts;
-  opts.detect.peaks.num_peaks = a.top_k;
-  opts.detect.peaks.min_distance = a.min_distance;
-  opts.detect.peaks.threshold_abs = a.threshold;
-  opts.post.smooth_cos_sin = a.smooth_angle;
-  const eval::PredictResult p = eval::predict_grasps(*model, rgb, depth, center, opts);
+  const eval::PredictResult& p = fr.predict;
 
   if (!a.save_input.empty()) {
     const auto& x = p.crop.input;  // [C, S, S], what the network read
@@ -119,7 +99,7 @@ int run_predict(const PredictArgs& a) {
   std::printf("%s: %d x %d, crop %d at top %d, left %d; %s forward %.1f ms\n", a.rgb.c_str(), rgb.cols, rgb.rows,
               p.crop.size, p.crop.top, p.crop.left, model->config.arch.c_str(), p.forward_ms);
   if (p.grasps.empty()) {
-    std::printf("no grasp: no quality peak above %.3g\n", a.threshold);
+    std::printf("no grasp: no quality peak above %.3g\n", a.detect.threshold);
   } else {
     std::printf("| rank | x (col) | y (row) | angle deg | opening px | jaw px | quality |\n");
     std::printf("|---:|---:|---:|---:|---:|---:|---:|\n");
@@ -131,7 +111,7 @@ int run_predict(const PredictArgs& a) {
   }
 
   nlohmann::ordered_json j;
-  j["checkpoint"] = a.checkpoint;
+  j["checkpoint"] = a.model.checkpoint;
   j["arch"] = model->config.arch;
   j["input_channels"] = model->config.input_channels;
   j["rgb"] = a.rgb;
@@ -143,21 +123,15 @@ int run_predict(const PredictArgs& a) {
   j["grasps"] = nlohmann::ordered_json::array();
   for (const Grasp& g : p.grasps) j["grasps"].push_back(grasp_json(g));
 
-  std::string plan_failure;
   if (robot_model) {
-    if (p.grasps.empty()) {
-      plan_failure = "no grasp to plan (no quality peak above the threshold)";
+    if (!fr.planned) {
       j["plan"] = nullptr;
     } else {
-      const Grasp& best = p.grasps.front();
-      const robot::ImageGrasp image_grasp{best.center.c, best.center.r, best.angle, best.length};
-      const robot::PlanResult plan =
-          robot::plan_grasp(*robot_model, *camera, robot::read_depth_image(a.depth), image_grasp);
-      j["plan"] = robot::to_json(plan);
-      std::printf("plan: %s%s%s\n", robot::to_string(plan.status), plan.ok() ? "" : ": ", plan.reason.c_str());
-      if (!plan.ok()) plan_failure = plan.reason;
+      j["plan"] = robot::to_json(fr.plan);
+      std::printf("plan: %s%s%s\n", robot::to_string(fr.plan.status), fr.plan.ok() ? "" : ": ", fr.plan.reason.c_str());
     }
   }
+  const std::string& plan_failure = fr.plan_failure;
 
   if (!a.json.empty()) {
     const std::string text = j.dump(2) + "\n";
@@ -183,31 +157,19 @@ const bool registered = grasp::cli::register_command(
     {"predict", "Best grasps on one RGB-D image (full-image pixels); with --camera/--robot also the arm's joint targets",
      [](CLI::App& sub) {
        auto a = std::make_shared<PredictArgs>();
-       sub.add_option("--checkpoint", a->checkpoint, "Model weights (safetensors, or a PyTorch file: torch.save zip or legacy)")->required();
-       sub.add_option("--arch", a->arch, "Architecture (ginnet, grconvnet, ggcnn, rginnet); default: metadata, else parameter names");
-       sub.add_option("--channel-size", a->channel_size, "Channel size (default: from the weights)");
-       sub.add_option("--input-channels", a->input_channels, "Input channels 1/3/4 (default: from the weights)");
+       a->model.add_to(sub);
        sub.add_option("--rgb", a->rgb, "RGB image (PNG)")->required();
        sub.add_option("--depth", a->depth,
                       "Depth image (float32 TIFF in metres, or 16-bit PNG in mm); not needed by RGB-only models "
                       "unless --robot plans the grasp");
-       sub.add_option("--crop", a->crop, "224 crop centred at the image centre ('center') or at pixel 'x,y'")
-           ->capture_default_str();
-       sub.add_option("--top-k", a->top_k, "Number of grasps to report")->capture_default_str();
-       sub.add_option("--min-distance", a->min_distance, "Peak search window half-size and border (px)")
-           ->capture_default_str();
-       sub.add_option("--threshold", a->threshold, "Quality peak threshold (strict)")->capture_default_str();
-       sub.add_option("--min-valid-depth", a->min_valid_depth,
-                      "Refuse a depth image with fewer valid pixels (finite, >= 0) than this fraction; missing pixels of "
-                      "another are filled (a warning says so)")
-           ->capture_default_str();
-       sub.add_flag("--smooth-angle", a->smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");
+       a->detect.add_to(sub);
        sub.add_option("--vis", a->vis, "Write a PNG of the crop with the grasps and the maps");
        sub.add_option("--json", a->json, "Write the grasps (and the plan) as JSON");
        sub.add_option("--save-input", a->save_input,
                       "Write the network input [1, C, 224, 224] as raw float32 (e.g. for an exported ONNX model)");
        sub.add_option("--camera", a->camera, "Camera YAML: plan the best grasp (needs --robot)");
        sub.add_option("--robot", a->robot, "Robot YAML: plan the best grasp (needs --camera)");
+       a->plan.add_to(sub);  // the plan's options, as `grasp plan`
        return [a] { return run_predict(*a); };
      }});
 

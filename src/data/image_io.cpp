@@ -49,17 +49,20 @@ cv::Mat read_depth_image(const std::filesystem::path& file) {
   cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
   GRASP_CHECK(!raw.empty(), "read depth: ", file.string(),
               ": expected a decodable single-channel depth image, got a truncated or corrupt file");
-  GRASP_CHECK(raw.channels() == 1, "read depth: ", file.string(), ": expected 1 channel, got ", raw.channels());
+  return depth_to_metres(raw, file.string());
+}
+
+cv::Mat depth_to_metres(const cv::Mat& raw, const std::string& what) {
+  GRASP_CHECK(raw.channels() == 1, "read depth: ", what, ": expected 1 channel, got ", raw.channels());
   cv::Mat depth;
   switch (raw.depth()) {
-    case CV_32F: depth = raw; break;
+    case CV_32F: depth = raw.clone(); break;
     case CV_64F: raw.convertTo(depth, CV_32F); break;
     case CV_16U:  // millimetres; 0 is a depth camera's "no return": missing (NaN), filled later
       raw.convertTo(depth, CV_32F, 1.0 / 1000.0);
       depth.setTo(std::numeric_limits<float>::quiet_NaN(), raw == 0);
       break;
-    default: GRASP_FAIL("read depth: ", file.string(), ": expected float32/float64/uint16 pixels, got OpenCV depth ",
-                        raw.depth());
+    default: GRASP_FAIL("read depth: ", what, ": expected float32/float64/uint16 pixels, got OpenCV depth ", raw.depth());
   }
   return depth;
 }

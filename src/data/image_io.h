@@ -17,4 +17,9 @@ cv::Mat read_rgb_image(const std::filesystem::path& file, std::string* note = nu
 // missing or unreadable. Missing pixels are left for data/depth_validity.h.
 cv::Mat read_depth_image(const std::filesystem::path& file);
 
+// The same decoding for a depth image already in memory (a ROS message, a decoded file): float32 or
+// float64 metres, or 16-bit millimetres with 0 ("no return") as NaN, to a new CV_32FC1 in metres.
+// `what` names the source in the error for any other pixel type or channel count.
+cv::Mat depth_to_metres(const cv::Mat& raw, const std::string& what);
+
 }  // namespace grasp::data

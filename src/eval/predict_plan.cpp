@@ -1,0 +1,72 @@
+// The shared frame path: size checks, depth repair, crop, network, best grasp → arm plan.
+#include "eval/predict_plan.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+
+#include "common/check.h"
+
+namespace grasp::eval {
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+PointRC parse_crop_center(const std::string& text, int rows, int cols) {
+  if (text == "center" || text == "centre") return {double(rows / 2), double(cols / 2)};
+  const size_t comma = text.find(',');
+  GRASP_CHECK(comma != std::string::npos, "--crop: expected 'center' or 'x,y' (column,row), got '", text, "'");
+  const std::string xs = text.substr(0, comma), ys = text.substr(comma + 1);
+  char *x_end = nullptr, *y_end = nullptr;
+  const double x = std::strtod(xs.c_str(), &x_end), y = std::strtod(ys.c_str(), &y_end);
+  GRASP_CHECK(!xs.empty() && !ys.empty() && *x_end == 0 && *y_end == 0 && std::isfinite(x) && std::isfinite(y),
+              "--crop: expected 'center' or 'x,y' with two numbers, got '", text, "'");
+  GRASP_CHECK(x >= 0 && x < cols && y >= 0 && y < rows, "--crop: expected a pixel inside the ", cols, " x ", rows,
+              " image, got x=", x, ", y=", y);
+  return {y, x};
+}
+
+robot::ImageGrasp image_grasp_of(const Grasp& g) { return {g.center.c, g.center.r, g.angle, g.length}; }
+
+FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOptions& options,
+                             const FramePlanner* planner) {
+  const auto t0 = std::chrono::steady_clock::now();
+  GRASP_CHECK(!frame.rgb.empty() && frame.rgb.type() == CV_8UC3, frame.rgb_name,
+              ": expected an 8-bit 3-channel RGB image, got ", frame.rgb.empty() ? "an empty one" : "another type");
+  GRASP_CHECK(frame.depth_m.empty() || frame.rgb.size() == frame.depth_m.size(), frame.rgb_name, " and ",
+              frame.depth_name, ": expected the same size, got ", frame.rgb.cols, " x ", frame.rgb.rows, " and ",
+              frame.depth_m.cols, " x ", frame.depth_m.rows);
+  GRASP_CHECK(!planner || !frame.plan_depth.empty(), "plan: planning the 3-D grasp needs depth, got none");
+  FrameResult out;
+  if (model.config.input_channels == 3) {
+    frame.depth_m = cv::Mat();  // an RGB-only network reads no depth (the plan reads plan_depth)
+  } else {
+    GRASP_CHECK(!frame.depth_m.empty(), frame.depth_name, ": model '", model.config.arch, "' takes ",
+                model.config.input_channels, " input channels (", model.config.input_channels == 1 ? "depth" : "RGB-D",
+                "), so it needs a depth image; got none");
+    const std::string note = data::repair_depth(frame.depth_m, frame.depth_name, options.min_valid_depth);
+    if (!note.empty()) out.warnings.push_back(note);
+  }
+  const PointRC center = parse_crop_center(options.crop, frame.rgb.rows, frame.rgb.cols);
+  out.prepare_ms = ms_since(t0);
+
+  out.predict = predict_grasps(model, frame.rgb, frame.depth_m, center, options.eval);
+
+  if (planner && !out.predict.grasps.empty()) {
+    const auto t1 = std::chrono::steady_clock::now();
+    out.planned = true;
+    out.plan = robot::plan_grasp(planner->robot, planner->camera, frame.plan_depth,
+                                 image_grasp_of(out.predict.grasps.front()), planner->options);
+    if (!out.plan.ok()) out.plan_failure = out.plan.reason;
+    out.plan_ms = ms_since(t1);
+  } else if (planner) {
+    out.plan_failure = "no grasp to plan (no quality peak above the threshold)";
+  }
+  return out;
+}
+
+}  // namespace grasp::eval

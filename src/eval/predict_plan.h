@@ -1,0 +1,64 @@
+// One RGB-D frame through the network and the arm planner: the path `grasp predict` (with --robot),
+// `grasp plan` and `grasp ros-node` share, from decoded images to grasps and joint targets.
+#pragma once
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "common/grasp.h"
+#include "data/depth_validity.h"
+#include "eval/eval_run.h"
+#include "nn/models/grasp_model.h"
+#include "robot/camera.h"
+#include "robot/grasp_plan.h"
+#include "robot/robot_model.h"
+
+namespace grasp::eval {
+
+// --crop: "center" (the image centre) or "x,y" (column, row in full-image pixels) → (row, col).
+// Throws grasp::Error for anything else or a pixel outside the rows x cols image.
+PointRC parse_crop_center(const std::string& text, int rows, int cols);
+
+// The planner's view of a detected grasp: centre x = column, y = row; angle; opening (Grasp::length).
+robot::ImageGrasp image_grasp_of(const Grasp& g);
+
+// A decoded frame. `rgb`: CV_8UC3 RGB. `depth_m`: CV_32FC1 metres, NaN where missing (what the
+// network reads; may be empty for an RGB-only model that is not planned for). `plan_depth`: depth as
+// the planner reads it, in units of the camera's depth_scale (a file read unchanged, or a message's
+// pixels); empty when there is no plan. The names are for the messages (file paths, topic names).
+struct Frame {
+  cv::Mat rgb, depth_m, plan_depth;
+  std::string rgb_name = "rgb", depth_name = "depth";
+};
+
+struct FrameOptions {
+  EvalOptions eval;                 // detection: top-k (num_peaks), min distance, threshold, smoothing
+  std::string crop = "center";      // see parse_crop_center
+  double min_valid_depth = data::kDefaultMinValidDepth;  // data::repair_depth's refusal threshold
+};
+
+// The arm side: the best grasp is planned with these (`grasp plan`'s options).
+struct FramePlanner {
+  const robot::RobotModel& robot;
+  const robot::Camera& camera;
+  robot::PlanOptions options;
+};
+
+struct FrameResult {
+  PredictResult predict;              // grasps in full-image pixels, strongest first
+  std::vector<std::string> warnings;  // what decoding or depth repair changed (one line each)
+  bool planned = false;               // a planner was given and a grasp found
+  robot::PlanResult plan;             // when planned
+  std::string plan_failure;           // "" when there is no planner or the plan is ok; else one line
+  double prepare_ms = 0, plan_ms = 0;  // depth repair + crop checks; planning (the network: predict.forward_ms)
+};
+
+// Checks the sizes, repairs the network's depth (data::repair_depth; an RGB-only model reads none),
+// crops at options.crop, runs the network and, with a planner, plans the best grasp. Throws
+// grasp::Error for unusable input (sizes that differ, too little valid depth, a crop outside).
+FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOptions& options,
+                             const FramePlanner* planner = nullptr);
+
+}  // namespace grasp::eval

@@ -1,0 +1,49 @@
+// run_ros_node: ros::init, wait for the master, spin the callbacks on two threads, plan until shutdown.
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <thread>
+
+#include <ros/ros.h>
+
+#include "common/check.h"
+#include "rosnode/grasp_node.h"
+#include "rosnode/node_config.h"
+
+namespace grasp::rosnode {
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+// SIGINT and SIGTERM: what roscpp's own SIGINT handler does (a flag its shutdown thread reads).
+void on_signal(int) {
+  g_stop = 1;
+  ros::requestShutdown();
+}
+
+}  // namespace
+
+int run_ros_node(NodeConfig config) {
+  ros::init(config.remappings, config.node_name, ros::init_options::NoSigintHandler);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  if (!ros::master::check()) {
+    std::fprintf(stderr, "ros-node: waiting for the ROS master at %s (ROS_MASTER_URI)\n", ros::master::getURI().c_str());
+    while (!g_stop && !ros::master::check()) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    if (g_stop) return kExitOk;
+  }
+  int code = kExitOk;
+  {
+    ros::NodeHandle nh;  // ros::start: registers with the master
+    GraspNode node(std::move(config), nh);
+    ros::AsyncSpinner spinner(2);  // image callbacks keep pairing while a trigger call waits for its plan
+    spinner.start();
+    node.run();
+    spinner.stop();
+    ROS_INFO_STREAM("ros-node: shutting down after " << node.summary());
+  }
+  ros::shutdown();
+  return code;
+}
+
+}  // namespace grasp::rosnode

@@ -1,0 +1,402 @@
+// `grasp ros-node` for real: a rosmaster of the test's own on 127.0.0.1 (free port, started and
+// stopped here), the node as a child process, a real Cornell RGB-D pair published as sensor_msgs/Image;
+// what arrives must equal `grasp predict` + `grasp plan` run on the same files, within bounded times.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <future>
+#include <sstream>
+#include <thread>
+
+#include <baxter_core_msgs/JointCommand.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/String.h>
+#include <std_srvs/Trigger.h>
+
+#include "robot/robot_model.h"
+#include "support/cli_run.h"
+#include "support/ros_node_harness.h"
+#include "support/ros_session.h"
+#include "support/shared.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using namespace grasp::testing;
+
+// Bounds of every wait (a loaded 2-core machine: the network's forward pass alone can take seconds).
+constexpr double kNodeStartS = 120;  // model load + registration + connections
+constexpr double kFrameS = 60;       // one frame: receive → publish, and the transport around it
+constexpr double kQuietS = 1.5;      // how long "nothing else arrives" is watched
+
+// The Cornell image whose best grasp (authors' GI-NNet) the Baxter can execute: of the 75 shared images
+// only this one's best grasp opens narrowly enough (28 px at about 1 m, inside the gripper's 0.016 to
+// 0.058 m) to plan `ok` with the nominal camera pose; the test checks that against `grasp plan` itself.
+const char* const kOkSample = "pcd0153";
+
+class RosEnvironment : public ::testing::Environment {
+ public:
+  void TearDown() override { RosSession::stop(); }
+};
+[[maybe_unused]] ::testing::Environment* const g_env = ::testing::AddGlobalTestEnvironment(new RosEnvironment);
+
+fs::path repo(const std::string& rel) { return fs::path(GRASP_SOURCE_DIR) / rel; }
+
+std::string seventeen(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// What `grasp predict` finds on the files and `grasp plan` makes of its best grasp: the reference.
+struct Reference {
+  json grasp;  // predict's grasps[0]
+  json plan;   // plan's JSON
+};
+Reference reference_plan(const Scratch& s, const fs::path& weights, const fs::path& rgb, const fs::path& depth,
+                         const fs::path& camera, const std::string& tag) {
+  Reference ref;
+  const fs::path pj = s.dir / (tag + "_predict.json"), plj = s.dir / (tag + "_plan.json");
+  const CliRun p = run_grasp(s, "predict --checkpoint " + weights.string() + " --rgb " + rgb.string() + " --depth " +
+                                    depth.string() + " --json " + pj.string());
+  EXPECT_EQ(p.code, 0) << p.err;
+  const json pr = json::parse(slurp(pj));
+  EXPECT_FALSE(pr["grasps"].empty()) << pr.dump();
+  if (pr["grasps"].empty()) return ref;
+  ref.grasp = pr["grasps"][0];
+  const std::string g = seventeen(ref.grasp["center_xy"][0]) + "," + seventeen(ref.grasp["center_xy"][1]) + "," +
+                        seventeen(ref.grasp["angle"]) + "," + seventeen(ref.grasp["opening_px"]);
+  const CliRun pl = run_grasp(s, "plan --robot " + repo("configs/robots/baxter_left.yaml").string() + " --camera " +
+                                     camera.string() + " --grasp " + g + " --depth " + depth.string() + " --json " +
+                                     plj.string());
+  EXPECT_TRUE(pl.code == 0 || pl.code == 3) << pl.err;  // 3: a plan that fails (unreachable, opening)
+  ref.plan = json::parse(slurp(plj));
+  return ref;
+}
+
+const grasp::robot::RobotModel& baxter() {
+  static const grasp::robot::RobotModel m = grasp::robot::RobotModel::load(repo("configs/robots/baxter_left.yaml").string());
+  return m;
+}
+
+RosSession& session() {
+  try {
+    return RosSession::start("grasp_ros_node_test");
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << e.what();
+    throw;
+  }
+}
+
+// The colour image as rgb8 pixels (OpenCV reads BGR).
+cv::Mat read_rgb(const fs::path& file) {
+  cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_COLOR), rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+void expect_joint_target(const sensor_msgs::JointState& js, const json& target, const ros::Time& stamp,
+                         const std::string& what) {
+  ASSERT_TRUE(target["reachable"].get<bool>()) << what;
+  EXPECT_EQ(js.header.stamp, stamp) << what;
+  ASSERT_EQ(js.name, baxter().joint_names()) << what;
+  ASSERT_EQ(js.position.size(), js.name.size()) << what;
+  for (size_t i = 0; i < js.name.size(); ++i)
+    EXPECT_NEAR(js.position[i], target["joints"][js.name[i]].get<double>(), 1e-9) << what << " " << js.name[i];
+}
+
+void expect_pose(const geometry_msgs::PoseStamped& p, const json& plan, const ros::Time& stamp) {
+  EXPECT_EQ(p.header.stamp, stamp);
+  EXPECT_EQ(p.header.frame_id, plan["base_frame"].get<std::string>());
+  const json& pos = plan["target_pose"]["position"];
+  const json& q = plan["target_pose"]["quaternion_xyzw"];
+  EXPECT_NEAR(p.pose.position.x, pos[0].get<double>(), 1e-9);
+  EXPECT_NEAR(p.pose.position.y, pos[1].get<double>(), 1e-9);
+  EXPECT_NEAR(p.pose.position.z, pos[2].get<double>(), 1e-9);
+  EXPECT_NEAR(p.pose.orientation.x, q[0].get<double>(), 1e-9);
+  EXPECT_NEAR(p.pose.orientation.y, q[1].get<double>(), 1e-9);
+  EXPECT_NEAR(p.pose.orientation.z, q[2].get<double>(), 1e-9);
+  EXPECT_NEAR(p.pose.orientation.w, q[3].get<double>(), 1e-9);
+}
+
+// Every output of a node in namespace `ns`, subscribed before anything is published.
+struct Outputs {
+  Outputs(ros::NodeHandle& nh, const std::string& ns)
+      : pose(nh, "/" + ns + "/grasp/pose"),
+        pregrasp(nh, "/" + ns + "/grasp/joint_target/pregrasp"),
+        grasp(nh, "/" + ns + "/grasp/joint_target/grasp"),
+        status(nh, "/" + ns + "/grasp/status"),
+        command(nh, "/" + ns + "/robot/limb/left/joint_command") {}
+  bool connected(bool with_command) {
+    return pose.publishers() && pregrasp.publishers() && grasp.publishers() && status.publishers() &&
+           (!with_command || command.publishers());
+  }
+  Inbox<geometry_msgs::PoseStamped> pose;
+  Inbox<sensor_msgs::JointState> pregrasp, grasp;
+  Inbox<std_msgs::String> status;
+  Inbox<baxter_core_msgs::JointCommand> command;
+};
+
+struct Inputs {
+  Inputs(ros::NodeHandle& nh, const std::string& ns)
+      : rgb(nh.advertise<sensor_msgs::Image>("/" + ns + "/camera/color/image_raw", 4)),
+        depth(nh.advertise<sensor_msgs::Image>("/" + ns + "/camera/aligned_depth_to_color/image_raw", 4)) {}
+  bool connected() const { return rgb.getNumSubscribers() > 0 && depth.getNumSubscribers() > 0; }
+  void send(const sensor_msgs::Image& c, const sensor_msgs::Image& d) {
+    rgb.publish(c);
+    depth.publish(d);
+  }
+  ros::Publisher rgb, depth;
+};
+
+// Waits until the node (still running) is connected both ways; the node's log on failure.
+void wait_connected(NodeProcess& node, Inputs& in, Outputs& out, bool with_command) {
+  const bool ok = wait_until([&] { return !node.running() || (in.connected() && out.connected(with_command)); },
+                             kNodeStartS);
+  ASSERT_TRUE(node.running()) << "the node exited:\n" << node.log();
+  ASSERT_TRUE(ok) << "no connection within " << kNodeStartS << " s:\n" << node.log();
+}
+
+// The real pair, published as rgb8 + 32FC1 (metres, the camera YAML's intrinsics): the pose, both
+// JointStates and the JointCommand equal `grasp plan`'s answer for `grasp predict`'s best grasp; the
+// same frame again as bgr8 gives the same targets.
+TEST(RosNode, RealCornellPairGivesTheJointTargetsOfGraspPlan) {
+  GRASP_SHARED_FILE(rgb_file, std::string("data/cornell/01/") + kOkSample + "r.png");
+  GRASP_SHARED_FILE(depth_file, std::string("data/cornell/01/") + kOkSample + "d.tiff");
+  GRASP_SHARED_FILE(weights, "weights/ginnet_authors_epoch06.safetensors");
+  const fs::path camera = repo("configs/cameras/realsense_d435_640x480_metres.yaml");
+  Scratch s("rosnode_real");
+  const Reference ref = reference_plan(s, weights, rgb_file, depth_file, camera, "ok");
+  ASSERT_EQ(ref.plan["status"], "ok") << kOkSample << " no longer plans ok: " << ref.plan.dump();
+
+  RosSession& ros_session = session();
+  ros::NodeHandle nh;
+  const std::string ns = "real";
+  Outputs out(nh, ns);
+  Inputs in(nh, ns);
+  NodeProcess node(ros_session, s.dir, ns,
+                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                    "--camera", camera.string(), "--command", "grasp"});
+  wait_connected(node, in, out, /*with_command=*/true);
+
+  const cv::Mat rgb = read_rgb(rgb_file);
+  const cv::Mat depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(depth.type(), CV_32FC1);
+  const ros::Time stamp(1700000000, 250000000);
+  const auto sent = SteadyClock::now();
+  in.send(image_message(rgb, "rgb8", stamp), image_message(depth, "32FC1", stamp));
+  ASSERT_TRUE(out.status.wait_for(1, kFrameS)) << "no status within " << kFrameS << " s:\n" << node.log();
+  ASSERT_TRUE(out.grasp.wait_for(1, kQuietS) && out.pregrasp.wait_for(1, kQuietS) && out.pose.wait_for(1, kQuietS) &&
+              out.command.wait_for(1, kQuietS))
+      << out.status.messages()[0].data << "\n" << node.log();
+  const double took_s = std::chrono::duration<double>(out.grasp.arrival(0) - sent).count();
+  EXPECT_LT(took_s, kFrameS);
+
+  const std::string status = out.status.messages()[0].data;
+  EXPECT_EQ(status.rfind("ok: ", 0), 0u) << status;
+  EXPECT_NE(status.find("stamp 1700000000.250000000"), std::string::npos) << status;
+  EXPECT_NE(status.find("latency "), std::string::npos) << status;
+  expect_pose(out.pose.messages()[0], ref.plan, stamp);
+  expect_joint_target(out.pregrasp.messages()[0], ref.plan["targets"]["pregrasp"], stamp, "pregrasp");
+  expect_joint_target(out.grasp.messages()[0], ref.plan["targets"]["grasp"], stamp, "grasp");
+  const baxter_core_msgs::JointCommand cmd = out.command.messages()[0];
+  EXPECT_EQ(cmd.mode, baxter_core_msgs::JointCommand::POSITION_MODE);
+  ASSERT_EQ(cmd.names, baxter().joint_names());
+  ASSERT_EQ(cmd.command.size(), cmd.names.size());
+  for (size_t i = 0; i < cmd.names.size(); ++i)
+    EXPECT_NEAR(cmd.command[i], ref.plan["targets"]["grasp"]["joints"][cmd.names[i]].get<double>(), 1e-9) << cmd.names[i];
+  // The node logs the frame's latency.
+  EXPECT_NE(node.log().find("latency "), std::string::npos) << node.log();
+
+  // bgr8 colour: the same pixels, so the same targets.
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  const ros::Time stamp2(1700000001, 0);
+  in.send(image_message(bgr, "bgr8", stamp2), image_message(depth, "32FC1", stamp2));
+  ASSERT_TRUE(out.grasp.wait_for(2, kFrameS)) << node.log();
+  ASSERT_TRUE(out.pregrasp.wait_for(2, kQuietS));
+  expect_joint_target(out.grasp.messages()[1], ref.plan["targets"]["grasp"], stamp2, "grasp (bgr8)");
+  expect_joint_target(out.pregrasp.messages()[1], ref.plan["targets"]["pregrasp"], stamp2, "pregrasp (bgr8)");
+
+  EXPECT_EQ(node.stop(), 0) << node.log();
+  EXPECT_FALSE(node.stop_timed_out()) << "SIGINT did not stop the node";
+}
+
+// Unsupported encodings are refused with one log line naming topic and encoding (however many frames)
+// and a status; an out-of-reach depth (16UC1, the scene 2.5 m farther) is published as the plan's
+// status, never as a joint target.
+TEST(RosNode, UnsupportedEncodingAndOutOfReachDepthAreStatusesOnly) {
+  GRASP_SHARED_FILE(rgb_file, std::string("data/cornell/01/") + kOkSample + "r.png");
+  GRASP_SHARED_FILE(depth_file, std::string("data/cornell/01/") + kOkSample + "d.tiff");
+  GRASP_SHARED_FILE(weights, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("rosnode_status");
+  const cv::Mat rgb = read_rgb(rgb_file);
+  const cv::Mat depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(depth.type(), CV_32FC1);
+  // The same scene 2.5 m farther away, in millimetres (16UC1): a point about 2.4 m below the arm's base.
+  cv::Mat far_mm;
+  cv::Mat(depth + 2.5f).convertTo(far_mm, CV_16UC1, 1000.0);
+  const fs::path far_png = s.dir / "far.png";
+  ASSERT_TRUE(cv::imwrite(far_png.string(), far_mm));
+  const fs::path mm_camera = repo("configs/cameras/realsense_d435_640x480.yaml");  // depth_scale 0.001
+  const Reference ref = reference_plan(s, weights, rgb_file, far_png, mm_camera, "far");
+  const std::string want = ref.plan["status"];
+  ASSERT_NE(want, "ok") << ref.plan.dump();
+
+  RosSession& ros_session = session();
+  ros::NodeHandle nh;
+  const std::string ns = "status";
+  Outputs out(nh, ns);
+  Inputs in(nh, ns);
+  NodeProcess node(ros_session, s.dir, ns,
+                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                    "--camera", mm_camera.string(), "--command", "grasp"});
+  wait_connected(node, in, out, /*with_command=*/true);
+
+  // Three frames with a grey colour image, then three with 64-bit float depth.
+  cv::Mat grey;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  cv::Mat depth64;
+  depth.convertTo(depth64, CV_64FC1);
+  for (int i = 0; i < 3; ++i) {
+    const ros::Time t(1700000100 + i, 0);
+    in.send(image_message(grey, "mono8", t), image_message(depth, "32FC1", t));
+  }
+  ASSERT_TRUE(out.status.wait_for(1, kFrameS)) << node.log();
+  for (int i = 0; i < 3; ++i) {
+    const ros::Time t(1700000200 + i, 0);
+    in.send(image_message(rgb, "rgb8", t), image_message(depth64, "64FC1", t));
+  }
+  const auto has = [&](const std::string& what) {
+    for (const auto& m : out.status.messages())
+      if (m.data.find(what) != std::string::npos) return true;
+    return false;
+  };
+  ASSERT_TRUE(wait_until([&] { return has("'64FC1'"); }, kFrameS)) << node.log();
+  EXPECT_TRUE(has("unsupported_encoding: /status/camera/color/image_raw: colour encoding 'mono8'"));
+  EXPECT_TRUE(has("unsupported_encoding: /status/camera/aligned_depth_to_color/image_raw: depth encoding '64FC1'"));
+  for (const auto& m : out.status.messages()) EXPECT_EQ(m.data.rfind("unsupported_encoding: ", 0), 0u) << m.data;
+
+  // The far scene in millimetres.
+  const size_t before = out.status.count();
+  const ros::Time far_stamp(1700000300, 0);
+  in.send(image_message(rgb, "rgb8", far_stamp), image_message(far_mm, "16UC1", far_stamp));
+  ASSERT_TRUE(out.status.wait_for(before + 1, kFrameS)) << node.log();
+  const std::string line = out.status.messages()[before].data;
+  EXPECT_EQ(line.rfind(want + ": ", 0), 0u) << line << "\nwant status " << want;
+  EXPECT_NE(line.find(ref.plan["reason"].get<std::string>()), std::string::npos) << line << "\n" << ref.plan["reason"];
+  EXPECT_NE(line.find("stamp 1700000300.000000000"), std::string::npos) << line;
+  std::this_thread::sleep_for(std::chrono::duration<double>(kQuietS));
+  EXPECT_EQ(out.pose.count(), 0u);
+  EXPECT_EQ(out.pregrasp.count(), 0u);
+  EXPECT_EQ(out.grasp.count(), 0u);
+  EXPECT_EQ(out.command.count(), 0u);
+
+  EXPECT_EQ(node.stop(), 0) << node.log();
+  // One log line per topic and encoding, not one per frame.
+  const std::string log = node.log();
+  const auto lines_with = [&](const std::string& what) {
+    std::istringstream in_log(log);
+    int n = 0;
+    for (std::string l; std::getline(in_log, l);) n += l.find(what) != std::string::npos;
+    return n;
+  };
+  EXPECT_EQ(lines_with("encoding 'mono8'"), 1) << log;
+  EXPECT_EQ(lines_with("encoding '64FC1'"), 1) << log;
+  EXPECT_EQ(lines_with(want + ": "), 1) << log;
+}
+
+// --on-trigger: frames alone plan nothing; each std_srvs/Trigger call plans the newest pair once and
+// answers with the status; with no fresh pair the call fails after the timeout.
+TEST(RosNode, OnTriggerPlansOncePerCall) {
+  GRASP_SHARED_FILE(rgb_file, std::string("data/cornell/01/") + kOkSample + "r.png");
+  GRASP_SHARED_FILE(depth_file, std::string("data/cornell/01/") + kOkSample + "d.tiff");
+  GRASP_SHARED_FILE(weights, "weights/ginnet_authors_epoch06.safetensors");
+  const fs::path camera = repo("configs/cameras/realsense_d435_640x480_metres.yaml");
+  Scratch s("rosnode_trigger");
+  const Reference ref = reference_plan(s, weights, rgb_file, depth_file, camera, "ok");
+  ASSERT_EQ(ref.plan["status"], "ok") << ref.plan.dump();
+
+  RosSession& ros_session = session();
+  ros::NodeHandle nh;
+  const std::string ns = "trigger";
+  Outputs out(nh, ns);
+  Inputs in(nh, ns);
+  NodeProcess node(ros_session, s.dir, ns,
+                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                    "--camera", camera.string(), "--on-trigger", "--trigger-timeout-s", "2", "--command", "pregrasp"});
+  wait_connected(node, in, out, /*with_command=*/true);
+  const std::string service = "/" + ns + "/grasp/plan";
+  ASSERT_TRUE(ros::service::waitForService(service, ros::Duration(kNodeStartS))) << node.log();
+
+  const cv::Mat rgb = read_rgb(rgb_file);
+  const cv::Mat depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
+  const sensor_msgs::Image c = image_message(rgb, "rgb8", ros::Time(0)), d = image_message(depth, "32FC1", ros::Time(0));
+  // A camera at 5 Hz.
+  std::atomic<bool> streaming{true};
+  std::atomic<int> sent{0};
+  std::thread camera_thread([&] {
+    while (streaming) {
+      sensor_msgs::Image ci = c, di = d;
+      ci.header.stamp = di.header.stamp = ros::Time(1700000400 + sent.load(), 0);
+      in.send(ci, di);
+      ++sent;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  const auto call = [&](std_srvs::Trigger& srv) {
+    auto f = std::async(std::launch::async, [&] { return ros::service::call(service, srv); });
+    const bool answered = f.wait_for(std::chrono::duration<double>(kFrameS)) == std::future_status::ready;
+    EXPECT_TRUE(answered) << "the trigger call did not return within " << kFrameS << " s";
+    if (!answered) node.stop(5);  // unblocks the call
+    return f.get();
+  };
+
+  ASSERT_TRUE(wait_until([&] { return sent >= 5; }, kFrameS));
+  std::this_thread::sleep_for(std::chrono::duration<double>(kQuietS));
+  EXPECT_EQ(out.status.count(), 0u) << "planned without a trigger";
+  EXPECT_EQ(out.grasp.count(), 0u);
+
+  for (size_t k = 1; k <= 2; ++k) {
+    std_srvs::Trigger srv;
+    ASSERT_TRUE(call(srv)) << node.log();
+    EXPECT_TRUE(srv.response.success) << srv.response.message;
+    EXPECT_EQ(srv.response.message.rfind("ok: ", 0), 0u) << srv.response.message;
+    ASSERT_TRUE(out.grasp.wait_for(k, kFrameS) && out.pregrasp.wait_for(k, kQuietS) && out.command.wait_for(k, kQuietS))
+        << node.log();
+    const sensor_msgs::JointState g = out.grasp.messages()[k - 1];
+    expect_joint_target(g, ref.plan["targets"]["grasp"], g.header.stamp, "grasp");
+    expect_joint_target(out.pregrasp.messages()[k - 1], ref.plan["targets"]["pregrasp"], g.header.stamp, "pregrasp");
+    const baxter_core_msgs::JointCommand cmd = out.command.messages()[k - 1];
+    for (size_t i = 0; i < cmd.names.size(); ++i)
+      EXPECT_NEAR(cmd.command[i], ref.plan["targets"]["pregrasp"]["joints"][cmd.names[i]].get<double>(), 1e-9);
+    // Once per call: nothing more while frames keep coming.
+    std::this_thread::sleep_for(std::chrono::duration<double>(kQuietS));
+    EXPECT_EQ(out.grasp.count(), k);
+    EXPECT_EQ(out.status.count(), k);
+  }
+
+  // No fresh pair: the call waits --trigger-timeout-s and fails with no_frame.
+  streaming = false;
+  camera_thread.join();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1200));  // older than --trigger-max-age-s (0.5)
+  std_srvs::Trigger srv;
+  const auto asked = SteadyClock::now();
+  ASSERT_TRUE(call(srv)) << node.log();
+  EXPECT_FALSE(srv.response.success);
+  EXPECT_EQ(srv.response.message.rfind("no_frame: ", 0), 0u) << srv.response.message;
+  EXPECT_GE(std::chrono::duration<double>(SteadyClock::now() - asked).count(), 1.9);
+  EXPECT_EQ(out.grasp.count(), 2u);
+
+  EXPECT_EQ(node.stop(), 0) << node.log();
+}
+
+}  // namespace
