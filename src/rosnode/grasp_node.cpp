@@ -37,6 +37,7 @@ std::string default_command_topic(const robot::RobotModel& robot) {
 }
 
 GraspNode::GraspNode(NodeConfig config, ros::NodeHandle& nh) : cfg_(std::move(config)), pairer_(cfg_.slop_s) {
+  last_pair_at_ = Clock::now();  // "no pair yet" is worth a warning only some seconds after the start
   const Topics& t = cfg_.topics;
   // Latency first: no Nagle delay on the image connections.
   const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();

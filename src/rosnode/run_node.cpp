@@ -24,6 +24,8 @@ void on_signal(int) {
 }  // namespace
 
 int run_ros_node(NodeConfig config) {
+  // A node's log is read while it runs (roslaunch's log files, a terminal through tee): one line at a time.
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   ros::init(config.remappings, config.node_name, ros::init_options::NoSigintHandler);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -32,7 +34,6 @@ int run_ros_node(NodeConfig config) {
     while (!g_stop && !ros::master::check()) std::this_thread::sleep_for(std::chrono::milliseconds(200));
     if (g_stop) return kExitOk;
   }
-  int code = kExitOk;
   {
     ros::NodeHandle nh;  // ros::start: registers with the master
     GraspNode node(std::move(config), nh);
@@ -40,10 +41,11 @@ int run_ros_node(NodeConfig config) {
     spinner.start();
     node.run();
     spinner.stop();
-    ROS_INFO_STREAM("ros-node: shutting down after " << node.summary());
+    // rosconsole is shut down with ROS by now: plain stdout.
+    std::printf("ros-node: shut down after %s\n", node.summary().c_str());
   }
   ros::shutdown();
-  return code;
+  return kExitOk;
 }
 
 }  // namespace grasp::rosnode

@@ -292,7 +292,11 @@ TEST(RosNode, UnsupportedEncodingAndOutOfReachDepthAreStatusesOnly) {
   ASSERT_TRUE(out.status.wait_for(before + 1, kFrameS)) << node.log();
   const std::string line = out.status.messages()[before].data;
   EXPECT_EQ(line.rfind(want + ": ", 0), 0u) << line << "\nwant status " << want;
-  EXPECT_NE(line.find(ref.plan["reason"].get<std::string>()), std::string::npos) << line << "\n" << ref.plan["reason"];
+  // The reason up to the IK's own account (iterations and restarts within a time budget vary run to run).
+  const std::string reason = ref.plan["reason"].get<std::string>();
+  const std::string fixed_part = reason.substr(0, reason.find(": best position error"));
+  EXPECT_GT(fixed_part.size(), 20u) << reason;
+  EXPECT_NE(line.find(": " + fixed_part), std::string::npos) << line << "\n" << reason;
   EXPECT_NE(line.find("stamp 1700000300.000000000"), std::string::npos) << line;
   std::this_thread::sleep_for(std::chrono::duration<double>(kQuietS));
   EXPECT_EQ(out.pose.count(), 0u);
@@ -397,6 +401,25 @@ TEST(RosNode, OnTriggerPlansOncePerCall) {
   EXPECT_EQ(out.grasp.count(), 2u);
 
   EXPECT_EQ(node.stop(), 0) << node.log();
+}
+
+// No master yet: the node says it waits (bounded here by the test), and SIGINT stops it cleanly.
+TEST(RosNode, WaitsForTheMasterAndStopsOnSigint) {
+  GRASP_SHARED_FILE(weights, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("rosnode_nomaster");
+  const int port = free_loopback_port();  // nothing listens there
+  ChildProcess node({GRASP_BINARY, "ros-node", "--checkpoint", weights.string(), "--robot",
+                     repo("configs/robots/baxter_left.yaml").string(), "--camera",
+                     repo("configs/cameras/realsense_d435_640x480.yaml").string()},
+                    {{"ROS_MASTER_URI", "http://127.0.0.1:" + std::to_string(port) + "/"}, {"ROS_IP", "127.0.0.1"},
+                     {"ROS_HOME", s.dir.string()}},
+                    s.dir / "out", s.dir / "err");
+  EXPECT_TRUE(wait_until([&] { return slurp(s.dir / "err").find("waiting for the ROS master") != std::string::npos; },
+                         kNodeStartS))
+      << slurp(s.dir / "err");
+  EXPECT_TRUE(node.running());
+  EXPECT_EQ(node.stop(SIGINT, 20), 0) << slurp(s.dir / "err");
+  EXPECT_FALSE(node.timed_out());
 }
 
 }  // namespace
