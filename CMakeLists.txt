@@ -40,8 +40,8 @@ find_package(ONNX REQUIRED)
 find_library(CHOLMOD_LIB cholmod REQUIRED)
 find_path(CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 
-# ROS 1, optional: `grasp ros-node` (src/rosnode) is built when Debian's roscpp, the message headers and
-# gencpp are found (scripts/setup.sh installs them); everything else builds and runs without them.
+# ROS 1, optional: `grasp ros-node` (src/rosnode) is built when Debian's roscpp, gencpp and the message
+# definitions are found (scripts/setup.sh installs them); everything else builds and runs without them.
 option(GRASP_WITH_ROS "Build `grasp ros-node` when ROS 1 (Debian's roscpp) is found" ON)
 set(GRASP_ROS_FOUND OFF)
 if(GRASP_WITH_ROS)
@@ -83,6 +83,8 @@ if(GRASP_WITH_ROS)
     set(GRASP_ROS_FOUND ON)
     message(STATUS "ROS 1: roscpp ${ROSCPP_VERSION}: building `grasp ros-node`")
   endif()
+else()
+  message(STATUS "ROS 1 off (GRASP_WITH_ROS=OFF): `grasp ros-node` is not built")
 endif()
 
 # One static library per source area, so a change in one area rebuilds only its dependants.

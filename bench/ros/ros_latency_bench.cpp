@@ -117,13 +117,16 @@ void BM_RosNodeFrameRgb8Depth32F(benchmark::State& state) {
     double lat = 0, net = 0, pl = 0;
     if (parse_latency(line, &lat, &net, &pl)) node_ms.push_back(lat), network_ms.push_back(net), plan_ms.push_back(pl);
   }
-  const auto median = [](std::vector<double> v) {
+  const auto quantile = [](std::vector<double> v, double q) {
     if (v.empty()) return 0.0;
     std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
+    return v[std::min(v.size() - 1, size_t(q * double(v.size() - 1) + 0.5))];
   };
+  const auto median = [&](const std::vector<double>& v) { return quantile(v, 0.5); };
   state.counters["publish_to_jointstate_median_ms"] = median(arrival_ms);
+  state.counters["publish_to_jointstate_p95_ms"] = quantile(arrival_ms, 0.95);
   state.counters["node_receive_to_publish_median_ms"] = median(node_ms);
+  state.counters["node_receive_to_publish_p95_ms"] = quantile(node_ms, 0.95);
   state.counters["node_network_median_ms"] = median(network_ms);
   state.counters["node_plan_median_ms"] = median(plan_ms);
   state.counters["frames"] = double(arrival_ms.size());

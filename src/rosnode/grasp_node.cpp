@@ -56,7 +56,13 @@ GraspNode::GraspNode(NodeConfig config, ros::NodeHandle& nh) : cfg_(std::move(co
     if (cfg_.command_repeat_hz > 0)
       command_timer_ = nh.createSteadyTimer(ros::WallDuration(1.0 / cfg_.command_repeat_hz), &GraspNode::on_command_timer, this);
   }
-  if (cfg_.on_trigger) trigger_srv_ = nh.advertiseService(t.trigger, &GraspNode::on_trigger, this);
+  if (cfg_.on_trigger) {
+    ros::NodeHandle trigger_nh(nh);
+    trigger_nh.setCallbackQueue(&trigger_queue_);
+    trigger_srv_ = trigger_nh.advertiseService(t.trigger, &GraspNode::on_trigger, this);
+    trigger_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &trigger_queue_);
+    trigger_spinner_->start();
+  }
   const std::string mode = cfg_.on_trigger ? "once per call of " + trigger_srv_.getService() + " (std_srvs/Trigger)"
                            : cfg_.rate_hz > 0 ? str_cat("at most ", cfg_.rate_hz, " Hz")
                                               : std::string("every new pair (the newest when busy)");
@@ -65,6 +71,10 @@ GraspNode::GraspNode(NodeConfig config, ros::NodeHandle& nh) : cfg_(std::move(co
                                        << pregrasp_pub_.getTopic() << ", " << grasp_pub_.getTopic() << ", "
                                        << status_pub_.getTopic()
                                        << (command_topic_.empty() ? std::string() : ", " + command_topic_));
+}
+
+GraspNode::~GraspNode() {
+  if (trigger_spinner_) trigger_spinner_->stop();
 }
 
 void GraspNode::refuse(const std::string& topic, const std::string& encoding, bool depth) {

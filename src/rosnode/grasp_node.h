@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <baxter_core_msgs/JointCommand.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <std_srvs/Trigger.h>
@@ -29,6 +30,9 @@ class GraspNode {
  public:
   // Subscribes, advertises and (with on_trigger) offers the service on `nh`.
   GraspNode(NodeConfig config, ros::NodeHandle& nh);
+  ~GraspNode();  // stops the trigger thread before the members it uses go
+  GraspNode(const GraspNode&) = delete;
+  GraspNode& operator=(const GraspNode&) = delete;
 
   // The planning loop: returns once ros::ok() is false (pending trigger calls are answered false).
   void run();
@@ -62,6 +66,10 @@ class GraspNode {
   NodeConfig cfg_;
   ros::Subscriber rgb_sub_, depth_sub_;
   ros::Publisher pose_pub_, pregrasp_pub_, grasp_pub_, status_pub_, command_pub_;
+  // The trigger service on its own queue and thread: a call waiting for its plan never holds up the
+  // image callbacks (the global queue's threads), and calls are answered one after another.
+  ros::CallbackQueue trigger_queue_;
+  std::unique_ptr<ros::AsyncSpinner> trigger_spinner_;
   ros::ServiceServer trigger_srv_;
   ros::SteadyTimer command_timer_;
   std::string rgb_topic_, depth_topic_, command_topic_;  // resolved names

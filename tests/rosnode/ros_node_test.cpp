@@ -403,6 +403,42 @@ TEST(RosNode, OnTriggerPlansOncePerCall) {
   EXPECT_EQ(node.stop(), 0) << node.log();
 }
 
+// --rate HZ: frames at 10 Hz, plans at most HZ a second (the newest pair each time).
+TEST(RosNode, RateCapsThePlansPerSecond) {
+  GRASP_SHARED_FILE(rgb_file, std::string("data/cornell/01/") + kOkSample + "r.png");
+  GRASP_SHARED_FILE(depth_file, std::string("data/cornell/01/") + kOkSample + "d.tiff");
+  GRASP_SHARED_FILE(weights, "weights/ginnet_authors_epoch06.safetensors");
+  Scratch s("rosnode_rate");
+  RosSession& ros_session = session();
+  ros::NodeHandle nh;
+  const std::string ns = "rate";
+  Outputs out(nh, ns);
+  Inputs in(nh, ns);
+  NodeProcess node(ros_session, s.dir, ns,
+                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                    "--camera", repo("configs/cameras/realsense_d435_640x480_metres.yaml").string(), "--rate", "2"});
+  wait_connected(node, in, out, /*with_command=*/false);
+  const cv::Mat rgb = read_rgb(rgb_file);
+  const cv::Mat depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
+  sensor_msgs::Image c = image_message(rgb, "rgb8", ros::Time(0)), d = image_message(depth, "32FC1", ros::Time(0));
+  const auto t0 = SteadyClock::now();
+  int sent = 0;
+  for (; sent < 30; ++sent) {
+    c.header.stamp = d.header.stamp = ros::Time(1700000500, 0) + ros::Duration(0.1 * sent);
+    in.send(c, d);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  const double window_s = std::chrono::duration<double>(SteadyClock::now() - t0).count();
+  ASSERT_TRUE(out.status.wait_for(1, kFrameS)) << node.log();
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));  // a plan begun within the window
+  const double planned = double(out.status.count());
+  EXPECT_GE(planned, 1);
+  EXPECT_LE(planned, 2.0 * (window_s + 0.7) + 1) << "window " << window_s << " s";
+  EXPECT_LT(planned, sent);
+  for (const auto& m : out.status.messages()) EXPECT_EQ(m.data.rfind("ok: ", 0), 0u) << m.data;
+  EXPECT_EQ(node.stop(), 0) << node.log();
+}
+
 // No master yet: the node says it waits (bounded here by the test), and SIGINT stops it cleanly.
 TEST(RosNode, WaitsForTheMasterAndStopsOnSigint) {
   GRASP_SHARED_FILE(weights, "weights/ginnet_authors_epoch06.safetensors");
