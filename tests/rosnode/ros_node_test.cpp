@@ -428,12 +428,13 @@ TEST(RosNode, RateCapsThePlansPerSecond) {
     in.send(c, d);
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  const double window_s = std::chrono::duration<double>(SteadyClock::now() - t0).count();
   ASSERT_TRUE(out.status.wait_for(1, kFrameS)) << node.log();
   std::this_thread::sleep_for(std::chrono::milliseconds(700));  // a plan begun within the window
+  // Plans start at least 0.5 s apart, none before t0: at most 2 x elapsed + 1 can have been answered.
   const double planned = double(out.status.count());
+  const double elapsed_s = std::chrono::duration<double>(SteadyClock::now() - t0).count();
   EXPECT_GE(planned, 1);
-  EXPECT_LE(planned, 2.0 * (window_s + 0.7) + 1) << "window " << window_s << " s";
+  EXPECT_LE(planned, 2.0 * elapsed_s + 1) << "in " << elapsed_s << " s";
   EXPECT_LT(planned, sent);
   for (const auto& m : out.status.messages()) EXPECT_EQ(m.data.rfind("ok: ", 0), 0u) << m.data;
   EXPECT_EQ(node.stop(), 0) << node.log();
