@@ -10,6 +10,11 @@ PACKAGES=(
   liborocos-kdl-dev libonnx-dev libprotobuf-dev python3-onnx python3-opencv
   libopenmpi-dev openmpi-bin parallel
   libdnnl-dev ocl-icd-opencl-dev  # bench/onednn_ginnet only (the oneDNN anchor); the product does not link it
+  # ROS 1 for `grasp ros-node` (optional at build time; CMake skips the node without them): roscpp, the
+  # messages it speaks (headers and .msg definitions: the build regenerates the headers for C++20),
+  # gencpp for them and for baxter_core_msgs/JointCommand, and rosmaster for the tests.
+  libroscpp-dev libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
+  ros-sensor-msgs ros-geometry-msgs ros-std-msgs ros-std-srvs python3-gencpp python3-genmsg python3-rosmaster
 )
 # Node.js for the ONNX Runtime parity test and `grasp bench --onnx` (a machine may have its own).
 command -v npm > /dev/null || PACKAGES+=(nodejs npm)
