@@ -7,9 +7,12 @@
 #include <ctime>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
+#include "autograd/kernels/bgemm.h"
 #include "autograd/kernels/conv.h"
+#include "autograd/kernels/sgemm.h"
 
 namespace {
 
@@ -123,7 +126,9 @@ void set_gflops(benchmark::State& state, double flops_per_iter, const CpuClock& 
   if (cpu_wall > 0.0) state.counters["GFLOPS_cpu"] = flops_per_iter * 1e-9 * double(state.iterations()) / cpu_wall;
 }
 
-void bm_layer(benchmark::State& state, Layer l, int batch, bool train, ConvAlgo algo) {
+void bm_layer(benchmark::State& state, Layer l, int batch, bool train, ConvAlgo algo, kn::ConvPrecision precision) {
+  if (precision == kn::ConvPrecision::bf16 && !kn::cpu_has_bf16()) return state.SkipWithError("no AVX512_BF16");
+  const kn::ScopedConvPrecision scoped(precision);
   kn::set_conv_algo(algo);
   l.g.N = batch;
   LayerBuffers buf(l.g);
@@ -144,7 +149,9 @@ void bm_layer(benchmark::State& state, Layer l, int batch, bool train, ConvAlgo 
 
 // All conv layers of one GI-NNet pass (with their repeat counts): training (forward + backward)
 // at batch 8 or inference (forward) at batch 1.
-void bm_ginnet_convs(benchmark::State& state, int batch, bool train) {
+void bm_ginnet_convs(benchmark::State& state, int batch, bool train, kn::ConvPrecision precision) {
+  if (precision == kn::ConvPrecision::bf16 && !kn::cpu_has_bf16()) return state.SkipWithError("no AVX512_BF16");
+  const kn::ScopedConvPrecision scoped(precision);
   std::vector<Layer> layers = ginnet_layers();
   std::vector<LayerBuffers> bufs;
   for (auto& l : layers) {
@@ -181,16 +188,49 @@ void bm_eigen_gemm(benchmark::State& state) {
   set_gflops(state, 2.0 * n * n * n, cpu);
 }
 
+// One thread's sgemm or bgemm at a conv GEMM shape (conv2's forward tile: M = C_out, N = columns,
+// P = C_in k^2), single-threaded as the conv kernels call them.
+void bm_tile_gemm(benchmark::State& state, int M, int N, int P, bool bf16) {
+  if (bf16 && !kn::cpu_has_bf16()) return state.SkipWithError("no AVX512_BF16");
+  const std::vector<float> a = random_buffer(size_t(M) * P, 1), b = random_buffer(size_t(P) * N, 2);
+  std::vector<float> c(size_t(M) * N);
+  for (auto _ : state) {
+    if (bf16) kn::bgemm(M, N, P, a.data(), P, 1, b.data(), N, c.data(), N, false);
+    else kn::sgemm(M, N, P, a.data(), P, 1, b.data(), N, c.data(), N, false);
+    benchmark::DoNotOptimize(c.data());
+  }
+  state.counters["GFLOPS"] = benchmark::Counter(2.0 * M * N * P * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (const auto& [M, N, P] : {std::tuple{64, 1792, 512}, std::tuple{128, 896, 1024}, std::tuple{512, 64, 1792}})
+    for (bool bf16 : {false, true})
+      benchmark::RegisterBenchmark(("TileGemm/" + std::string(bf16 ? "bgemm" : "sgemm") + "/" + std::to_string(M) + "x" +
+                                    std::to_string(N) + "x" + std::to_string(P))
+                                       .c_str(),
+                                   bm_tile_gemm, M, N, P, bf16)
+          ->UseRealTime();
   benchmark::RegisterBenchmark("EigenSgemm", bm_eigen_gemm)->Arg(2048)->Unit(benchmark::kMillisecond)->UseRealTime();
   for (const Layer& l : ginnet_layers()) {
     auto reg = [&](const std::string& what, int batch, bool train, ConvAlgo algo) {
-      benchmark::RegisterBenchmark((l.name + "/" + what).c_str(), bm_layer, l, batch, train, algo)
+      benchmark::RegisterBenchmark((l.name + "/" + what).c_str(), bm_layer, l, batch, train, algo,
+                                   kn::ConvPrecision::fp32)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
     };
+    // bf16 (ConvPrecision::bf16): every layer through the bf16 GEMM, and Auto's choice.
+    auto reg_bf16 = [&](const std::string& what, int batch, bool train, ConvAlgo algo) {
+      benchmark::RegisterBenchmark((l.name + "/" + what).c_str(), bm_layer, l, batch, train, algo,
+                                   kn::ConvPrecision::bf16)
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+    };
+    reg_bf16("train/b8/bf16", 8, true, ConvAlgo::Auto);
+    reg_bf16("train/b8/gemm_bf16", 8, true, ConvAlgo::Gemm);
+    reg_bf16("fwd/b1/bf16", 1, false, ConvAlgo::Auto);
+    reg_bf16("fwd/b1/gemm_bf16", 1, false, ConvAlgo::Gemm);
     reg("fwd/b8", 8, false, ConvAlgo::Auto);
     reg("train/b8", 8, true, ConvAlgo::Auto);
     reg("fwd/b1", 1, false, ConvAlgo::Auto);
@@ -199,8 +239,18 @@ int main(int argc, char** argv) {
       reg("train/b8/gemm", 8, true, ConvAlgo::Gemm);
     }
   }
-  benchmark::RegisterBenchmark("GinnetAllConvs/train/b8", bm_ginnet_convs, 8, true)->Unit(benchmark::kMillisecond)->UseRealTime();
-  benchmark::RegisterBenchmark("GinnetAllConvs/infer/b1", bm_ginnet_convs, 1, false)->Unit(benchmark::kMillisecond)->UseRealTime();
+  benchmark::RegisterBenchmark("GinnetAllConvs/train/b8", bm_ginnet_convs, 8, true, kn::ConvPrecision::fp32)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("GinnetAllConvs/infer/b1", bm_ginnet_convs, 1, false, kn::ConvPrecision::fp32)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("GinnetAllConvs/train/b8/bf16", bm_ginnet_convs, 8, true, kn::ConvPrecision::bf16)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("GinnetAllConvs/infer/b1/bf16", bm_ginnet_convs, 1, false, kn::ConvPrecision::bf16)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
   benchmark::RegisterBenchmark("EigenSgemm", bm_eigen_gemm)->Arg(2048)->Unit(benchmark::kMillisecond)->UseRealTime();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

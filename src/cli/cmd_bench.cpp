@@ -5,6 +5,7 @@
 #include <string>
 
 #include "cli/command.h"
+#include "cli/precision_option.h"
 #include "common/check.h"
 #include "train/layer_bench.h"
 #include "train/onnx_bench.h"
@@ -49,7 +50,9 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--warmup", o.warmup, "Untimed runs before each case")->capture_default_str();
        sub.add_option("--repeats", o.repeats, "Timed runs per case (median reported)")->capture_default_str();
        sub.add_option("--gemm-size", o.gemm_size, "Side n of the n x n x n reference SGEMM")->capture_default_str();
-       sub.add_option("--only", o.only, "Cases to run: gemm ginnet_train ginnet_infer grconvnet_train vqvae_train rginnet_train")
+       sub.add_option("--only", o.only,
+                      "Cases to run: gemm ginnet_train ginnet_infer ginnet_infer_batch grconvnet_train vqvae_train "
+                      "rginnet_train ginnet_train_bf16 ginnet_infer_bf16")
            ->delimiter(',');
        sub.add_option("--json", a->json_path, "Also write the results as JSON to this file");
        sub.add_flag("--quick", a->quick, "Smoke run: no warm-up, 1 repeat, 512^3 SGEMM (numbers not meaningful)");
@@ -62,9 +65,17 @@ const bool registered = grasp::cli::register_command(
                     "Instead: a GI-NNet training step per convolution layer and pass (algorithm, executed FLOPs, time, "
                     "rate against the same-run SGEMM) and the rest by op");
        sub.add_option("--layers-png", a->layers_png, "--layers: also draw the time per layer as stacked bars (PNG)");
+       sub.add_option("--precision", o.precision,
+                      "--layers and --onnx: convolution arithmetic, fp32 or bf16 (the timing cases fix their own: "
+                      "ginnet_train_bf16 and ginnet_infer_bf16 are the bf16 ones)")
+           ->check(CLI::IsMember({"fp32", "bf16"}))
+           ->capture_default_str();
        sub.add_option("--arch", a->layers_arch, "--layers: the model (ginnet, rginnet, grconvnet)")->capture_default_str();
        return [a] {
-         if (a->onnx) return run_onnx(*a);
+         if (a->onnx) {
+           grasp::cli::apply_precision(a->options.precision);
+           return run_onnx(*a);
+         }
          grasp::train::SpeedBenchOptions opt = a->options;
          if (a->quick) opt.warmup = 0, opt.repeats = 1, opt.gemm_size = 512;
          if (a->layers) {

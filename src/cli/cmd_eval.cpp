@@ -6,6 +6,7 @@
 #include <set>
 
 #include "cli/command.h"
+#include "cli/precision_option.h"
 #include "cli/progress_line.h"
 #include "common/check.h"
 #include "data/open_dataset.h"
@@ -23,6 +24,7 @@ struct EvalArgs {
   std::vector<std::string> checkpoints, archs;
   std::vector<int> channel_sizes, input_channels;
   std::string data, dataset = "auto", split = "all", json, csv, vis, sheet;
+  std::string precision = "fp32";
   int top_k = 1, min_distance = 20, batch_size = 8;
   double iou = 0.25, threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
   bool iou_sweep = false, smooth_angle = false;
@@ -214,7 +216,11 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--sheet", a->sheet,
                       "Write one contact sheet (.png or .jpg) of the whole split (crops, GT and predicted grasps, green/red "
                       "success frames); with several checkpoints one per checkpoint, FILE's name + _LABEL");
-       return [a] { return run_eval(*a); };
+       grasp::cli::add_precision_option(sub, a->precision);
+       return [a] {
+         grasp::cli::apply_precision(a->precision);
+         return run_eval(*a);
+       };
      }});
 
 }  // namespace

@@ -3,6 +3,7 @@
 
 #include "autograd/grad_mode.h"
 #include "cli/command.h"
+#include "cli/precision_option.h"
 #include "common/check.h"
 #include "common/safetensors.h"
 #include "nn/checkpoint.h"
@@ -13,6 +14,7 @@ namespace {
 struct ForwardArgs {
   std::string checkpoint, input, key = "input", out, arch;
   int channel_size = 0, input_channels = 0;
+  std::string precision = "fp32";
 };
 
 int run_forward(const ForwardArgs& a) {
@@ -59,7 +61,11 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--arch", a->arch, "Architecture if the file has no metadata (ginnet, grconvnet, ggcnn, rginnet)");
        sub.add_option("--channel-size", a->channel_size, "Channel size (default: from the weights)");
        sub.add_option("--input-channels", a->input_channels, "Input channels (default: from the weights)");
-       return [a] { return run_forward(*a); };
+       grasp::cli::add_precision_option(sub, a->precision);
+       return [a] {
+         grasp::cli::apply_precision(a->precision);
+         return run_forward(*a);
+       };
      }});
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.h"
+#include "cli/precision_option.h"
 #include "common/check.h"
 #include "common/safetensors.h"
 #include "data/depth_validity.h"
@@ -27,6 +28,7 @@ using namespace grasp;
 
 struct PredictArgs {
   std::string checkpoint, arch, rgb, depth, crop = "center", vis, json, camera, robot, save_input;
+  std::string precision = "fp32";
   int channel_size = 0, input_channels = 0;
   int top_k = 1, min_distance = 20;
   double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
@@ -208,7 +210,11 @@ const bool registered = grasp::cli::register_command(
                       "Write the network input [1, C, 224, 224] as raw float32 (e.g. for an exported ONNX model)");
        sub.add_option("--camera", a->camera, "Camera YAML: plan the best grasp (needs --robot)");
        sub.add_option("--robot", a->robot, "Robot YAML: plan the best grasp (needs --camera)");
-       return [a] { return run_predict(*a); };
+       grasp::cli::add_precision_option(sub, a->precision);
+       return [a] {
+         grasp::cli::apply_precision(a->precision);
+         return run_predict(*a);
+       };
      }});
 
 }  // namespace

@@ -114,6 +114,7 @@ void visit_keys(C& c, Visitor& v) {
   v.key("on_nonfinite", c.train.on_nonfinite);
   v.key("max_nonfinite_in_a_row", c.train.max_nonfinite_in_a_row);
   v.key("sync_batchnorm", c.train.sync_batchnorm);
+  v.key("precision", c.train.precision);
   v.section("optim");
   v.key("name", c.optim.name);
   v.key("lr", c.optim.lr);
@@ -278,6 +279,8 @@ void validate(const TrainConfig& c) {
         "stop (end the run at a non-finite loss or gradient) or skip (leave that step out, count it)");
   check(c.train.max_nonfinite_in_a_row >= 1, c, "train.max_nonfinite_in_a_row",
         "at least 1 (skipped non-finite steps in a row before the run stops)");
+  check(c.train.precision == "fp32" || c.train.precision == "bf16", c, "train.precision",
+        "fp32 or bf16, got '" + c.train.precision + "'");
   check(c.optim.name == "adam" || c.optim.name == "sgd", c, "optim.name", "adam or sgd");
   check(c.optim.lr > 0 && std::isfinite(c.optim.lr), c, "optim.lr", "a positive number");
   check(c.schedule.name == "constant" || c.schedule.name == "step" || c.schedule.name == "cosine", c, "schedule.name",

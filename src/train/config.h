@@ -64,6 +64,10 @@ struct TrainLoopConfig {
   // Data-parallel runs (mpirun -np P grasp train): batch norm over the global batch (allreduce of
   // its statistics, forward and backward) instead of each rank's shard, as PyTorch's SyncBatchNorm.
   bool sync_batchnorm = false;
+  // Arithmetic of the convolution GEMMs for the whole run: fp32, or bf16 (bfloat16 products with
+  // float32 accumulation, kernels/bgemm.h; needs AVX512_BF16). Master weights, batch-norm
+  // statistics, the loss, the optimizer state and the checkpoints stay float32 either way.
+  std::string precision = "fp32";
 };
 
 struct OptimConfig {

@@ -19,6 +19,7 @@
 #include "nn/loss.h"
 #include "nn/models/factory.h"
 #include "nn/optim.h"
+#include "train/speed_bench.h"
 
 namespace grasp::train {
 
@@ -29,11 +30,11 @@ using ag::Tensor;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-const char* algo_name(kernels::ConvAlgo a) {
-  switch (a) {
+const char* algo_name(const kernels::ConvCall& c) {
+  switch (c.algo) {
     case kernels::ConvAlgo::Fft: return "fft";
     case kernels::ConvAlgo::Direct: return "direct";
-    default: return "gemm";
+    default: return c.bf16 ? "gemm bf16" : "gemm";
   }
 }
 
@@ -76,6 +77,7 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o, const std::string& 
   r.threads = omp_get_max_threads();
   r.steps = o.repeats;
   r.sgemm_gflops = sgemm_gflops(o.gemm_size);
+  const kernels::ScopedConvPrecision precision(kernels::conv_precision_from_name(o.precision, "bench --precision"));
   BenchTraining b = make_bench_training(arch, o.batch, o.size);
   auto& model = b.model;
   nn::Adam& adam = *b.adam;
@@ -89,14 +91,16 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o, const std::string& 
     adam.step();
     return seconds_since(t0);
   };
-  std::fprintf(stderr, "bench --layers: %s training step, batch %d at %d px, %d warm-up + %d profiled steps\n",
-               arch.c_str(), o.batch, o.size, o.warmup, o.repeats);
+  std::fprintf(stderr, "bench --layers: %s training step, batch %d at %d px, precision %s, %d warm-up + %d profiled steps\n",
+               arch.c_str(), o.batch, o.size, o.precision.c_str(), o.warmup, o.repeats);
   for (int i = 0; i < o.warmup; ++i) step(false);
   kernels::start_conv_profile();
   ag::start_op_profile();
   const auto t0 = Clock::now();
+  const double cpu0 = process_cpu_seconds();
   for (int i = 0; i < o.repeats; ++i) r.adam_s += step(true);
   r.step_s = seconds_since(t0) / o.repeats;
+  r.step_cpu_s = (process_cpu_seconds() - cpu0) / o.repeats / r.threads;
   std::vector<ag::OpTime> ops = ag::stop_op_profile();
   const std::vector<kernels::ConvCall> calls = kernels::stop_conv_profile();
   r.adam_s /= o.repeats;
@@ -111,7 +115,7 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o, const std::string& 
     const auto key = std::make_pair(layer, std::string(pass_name(c)));
     if (!row_of.count(key)) {
       row_of[key] = r.convs.size();
-      r.convs.push_back({layer, key.second, algo_name(c.algo), geometry_text(c.geom), 0, 0});
+      r.convs.push_back({layer, key.second, algo_name(c), geometry_text(c.geom), 0, 0});
     }
     LayerPass& row = r.convs[row_of[key]];
     row.seconds += c.seconds / o.repeats;
@@ -137,8 +141,8 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o, const std::string& 
 
 std::string format_layer_table(const LayerBenchResult& r) {
   std::string s = str_cat(r.arch, " training step, batch ", r.options.batch, " at ", r.options.size, " px, ", r.threads,
-                          " threads, mean of ", r.steps, " steps: ", r.step_s, " s (convolutions ", r.conv_s, " s, Adam ",
-                          r.adam_s, " s); same-run SGEMM ", r.sgemm_gflops, " GFLOP/s (Eigen ", r.options.gemm_size, "^3)\n\n");
+                          " threads, precision ", r.options.precision, ", mean of ", r.steps, " steps: ", r.step_s, " s (convolutions ", r.conv_s, " s, Adam ",
+                          r.adam_s, " s), CPU / threads ", r.step_cpu_s, " s per step; same-run SGEMM ", r.sgemm_gflops, " GFLOP/s (Eigen ", r.options.gemm_size, "^3)\n\n");
   s += "| layer | pass | algorithm | geometry (N x C x H x W -> C_out) | GFLOP executed | ms | GFLOP/s | of SGEMM |\n";
   s += "|---|---|---|---|---:|---:|---:|---:|\n";
   char line[512];

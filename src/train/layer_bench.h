@@ -24,6 +24,7 @@ struct LayerBenchResult {
   std::vector<LayerPass> convs;        // in the order the step runs them
   std::vector<ag::OpTime> other_ops;   // per step; convolutions left out
   double step_s = 0;                   // forward + loss + backward + Adam, per step (mean)
+  double step_cpu_s = 0;               // process CPU seconds per step / threads (steadier on a shared machine)
   double conv_s = 0, adam_s = 0;       // per step
   double sgemm_gflops = 0;             // Eigen SGEMM n^3 in the same run, all threads
   int threads = 0, steps = 0;

@@ -11,8 +11,10 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <ctime>
 
 #include "autograd/grad_mode.h"
+#include "autograd/kernels/bgemm.h"
 #include "autograd/kernels/conv.h"
 #include "autograd/storage.h"
 #include "autograd/kernels/block_cache.h"
@@ -34,6 +36,12 @@ std::string cpu_model() {
       if (colon != std::string::npos) return line.substr(line.find_first_not_of(" \t", colon + 1));
     }
   return "unknown";
+}
+
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 namespace {
@@ -58,6 +66,11 @@ double peak_rss_mb() {
   return 0;
 }
 
+double median_of(std::vector<double> s) {
+  std::sort(s.begin(), s.end());
+  return s.size() % 2 ? s[s.size() / 2] : 0.5 * (s[s.size() / 2 - 1] + s[s.size() / 2]);
+}
+
 bool wanted(const SpeedBenchOptions& o, const std::string& name) {
   return o.only.empty() || std::find(o.only.begin(), o.only.end(), name) != o.only.end();
 }
@@ -74,20 +87,21 @@ BenchCase time_case(const std::string& name, const SpeedBenchOptions& o, const s
   for (int i = 0; i < o.warmup; ++i) once();
   for (int i = 0; i < o.repeats; ++i) {
     const double flops_before = kernels::conv_flops_dispatched();
+    const double cpu0 = process_cpu_seconds();
     const auto t0 = Clock::now();
     once();
     c.seconds.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    c.cpu_seconds.push_back((process_cpu_seconds() - cpu0) / omp_get_max_threads());
     c.flops = kernels::conv_flops_dispatched() - flops_before;
     std::fprintf(stderr, " %.3fs", c.seconds.back());
   }
   std::fprintf(stderr, "\n");
   if (rss) c.peak_rss_mb = peak_rss_mb();
   c.peak_tensor_mb = static_cast<double>(ag::storage_stats().peak_live_bytes) / (1 << 20);
-  std::vector<double> s = c.seconds;
-  std::sort(s.begin(), s.end());
-  c.median_s = s.size() % 2 ? s[s.size() / 2] : 0.5 * (s[s.size() / 2 - 1] + s[s.size() / 2]);
-  c.min_s = s.front();
-  c.max_s = s.back();
+  c.median_s = median_of(c.seconds);
+  c.min_s = *std::min_element(c.seconds.begin(), c.seconds.end());
+  c.max_s = *std::max_element(c.seconds.begin(), c.seconds.end());
+  c.median_cpu_s = median_of(c.cpu_seconds);
   return c;
 }
 
@@ -107,7 +121,9 @@ Tensor random_target(int n, int size, std::mt19937_64& gen) {
   return ag::concat({pos, ang, wid}, 1);  // [N, 4, S, S]
 }
 
-BenchCase grasp_train_case(const std::string& name, const std::string& arch, const SpeedBenchOptions& o) {
+BenchCase grasp_train_case(const std::string& name, const std::string& arch, const SpeedBenchOptions& o,
+                           kernels::ConvPrecision precision = kernels::ConvPrecision::fp32) {
+  const kernels::ScopedConvPrecision scoped(precision);
   BenchTraining b = make_bench_training(arch, o.batch, o.size);
   auto& model = b.model;
   auto& adam = *b.adam;
@@ -121,7 +137,9 @@ BenchCase grasp_train_case(const std::string& name, const std::string& arch, con
 }
 
 // GI-NNet inference of `batch` images per forward pass (eval mode, no graph).
-BenchCase ginnet_infer_case(const std::string& name, int batch, const SpeedBenchOptions& o) {
+BenchCase ginnet_infer_case(const std::string& name, int batch, const SpeedBenchOptions& o,
+                            kernels::ConvPrecision precision = kernels::ConvPrecision::fp32) {
+  const kernels::ScopedConvPrecision scoped(precision);
   nn::manual_seed(0);
   nn::ModelConfig mc;
   auto model = nn::make_model(mc);
@@ -179,12 +197,18 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {
   GRASP_CHECK(o.warmup >= 0, "bench: --warmup must be >= 0, got ", o.warmup);
   GRASP_CHECK(o.repeats >= 1, "bench: --repeats must be >= 1, got ", o.repeats);
   GRASP_CHECK(o.gemm_size >= 16, "bench: --gemm-size must be >= 16, got ", o.gemm_size);
-  const std::vector<std::string> known = {"gemm",           "ginnet_train", "ginnet_infer", "ginnet_infer_batch",
-                                          "grconvnet_train", "vqvae_train",  "rginnet_train"};
+  const std::vector<std::string> known = {"gemm",          "ginnet_train",      "ginnet_infer",
+                                          "ginnet_infer_batch", "grconvnet_train", "vqvae_train",
+                                          "rginnet_train", "ginnet_train_bf16", "ginnet_infer_bf16"};
   for (const auto& n : o.only)
     GRASP_CHECK(std::find(known.begin(), known.end(), n) != known.end(), "bench: unknown case '", n,
                 "' (known: gemm, ginnet_train, ginnet_infer, ginnet_infer_batch, grconvnet_train, vqvae_train, "
-                "rginnet_train)");
+                "rginnet_train, ginnet_train_bf16, ginnet_infer_bf16)");
+  // The bf16 cases: run when named (set_conv_precision then fails with its one line on a CPU
+  // without AVX512_BF16), and by default where the CPU has the instructions.
+  const bool bf16 = !o.only.empty() || kernels::cpu_has_bf16();
+  if (o.only.empty() && !bf16)
+    std::fprintf(stderr, "bench: this CPU has no AVX512_BF16: the bf16 cases (ginnet_train_bf16, ginnet_infer_bf16) are left out\n");
   SpeedBenchResult r;
   r.options = o;
   r.threads = omp_get_max_threads();
@@ -192,6 +216,12 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {
   if (wanted(o, "gemm")) r.cases.push_back(gemm_case(o));
   if (wanted(o, "ginnet_train")) r.cases.push_back(grasp_train_case("ginnet_train", "ginnet", o));
   if (wanted(o, "ginnet_infer")) r.cases.push_back(ginnet_infer_case("ginnet_infer", 1, o));
+  // After the fp32 GI-NNet cases, in the same run.
+  const auto bf16_precision = kernels::ConvPrecision::bf16;
+  if (bf16 && wanted(o, "ginnet_train_bf16"))
+    r.cases.push_back(grasp_train_case("ginnet_train_bf16", "ginnet", o, bf16_precision));
+  if (bf16 && wanted(o, "ginnet_infer_bf16"))
+    r.cases.push_back(ginnet_infer_case("ginnet_infer_bf16", 1, o, bf16_precision));
   if (wanted(o, "ginnet_infer_batch")) r.cases.push_back(ginnet_infer_case("ginnet_infer_batch", o.batch, o));
   if (wanted(o, "grconvnet_train")) r.cases.push_back(grasp_train_case("grconvnet_train", "grconvnet", o));
   if (wanted(o, "vqvae_train")) r.cases.push_back(vqvae_train_case(o));
@@ -206,7 +236,8 @@ std::string format_bench_table(const SpeedBenchResult& r) {
   std::snprintf(line, sizeof line, "CPU: %s, %d threads; training batch %d, inference batch 1, input %dx%d; median of %d\n\n",
                 r.cpu.c_str(), r.threads, r.options.batch, r.options.size, r.options.size, r.options.repeats);
   s << line;
-  s << "| case | median | min - max | GFLOP/s | / GEMM | peak RSS (MiB) | peak tensors (MiB) |\n|---|---|---|---|---|---|---|\n";
+  s << "| case | median | min - max | CPU / threads | GFLOP/s | / GEMM | peak RSS (MiB) | peak tensors (MiB) |\n"
+       "|---|---|---|---|---|---|---|---|\n";
   for (const auto& c : r.cases) {
     const bool ms = c.median_s < 1.0;
     const double f = ms ? 1e3 : 1.0;
@@ -214,9 +245,9 @@ std::string format_bench_table(const SpeedBenchResult& r) {
     std::string ratio = gemm && gemm->gflops() > 0 ? std::to_string(c.gflops() / gemm->gflops()) : "-";
     if (ratio != "-") ratio = ratio.substr(0, ratio.find('.') + 3);
     std::string rss = c.peak_rss_mb > 0 ? std::to_string(static_cast<long>(c.peak_rss_mb + 0.5)) : "-";
-    std::snprintf(line, sizeof line, "| %s | %.3g %s | %.3g - %.3g %s | %.1f | %s | %s | %.0f |\n", c.name.c_str(),
-                  c.median_s * f, unit, c.min_s * f, c.max_s * f, unit, c.gflops(), ratio.c_str(), rss.c_str(),
-                  c.peak_tensor_mb);
+    std::snprintf(line, sizeof line, "| %s | %.3g %s | %.3g - %.3g %s | %.3g %s | %.1f | %s | %s | %.0f |\n",
+                  c.name.c_str(), c.median_s * f, unit, c.min_s * f, c.max_s * f, unit, c.median_cpu_s * f, unit,
+                  c.gflops(), ratio.c_str(), rss.c_str(), c.peak_tensor_mb);
     s << line;
   }
   return s.str();
@@ -237,6 +268,9 @@ std::string format_bench_json(const SpeedBenchResult& r) {
   // Batch inference (grasp eval --batch): images per second at the training batch size.
   const std::string batch_key = "ginnet_infer_b" + std::to_string(r.options.batch) + "_images_per_s";
   put(batch_key.c_str(), "ginnet_infer_batch", [&](const BenchCase& c) { return r.options.batch / c.median_s; });
+  put("ginnet_train_step_bf16_s", "ginnet_train_bf16", [](const BenchCase& c) { return c.median_s; });
+  put("ginnet_train_bf16_peak_rss_mb", "ginnet_train_bf16", [](const BenchCase& c) { return c.peak_rss_mb; });
+  put("ginnet_infer_bf16_ms", "ginnet_infer_bf16", [](const BenchCase& c) { return c.median_s * 1e3; });
   put("grconvnet_train_step_s", "grconvnet_train", [](const BenchCase& c) { return c.median_s; });
   put("vqvae_train_step_s", "vqvae_train", [](const BenchCase& c) { return c.median_s; });
   put("rginnet_train_step_s", "rginnet_train", [](const BenchCase& c) { return c.median_s; });
@@ -249,7 +283,8 @@ std::string format_bench_json(const SpeedBenchResult& r) {
   nlohmann::json cases = nlohmann::json::array();
   for (const auto& c : r.cases)
     cases.push_back({{"name", c.name}, {"median_s", c.median_s}, {"min_s", c.min_s}, {"max_s", c.max_s},
-                     {"seconds", c.seconds}, {"flops", c.flops}, {"gflops", c.gflops()}, {"peak_rss_mb", c.peak_rss_mb},
+                     {"seconds", c.seconds}, {"median_cpu_s", c.median_cpu_s}, {"cpu_seconds", c.cpu_seconds},
+                     {"flops", c.flops}, {"gflops", c.gflops()}, {"peak_rss_mb", c.peak_rss_mb},
                      {"peak_tensor_mb", c.peak_tensor_mb}});
   j["cases"] = cases;
   return j.dump(2);

@@ -12,6 +12,7 @@
 #include <random>
 #include <sstream>
 
+#include "autograd/kernels/conv.h"
 #include "common/check.h"
 #include "common/fault.h"
 #include "common/safetensors.h"
@@ -181,6 +182,10 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   GRASP_CHECK(!opt.run_dir.empty(), "train: no run directory given");
   const fs::path last_ckpt = opt.run_dir / "checkpoints" / "last.safetensors";
   if (opt.resume) GRASP_CHECK(fs::exists(last_ckpt), "train --resume: ", last_ckpt.string(), " does not exist");
+  // train.precision for the whole run (training steps, validation, the test evaluation): the conv
+  // GEMMs only; weights, batch-norm statistics, the loss and the optimizer state stay float32. Set
+  // before the run directory is touched, so a CPU without bf16 fails with nothing written.
+  const kernels::ScopedConvPrecision precision(kernels::conv_precision_from_name(cfg.train.precision, "train.precision"));
   // Data-parallel (mpirun -np P): every rank trains, rank 0 alone writes the run directory.
   ProcessGroup& group = ProcessGroup::world();
   RunFiles files(opt.run_dir, opt.progress, group.rank() == 0);

@@ -185,8 +185,11 @@ TEST(Engine, DropoutConv2dEqualsDropoutThenConv2d) {
 // max_pool2d against plain loops: first maximum wins, NaN propagates, -inf windows, padding, strides.
 TEST(Engine, MaxPool2dMatchesNaiveLoopsWithTiesNanAndInfinity) {
   struct Case { int k, s, p; };
-  for (const Case c : {Case{3, 1, 1}, Case{2, 2, 0}, Case{3, 2, 1}, Case{5, 3, 2}, Case{1, 1, 0}}) {
-    const int64_t n = 2, ch = 3, h = 11, w = 13;
+  // 3x3 s1 p1 has its own vectorised path: also on planes wider than one and two vectors.
+  for (const auto& [c, w] : {std::pair{Case{3, 1, 1}, 13}, std::pair{Case{3, 1, 1}, 16}, std::pair{Case{3, 1, 1}, 37},
+                             std::pair{Case{2, 2, 0}, 13}, std::pair{Case{3, 2, 1}, 13}, std::pair{Case{5, 3, 2}, 13},
+                             std::pair{Case{1, 1, 0}, 13}}) {
+    const int64_t n = 2, ch = 3, h = 11;
     std::mt19937_64 gen(c.k * 100 + c.s * 10 + c.p);
     std::uniform_int_distribution<int> level(0, 5);  // few levels: many ties
     std::vector<float> v(n * ch * h * w);

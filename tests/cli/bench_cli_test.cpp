@@ -1,6 +1,7 @@
 // Runs `grasp bench --quick`: the JSON keys of the issue, FLOP counts against the layer table, bad options.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -9,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "autograd/kernels/bgemm.h"
 #include "support/cli_run.h"
 #include "support/node.h"
 
@@ -66,6 +68,33 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
   const double conv1 = 2.0 * 32 * 224 * 224 * 4 * 81;
   EXPECT_NEAR(train_flops / (8 * (3 * fwd - conv1)), 1.0, 1e-9);
   EXPECT_NEAR(j["ginnet_train_gflops"].get<double>(), train_flops / j["ginnet_train_step_s"].get<double>() * 1e-9, 1e-6);
+  // The bf16 twins of the GI-NNet cases, in the same run where the CPU has AVX512_BF16.
+  if (!grasp::kernels::cpu_has_bf16()) return;
+  for (const char* key : {"ginnet_train_step_bf16_s", "ginnet_infer_bf16_ms"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+    EXPECT_GT(j[key].get<double>(), 0) << key;
+  }
+  for (const auto& c : j["cases"]) {
+    if (c["name"] == "ginnet_train_bf16") {
+      EXPECT_EQ(c["flops"].get<double>(), train_flops);
+    }
+    if (c["name"] == "ginnet_infer_bf16") {
+      EXPECT_EQ(c["flops"].get<double>(), infer_flops);
+    }
+  }
+}
+
+TEST(BenchCli, Bf16OnACpuWithoutItIsOneLineAndExitTwo) {
+  Scratch s("bench_no_bf16");
+  for (const char* args : {"bench --layers --quick --batch 1 --size 32 --precision bf16", "bench --quick --only ginnet_infer_bf16"}) {
+    const CliRun r = grasp::testing::run_command(s, std::string("GRASP_PRETEND_NO_BF16=1 ") + GRASP_BINARY + " " + args);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
+    EXPECT_NE(r.err.find("AVX512_BF16"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line:\n" << r.err;
+  }
+  const CliRun r = grasp::testing::run_grasp(s, "bench --layers --precision fp16");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.err.find("--precision"), std::string::npos) << r.err;
 }
 
 TEST(BenchCli, BadOptionsGiveOneLineAndExitTwo) {
@@ -112,6 +141,16 @@ TEST(BenchCli, OnnxBadOptionsAreRefused) {
 // --layers: every convolution of GI-NNet, each with its forward, input-gradient and weight-gradient
 // pass (conv1's input is the image: no input gradient), the algorithm and FLOPs of each, and the
 // convolutions' time within the step's.
+TEST(BenchCli, LayersInBf16NameThePrecisionAndTheBf16Gemms) {
+  if (!grasp::kernels::cpu_has_bf16()) GTEST_SKIP() << "this CPU has no AVX512_BF16: bench --precision bf16 cannot run here";
+  const Scratch s("bench_layers_bf16");
+  const CliRun r = grasp::testing::run_grasp(s, "bench --layers --quick --batch 1 --size 32 --precision bf16");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("precision bf16"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| conv2 | forward | gemm bf16 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| conv6 | forward | fft |"), std::string::npos) << "FFT stays float32\n" << r.out;
+}
+
 TEST(BenchCli, LayersProfileEveryConvolutionPassOfTheTrainingStep) {
   const Scratch s("bench_layers");
   const auto png = s.dir / "layers.png";

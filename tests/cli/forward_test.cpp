@@ -1,10 +1,12 @@
 // `grasp forward` end to end on the real checkpoints: outputs match PyTorch's.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 
+#include "autograd/kernels/bgemm.h"
 #include "common/safetensors.h"
 #include "support/compare.h"
 #include "support/scratch.h"
@@ -13,7 +15,9 @@
 using namespace grasp;
 using grasp::testing::max_abs_diff;
 
-static void forward_matches(const std::string& weights, const std::string& golden, const std::string& args) {
+// Runs grasp forward and compares the four maps with PyTorch's within `tolerance`; `worst` (if given) gets the largest difference.
+static void forward_matches(const std::string& weights, const std::string& golden, const std::string& args,
+                            double tolerance = 1e-4, double* worst = nullptr) {
   GRASP_SHARED_FILE(w, "weights/" + weights);
   GRASP_SHARED_FILE(g, "golden/" + golden);
   GRASP_SHARED_FILE(in, "golden/cornell_inputs_targets.safetensors");
@@ -26,12 +30,24 @@ static void forward_matches(const std::string& weights, const std::string& golde
   const auto mine = read_safetensors(out), ref = read_safetensors(g);
   for (const std::string k : {"pos", "cos", "sin", "width"}) {
     EXPECT_EQ(mine.at(k).shape, (std::vector<int64_t>{224, 224}));
-    EXPECT_LT(max_abs_diff(mine.at(k).to_f32(), ref.at("pcd0101." + k).to_f32()), 1e-4) << k;
+    const double d = max_abs_diff(mine.at(k).to_f32(), ref.at("pcd0101." + k).to_f32());
+    EXPECT_LT(d, tolerance) << k;
+    if (worst) *worst = std::max(*worst, d);
   }
 }
 
 TEST(CliForward, GINNetAuthorsWithArchOnly) {
   forward_matches("ginnet_authors_epoch06.safetensors", "ginnet_authors_forward.safetensors", "--arch ginnet");
+}
+
+// --precision bf16: the bf16 convolution GEMMs keep the maps within a bf16-sized distance of
+// PyTorch's float32 forward (measured 0.8-2.8e-3 on pcd0101), and outside float32's 1e-4 (bf16 ran).
+TEST(CliForward, GINNetInBf16StaysNearPyTorch) {
+  if (!kernels::cpu_has_bf16()) GTEST_SKIP() << "this CPU has no AVX512_BF16: --precision bf16 cannot run here";
+  double worst = 0;
+  forward_matches("ginnet_authors_epoch06.safetensors", "ginnet_authors_forward.safetensors",
+                  "--arch ginnet --precision bf16", 1e-2, &worst);
+  EXPECT_GT(worst, 1e-4) << "as close as float32: the bf16 path did not run";
 }
 
 TEST(CliForward, GRConvNetCh16) {

@@ -99,6 +99,20 @@ TEST(TrainConfig, UnknownKeysAndWrongTypesNameFileLineAndKey) {
   EXPECT_NE(error_of("data: [1, 2\n").find("invalid YAML"), std::string::npos);
 }
 
+TEST(TrainConfig, PrecisionDefaultsToFp32AcceptsBf16AndNamesTheKeyOtherwise) {
+  EXPECT_EQ(parse_config("data:\n  root: x\n", "cfg.yaml").train.precision, "fp32");
+  const TrainConfig c = parse_config("data:\n  root: x\ntrain:\n  precision: bf16\n", "cfg.yaml");
+  EXPECT_EQ(c.train.precision, "bf16");
+  const std::string yaml = to_yaml(c);
+  EXPECT_NE(yaml.find("precision: bf16"), std::string::npos) << "the resolved config keeps it:\n" << yaml;
+  EXPECT_EQ(parse_config(yaml, "resolved.yaml").train.precision, "bf16");
+  EXPECT_NE(to_yaml(parse_config("data:\n  root: x\n", "cfg.yaml")).find("precision: fp32"), std::string::npos);
+  EXPECT_EQ(error_of("data:\n  root: x\n", {"train.precision=fp16"}),
+            "cfg.yaml: key 'train.precision': expected fp32 or bf16, got 'fp16'");
+  EXPECT_EQ(error_of("data:\n  root: x\ntrain:\n  precision: BF16\n"),
+            "cfg.yaml: key 'train.precision': expected fp32 or bf16, got 'BF16'");
+}
+
 TEST(TrainConfig, LearningRateSchedules) {
   ScheduleConfig s;
   EXPECT_FLOAT_EQ(scheduled_lr(s, 1e-3f, 7, 10), 1e-3f);

@@ -1,6 +1,7 @@
 // Raw float32 convolution kernels shared by conv2d and conv_transpose2d (NCHW, PyTorch layouts).
 #pragma once
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace grasp::kernels {
@@ -36,13 +37,37 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
 // explicit namespaces below run one algorithm regardless (tests and benchmarks use them).
 enum class ConvAlgo { Auto, Gemm, Fft, Direct };
 
-// What Auto runs for g: Fft for stride-1 convolutions with kernels >= 3 (cost model), Direct for
+// What Auto runs for g: Fft for stride-1 convolutions with kernels >= 3 (cost model; under
+// ConvPrecision::bf16 FFT must win by a wider margin over the faster bf16 GEMM), Direct for
 // stride-1 non-1x1 convolutions with at most 4 output channels, else Gemm. A forced algorithm that cannot run g
 // falls back to Gemm.
 ConvAlgo choose_conv_algo(const ConvGeom& g);
 // Forces the algorithm used by the three kernels above (Auto restores the cost model). Global,
 // meant for benchmarks and experiments; not thread-safe against concurrent kernel calls.
 void set_conv_algo(ConvAlgo algo);
+// Arithmetic of the convolution GEMMs. fp32: float32 throughout (the default). bf16: the im2col
+// GEMMs of all three passes (conv and transposed conv share them) round their operands to bfloat16
+// and multiply with float32 accumulation (bgemm.h); FFT and direct layers stay float32 where that
+// is faster (choose_conv_algo). Inputs, outputs, weights and gradients stay float32 in memory.
+enum class ConvPrecision { fp32, bf16 };
+// Process-wide, like set_conv_algo. bf16 on a CPU without AVX512_BF16 (cpu_has_bf16) throws
+// grasp::Error with one line naming the instruction set; fp32 always succeeds.
+void set_conv_precision(ConvPrecision precision);
+ConvPrecision conv_precision();
+// "fp32" or "bf16"; conv_precision_from_name throws grasp::Error naming `what` for anything else.
+const char* conv_precision_name(ConvPrecision precision);
+ConvPrecision conv_precision_from_name(const std::string& name, const std::string& what);
+// Sets a precision for a scope and restores the previous one.
+class ScopedConvPrecision {
+ public:
+  explicit ScopedConvPrecision(ConvPrecision precision);
+  ~ScopedConvPrecision();
+  ScopedConvPrecision(const ScopedConvPrecision&) = delete;
+  ScopedConvPrecision& operator=(const ScopedConvPrecision&) = delete;
+
+ private:
+  ConvPrecision previous_;
+};
 // Direct-convolution FLOPs (ConvGeom::flops) of every call of the three kernels above since the
 // process started, whatever algorithm ran them: benchmarks read it before and after a step, so a
 // faster algorithm shows as a higher FLOP rate.
@@ -62,6 +87,7 @@ struct ConvCall {
   double seconds = 0, flops = 0;
   const void* tag = nullptr;
   bool transposed = false;  // the tag is a transposed convolution's
+  bool bf16 = false;        // ran its GEMMs in bfloat16 (ConvPrecision::bf16)
 };
 void start_conv_profile();               // clears the record and starts it
 std::vector<ConvCall> stop_conv_profile();  // stops it; the calls in order
@@ -82,7 +108,7 @@ class ConvProfileTag {
 // padding zeros); FFT its real transforms (2.5 n log2 n each) and per-bin channel products.
 double executed_flops(ConvAlgo algo, const ConvGeom& g);
 
-// im2col / col2im + SGEMM (sgemm.h), parallel over (image, output-row tile) with OpenMP.
+// im2col / col2im + SGEMM (sgemm.h; bgemm.h under ConvPrecision::bf16), parallel over (image, output-row tile) with OpenMP.
 namespace gemm {
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);

@@ -3,12 +3,15 @@
 #include <atomic>
 #include <chrono>
 
+#include "autograd/kernels/bgemm.h"
 #include "autograd/kernels/conv.h"
+#include "common/check.h"
 
 namespace grasp::kernels {
 namespace {
 
 std::atomic<ConvAlgo> g_forced{ConvAlgo::Auto};
+std::atomic<ConvPrecision> g_precision{ConvPrecision::fp32};
 std::atomic<double> g_flops{0.0};
 
 void count(const ConvGeom& g) { g_flops.fetch_add(g.flops(), std::memory_order_relaxed); }
@@ -18,8 +21,20 @@ void count(const ConvGeom& g) { g_flops.fetch_add(g.flops(), std::memory_order_r
 // layers run 1.5-7x faster with FFT; 1x1 and 2x2 never win).
 constexpr int kFftMinKernel = 3;
 constexpr double kFftMargin = 0.9;
+// Under ConvPrecision::bf16 the im2col GEMM is faster (`conv_bench --benchmark_filter=TileGemm`, one
+// thread at conv tile shapes: bgemm 304-361 GFLOP/s, sgemm 186-209), so FFT (which stays float32)
+// must win by more. Measured, `conv_bench --benchmark_filter='(conv1|convT6|incep_3x3|incep_5x5|head).*(train/b8|fwd/b1)'`
+// (2 threads, load average 6; the cost model's FFT / fp32-GEMM estimate in brackets): batch 8
+// training passes, 9x9 conv1 FFT 55 ms against bf16 GEMM 99 [0.40], 9x9 conv6 218 against 1230
+// [0.13], 5x5 8 -> 16 at 56 px 2.5 against 5.0 [0.68]: FFT stays; 3x3 32 -> 68 at 56 px FFT 16.6
+// against bf16 GEMM 15.6 (median of 3) [0.80]: bf16 GEMM. Batch 1 forward (inference), conv1 FFT
+// 2.4-3.4 ms against 5.2 [0.52], conv6 11-17 against 51 [0.17]: FFT stays. Calibrated on GI-NNet's
+// layers; other models' (e.g. GR-ConvNet's 3x3 128 -> 128 at 56 px, [0.60]) were not measured.
+constexpr double kFftMarginBf16 = 0.75;
 // Auto uses the direct path up to this many output channels (measured: 2x2 32 -> 1 heads 2-4x
-// faster than GEMM, 1x1 128 -> 8 about 2x slower).
+// faster than GEMM, 1x1 128 -> 8 about 2x slower). In bf16 too (direct stays float32): the 2x2
+// 32 -> 1 heads at 225 px, batch 8 training passes, direct 12.7 ms against bf16 GEMM 43.5; batch 1
+// forward 0.57 against 1.04.
 constexpr int kDirectMaxOutChannels = 4;
 
 }  // namespace
@@ -27,6 +42,30 @@ constexpr int kDirectMaxOutChannels = 4;
 bool fft_supports(const ConvGeom& g) { return g.stride_h == 1 && g.stride_w == 1; }
 
 void set_conv_algo(ConvAlgo algo) { g_forced.store(algo); }
+
+void set_conv_precision(ConvPrecision precision) {
+  GRASP_CHECK(precision != ConvPrecision::bf16 || cpu_has_bf16(),
+              "precision bf16: this CPU has no AVX512_BF16 (the vdpbf16ps instruction bf16 convolutions run on); "
+              "use precision fp32");
+  g_precision.store(precision);
+}
+
+ConvPrecision conv_precision() { return g_precision.load(std::memory_order_relaxed); }
+
+const char* conv_precision_name(ConvPrecision precision) {
+  return precision == ConvPrecision::bf16 ? "bf16" : "fp32";
+}
+
+ConvPrecision conv_precision_from_name(const std::string& name, const std::string& what) {
+  if (name == "fp32") return ConvPrecision::fp32;
+  if (name == "bf16") return ConvPrecision::bf16;
+  GRASP_FAIL(what, ": expected fp32 or bf16, got '", name, "'");
+}
+
+ScopedConvPrecision::ScopedConvPrecision(ConvPrecision precision) : previous_(conv_precision()) {
+  set_conv_precision(precision);
+}
+ScopedConvPrecision::~ScopedConvPrecision() { g_precision.store(previous_); }
 
 double conv_flops_dispatched() { return g_flops.load(std::memory_order_relaxed); }
 
@@ -38,8 +77,9 @@ ConvAlgo choose_conv_algo(const ConvGeom& g) {
     case ConvAlgo::Direct: return direct::supports(g) ? ConvAlgo::Direct : ConvAlgo::Gemm;
     case ConvAlgo::Auto: break;
   }
+  const double margin = conv_precision() == ConvPrecision::bf16 ? kFftMarginBf16 : kFftMargin;
   if (fft_supports(g) && std::max(g.kH, g.kW) >= kFftMinKernel &&
-      fft::estimated_ns(g, fft::choose_tile(g)) < kFftMargin * fft::estimated_gemm_ns(g))
+      fft::estimated_ns(g, fft::choose_tile(g)) < margin * fft::estimated_gemm_ns(g))
     return ConvAlgo::Fft;
   // Direct beats im2col + a 1..4-row GEMM (the heads); 1x1 convs read x as the GEMM operand directly.
   const bool pointwise = g.kH == 1 && g.kW == 1 && g.pad_h == 0 && g.pad_w == 0;
@@ -59,6 +99,7 @@ void dispatch(ConvPass pass, const ConvGeom& g, ConvAlgo algo, F&& run) {
   c.geom = g;
   c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   c.flops = executed_flops(algo, g);
+  c.bf16 = algo == ConvAlgo::Gemm && conv_precision() == ConvPrecision::bf16;
   note_conv_call(c);
 }
 }  // namespace

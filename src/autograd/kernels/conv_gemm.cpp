@@ -1,4 +1,4 @@
-// im2col / col2im + register-blocked SGEMM convolution kernels, tiled over output rows, parallel with OpenMP.
+// im2col / col2im + register-blocked SGEMM (or bf16 GEMM) convolution kernels, tiled over output rows, parallel with OpenMP.
 #include <omp.h>
 #if defined(__AVX512F__)
 #include <immintrin.h>
@@ -8,6 +8,7 @@
 #include <cstring>
 #include <vector>
 
+#include "autograd/kernels/bgemm.h"
 #include "autograd/kernels/conv.h"
 #include "autograd/kernels/scratch.h"
 #include "autograd/kernels/sgemm.h"
@@ -132,6 +133,11 @@ void col2im_add(const ConvGeom& g, const float* col, int r0, int nr, float* gxn)
       }
 }
 
+// The GEMM of the current precision: sgemm, or bgemm under ConvPrecision::bf16 (same contract).
+using GemmFn = void (*)(int, int, int, const float*, ptrdiff_t, ptrdiff_t, const float*, ptrdiff_t, float*, ptrdiff_t,
+                        bool);
+GemmFn gemm_fn() { return conv_precision() == ConvPrecision::bf16 ? &bgemm : &sgemm; }
+
 // Uninitialized per-thread scratch from the pool.
 ScratchBuffer scratch(size_t n) { return ScratchBuffer(n); }
 
@@ -150,6 +156,7 @@ void transpose_tile(const float* src, ptrdiff_t lds, int rows, int cols, float* 
 }  // namespace
 
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y) {
+  const GemmFn mm = gemm_fn();
   const int Ho = g.H_out(), Wo = g.W_out();
   const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
   const int K = g.C_in * g.kH * g.kW;
@@ -166,10 +173,10 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
       const float* xn = x + size_t(n) * g.C_in * HW;
       float* yt = y + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;  // [C_out, cols], row stride HWo
       if (direct) {
-        sgemm(g.C_out, cols, K, w, K, 1, xn + size_t(r0) * Wo, ptrdiff_t(HW), yt, ptrdiff_t(HWo), false);
+        mm(g.C_out, cols, K, w, K, 1, xn + size_t(r0) * Wo, ptrdiff_t(HW), yt, ptrdiff_t(HWo), false);
       } else {
         im2col(g, xn, r0, nr, col.get());
-        sgemm(g.C_out, cols, K, w, K, 1, col.get(), cols, yt, ptrdiff_t(HWo), false);
+        mm(g.C_out, cols, K, w, K, 1, col.get(), cols, yt, ptrdiff_t(HWo), false);
       }
       if (bias)
         for (int co = 0; co < g.C_out; ++co) {
@@ -181,6 +188,7 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
 }
 
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx) {
+  const GemmFn mm = gemm_fn();
   const int Ho = g.H_out(), Wo = g.W_out();
   const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
   const int K = g.C_in * g.kH * g.kW;
@@ -206,9 +214,9 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
         float* gxn = gx + size_t(n) * g.C_in * HW;
         // col[K, cols] = W^T gy: A(k, co) = w[co * K + k].
         if (direct) {
-          sgemm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), gxn + size_t(r0) * Wo, ptrdiff_t(HW), false);
+          mm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), gxn + size_t(r0) * Wo, ptrdiff_t(HW), false);
         } else {
-          sgemm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), col.get(), cols, false);
+          mm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), col.get(), cols, false);
           col2im_add(g, col.get(), r0, nr, gxn);
         }
       }
@@ -217,6 +225,7 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
 }
 
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias) {
+  const GemmFn mm = gemm_fn();
   const int Ho = g.H_out(), Wo = g.W_out();
   const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
   const int K = g.C_in * g.kH * g.kW;
@@ -244,10 +253,10 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
       transpose_tile(gy_tile, ptrdiff_t(HWo), g.C_out, cols, gyt.get());  // [cols, C_out]
       // gw^T[K, C_out] += col[K, cols] gy^T[cols, C_out].
       if (direct) {
-        sgemm(K, g.C_out, cols, xn + size_t(r0) * Wo, ptrdiff_t(HW), 1, gyt.get(), g.C_out, gwt, g.C_out, true);
+        mm(K, g.C_out, cols, xn + size_t(r0) * Wo, ptrdiff_t(HW), 1, gyt.get(), g.C_out, gwt, g.C_out, true);
       } else {
         im2col(g, xn, r0, nr, col.get());
-        sgemm(K, g.C_out, cols, col.get(), cols, 1, gyt.get(), g.C_out, gwt, g.C_out, true);
+        mm(K, g.C_out, cols, col.get(), cols, 1, gyt.get(), g.C_out, gwt, g.C_out, true);
       }
       if (gbias)
         for (int co = 0; co < g.C_out; ++co) {

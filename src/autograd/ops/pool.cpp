@@ -5,6 +5,9 @@
 #include <memory>
 #include <vector>
 #include <cstdint>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include "autograd/kernels/scratch.h"
 #include "autograd/node.h"
@@ -68,6 +71,60 @@ void pool_plane(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std:
   }
 }
 
+#if defined(__AVX512F__)
+// pool_plane for kernel 3, stride 1, padding 1 (the inception pool branch), 16 output columns a
+// vector: the plane is copied once into rows padded to whole vectors, so every window tap is a
+// plain load, and the taps that fall on the padding are masked out (the first *valid* element is
+// taken, exactly as pool_plane does).
+void pool_plane_3x3s1p1(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>& buf) {
+  const int64_t w = g.w, h = g.h, chunks = (w + 15) / 16, stride = chunks * 16 + 16;
+  buf.resize(static_cast<size_t>(h * stride + 2 * chunks * 16));
+  float* pad = buf.data();  // pad[iy * stride + 1 + ix] = x[iy][ix]
+  float* best_row = pad + h * stride;
+  float* where_row = best_row + chunks * 16;
+  for (int64_t iy = 0; iy < h; ++iy) {
+    float* d = pad + iy * stride;
+    d[0] = 0.f;
+    std::copy(xp + iy * w, xp + (iy + 1) * w, d + 1);
+    std::fill(d + 1 + w, d + stride, 0.f);
+  }
+  for (int64_t oy = 0; oy < g.ho; ++oy) {
+    for (int64_t c = 0; c < chunks; ++c) {
+      // Columns whose left tap (ox - 1) and right tap (ox + 1) are inside the plane.
+      const __mmask16 left_ok = c == 0 ? __mmask16(0xFFFE) : __mmask16(0xFFFF);
+      const int64_t right_n = std::clamp<int64_t>(w - 1 - c * 16, 0, 16);
+      const __mmask16 right_ok = __mmask16((1u << right_n) - 1u);
+      __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity()), where = _mm512_set1_ps(-1.f);
+      __mmask16 have = 0;  // columns that took a valid tap already
+      for (int64_t ky = 0; ky < 3; ++ky) {
+        const int64_t iy = oy - 1 + ky;
+        if (iy < 0 || iy >= h) continue;
+        const float* r = pad + iy * stride + c * 16;  // tap kx of column ox reads r[ox + kx]
+        for (int kx = 0; kx < 3; ++kx) {
+          const __m512 v = _mm512_loadu_ps(r + kx);
+          const __mmask16 ok = kx == 0 ? left_ok : kx == 2 ? right_ok : __mmask16(0xFFFF);
+          const __mmask16 take = ok & (_mm512_cmp_ps_mask(v, best, _CMP_GT_OQ) | _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q) |
+                                       __mmask16(~have));
+          best = _mm512_mask_mov_ps(best, take, v);
+          where = _mm512_mask_mov_ps(where, take, _mm512_set1_ps(static_cast<float>(ky * 3 + kx)));
+          have |= take;
+        }
+      }
+      _mm512_storeu_ps(best_row + c * 16, best);
+      _mm512_storeu_ps(where_row + c * 16, where);
+    }
+    std::copy(best_row, best_row + w, yp + oy * g.wo);
+    if (!ap) continue;
+    uint8_t* arow = ap + oy * g.wo;
+    for (int64_t ox = 0; ox < g.wo; ++ox) arow[ox] = static_cast<uint8_t>(where_row[ox]);
+  }
+}
+#else
+void pool_plane_3x3s1p1(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>& buf) {
+  pool_plane(xp, g, yp, ap, buf);
+}
+#endif
+
 }  // namespace
 
 // The window offset of each max is saved as one byte (kernel <= 15, offsets < 225), a quarter of an
@@ -90,13 +147,15 @@ Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
   uint8_t* argmax_base = grad ? reinterpret_cast<uint8_t*>(argmax->get()) : nullptr;
   const float* px = x.data();
   float* py = y.data();
+  const bool three_by_three = kernel == 3 && stride == 1 && padding == 1;
 #pragma omp parallel
   {
     std::vector<float> row_buffers;
 #pragma omp for schedule(static)
     for (int64_t plane = 0; plane < g.n * g.c; ++plane)
-      pool_plane(px + plane * g.h * g.w, g, py + plane * g.ho * g.wo,
-                 argmax_base ? argmax_base + plane * g.ho * g.wo : nullptr, row_buffers);
+      (three_by_three ? pool_plane_3x3s1p1 : pool_plane)(px + plane * g.h * g.w, g, py + plane * g.ho * g.wo,
+                                                         argmax_base ? argmax_base + plane * g.ho * g.wo : nullptr,
+                                                         row_buffers);
   }
   if (tracing())
     note_op("max_pool2d", y, {x}, {{"kernel", int64_t{kernel}}, {"stride", int64_t{stride}}, {"padding", int64_t{padding}}});
@@ -105,17 +164,23 @@ Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
     Tensor gx = Tensor::zeros({g.n, g.c, g.h, g.w});
     const float* pg = gy.data();
     float* pgx = gx.data();
+    // Plane offset of window offset k from the window's top-left corner (no division per element).
+    std::vector<int64_t> offset(static_cast<size_t>(g.kernel * g.kernel));
+    for (int k = 0; k < g.kernel * g.kernel; ++k) offset[static_cast<size_t>(k)] = (k / g.kernel) * g.w + k % g.kernel;
+    const int64_t* off = offset.data();
 #pragma omp parallel for schedule(static)
     for (int64_t plane = 0; plane < g.n * g.c; ++plane) {
       const uint8_t* ap = reinterpret_cast<const uint8_t*>(argmax->get()) + plane * g.ho * g.wo;
       const float* gp = pg + plane * g.ho * g.wo;
       float* gxp = pgx + plane * g.h * g.w;
-      for (int64_t oy = 0; oy < g.ho; ++oy)
-        for (int64_t ox = 0; ox < g.wo; ++ox) {
-          const int64_t k = ap[oy * g.wo + ox];
-          const int64_t iy = oy * g.stride - g.padding + k / g.kernel, ix = ox * g.stride - g.padding + k % g.kernel;
-          gxp[iy * g.w + ix] += gp[oy * g.wo + ox];
-        }
+      for (int64_t oy = 0; oy < g.ho; ++oy) {
+        // Plane index of the top-left corner of window (oy, 0) (negative in the padding); window ox
+        // starts ox * stride further, and its maximum lies off[k] from there.
+        const int64_t corner = (oy * g.stride - g.padding) * g.w - g.padding;
+        const uint8_t* arow = ap + oy * g.wo;
+        const float* grow = gp + oy * g.wo;
+        for (int64_t ox = 0; ox < g.wo; ++ox) gxp[corner + ox * g.stride + off[arow[ox]]] += grow[ox];
+      }
     }
     return {gx};
   });

@@ -1,0 +1,224 @@
+// bgemm (bf16 products, fp32 accumulation) against float64 products of the rounded and unrounded operands; bf16 rounding.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "autograd/kernels/bgemm.h"
+#include "autograd/kernels/sgemm.h"
+
+namespace grasp::kernels {
+namespace {
+
+#define SKIP_WITHOUT_BF16() \
+  if (!cpu_has_bf16()) GTEST_SKIP() << "this CPU has no AVX512_BF16 (vdpbf16ps): the bf16 GEMM cannot run here"
+
+uint32_t bits_of(float f) {
+  uint32_t u;
+  std::memcpy(&u, &f, sizeof u);
+  return u;
+}
+float float_of(uint32_t u) {
+  float f;
+  std::memcpy(&f, &u, sizeof f);
+  return f;
+}
+
+// The oracle: round to nearest even on the bit pattern (finite normal values only).
+float rne_bf16(float f) {
+  const uint32_t u = bits_of(f);
+  return float_of((u + 0x7FFFu + ((u >> 16) & 1u)) & 0xFFFF0000u);
+}
+
+constexpr double kU32 = 1.0 / (1 << 24);  // float32 unit roundoff
+constexpr double kU16 = 1.0 / (1 << 8);   // bfloat16 unit roundoff (8 significant bits)
+
+struct Case {
+  int M, N, P;
+  bool a_transposed, accumulate;
+};
+
+struct Errors {
+  double vs_rounded = 0, vs_exact = 0;  // max |c - ref| / bound scale, see below
+};
+
+// Runs bgemm on random operands; returns the largest error relative to sum_p |A(i,p) B(p,j)| (+ |C|)
+// against the float64 product of the bf16-rounded operands and of the float32 operands.
+Errors run_case(const Case& cs, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const int ldb = cs.N + 3, ldc = cs.N + 5;  // padded rows: strides are honoured
+  std::vector<float> a(size_t(cs.M) * cs.P), b(size_t(cs.P) * ldb), c(size_t(cs.M) * ldc);
+  for (auto* v : {&a, &b, &c})
+    for (auto& e : *v) e = u(rng);
+  const ptrdiff_t a_i = cs.a_transposed ? 1 : cs.P, a_p = cs.a_transposed ? cs.M : 1;
+  const std::vector<float> c0 = c;
+  bgemm(cs.M, cs.N, cs.P, a.data(), a_i, a_p, b.data(), ldb, c.data(), ldc, cs.accumulate);
+  Errors e;
+  for (int i = 0; i < cs.M; ++i)
+    for (int j = 0; j < ldc; ++j) {
+      const size_t k = size_t(i) * ldc + j;
+      if (j >= cs.N) {  // outside the N columns nothing is written
+        EXPECT_EQ(bits_of(c[k]), bits_of(c0[k])) << "wrote past column N at row " << i << " column " << j;
+        continue;
+      }
+      double rounded = cs.accumulate ? c0[k] : 0.0, exact = rounded, scale = std::abs(rounded);
+      for (int p = 0; p < cs.P; ++p) {
+        const float x = a[i * a_i + p * a_p], y = b[size_t(p) * ldb + j];
+        rounded += double(rne_bf16(x)) * rne_bf16(y);
+        exact += double(x) * y;
+        scale += std::abs(double(x) * y);
+      }
+      scale = std::max(scale, 1e-30);
+      e.vs_rounded = std::max(e.vs_rounded, std::abs(c[k] - rounded) / scale);
+      e.vs_exact = std::max(e.vs_exact, std::abs(c[k] - exact) / scale);
+    }
+  return e;
+}
+
+std::vector<Case> cases() {
+  std::vector<Case> v;
+  for (int M : {1, 3, 8, 13, 33})
+    for (int N : {1, 15, 16, 17, 47, 48, 49, 100})
+      for (int P : {1, 2, 7, 31, 32, 33, 128, 255, 256, 257, 300}) {
+        v.push_back({M, N, P, false, false});
+        v.push_back({M, N, P, true, true});
+      }
+  return v;
+}
+
+// Only the float32 summation order differs from the float64 product of the rounded operands:
+// each of the P accumulations (two per pair: vdpbf16ps rounds after each product) adds at most one
+// float32 rounding of the running sum.
+TEST(Bgemm, MatchesFloat64ProductOfRoundedOperands) {
+  SKIP_WITHOUT_BF16();
+  unsigned seed = 1;
+  for (const Case& cs : cases()) {
+    SCOPED_TRACE(::testing::Message() << "M" << cs.M << " N" << cs.N << " P" << cs.P << " aT" << cs.a_transposed
+                                      << " acc" << cs.accumulate);
+    const Errors e = run_case(cs, seed++);
+    EXPECT_LE(e.vs_rounded, (cs.P + 1) * kU32) << "relative to sum |a b|";
+    EXPECT_LE(e.vs_rounded, 1e-5);
+  }
+}
+
+// Against the unrounded operands the error is bf16's: each product is off by at most 2u + u^2.
+// The bound is not vacuous: sgemm on the same operands is far inside it, and bgemm is well outside
+// sgemm's accuracy (its operands really are rounded).
+TEST(Bgemm, WithinBf16BoundOfFloat32Product) {
+  SKIP_WITHOUT_BF16();
+  const double bound = 2 * kU16 + kU16 * kU16 + 301 * kU32;
+  double worst = 0;
+  unsigned seed = 1000;
+  for (const Case& cs : cases()) {
+    SCOPED_TRACE(::testing::Message() << "M" << cs.M << " N" << cs.N << " P" << cs.P);
+    const Errors e = run_case(cs, seed++);
+    EXPECT_LE(e.vs_exact, bound);
+    worst = std::max(worst, e.vs_exact);
+  }
+  EXPECT_GT(worst, 0.05 * kU16) << "bgemm is as accurate as float32: its operands were not rounded to bf16";
+  // sgemm on one of the shapes, for scale.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const int M = 13, N = 49, P = 300;
+  std::vector<float> a(size_t(M) * P), b(size_t(P) * N), c(size_t(M) * N);
+  for (auto* v : {&a, &b})
+    for (auto& x : *v) x = u(rng);
+  sgemm(M, N, P, a.data(), P, 1, b.data(), N, c.data(), N, false);
+  double sg = 0;
+  for (int i = 0; i < M; ++i)
+    for (int j = 0; j < N; ++j) {
+      double exact = 0, scale = 0;
+      for (int p = 0; p < P; ++p) exact += double(a[i * P + p]) * b[p * N + j], scale += std::abs(double(a[i * P + p]) * b[p * N + j]);
+      sg = std::max(sg, std::abs(c[i * N + j] - exact) / scale);
+    }
+  EXPECT_LT(sg, bound / 100) << "float32 is much tighter than the bf16 bound";
+}
+
+TEST(Bgemm, ZeroDepthOverwritesOrKeeps) {
+  SKIP_WITHOUT_BF16();
+  std::vector<float> c(6, 2.0f);
+  bgemm(2, 3, 0, nullptr, 1, 1, nullptr, 3, c.data(), 3, true);
+  EXPECT_EQ(c[4], 2.0f);
+  bgemm(2, 3, 0, nullptr, 1, 1, nullptr, 3, c.data(), 3, false);
+  EXPECT_EQ(c[4], 0.0f);
+}
+
+// Operands that are exactly bf16 give the exact product whatever the order (small integers).
+TEST(Bgemm, ExactOnBf16Integers) {
+  SKIP_WITHOUT_BF16();
+  const int M = 9, N = 33, P = 37;
+  std::vector<float> a(size_t(M) * P), b(size_t(P) * N), c(size_t(M) * N);
+  for (size_t i = 0; i < a.size(); ++i) a[i] = float(int(i % 7) - 3);
+  for (size_t i = 0; i < b.size(); ++i) b[i] = float(int(i % 5) - 2);
+  bgemm(M, N, P, a.data(), P, 1, b.data(), N, c.data(), N, false);
+  for (int i = 0; i < M; ++i)
+    for (int j = 0; j < N; ++j) {
+      double s = 0;
+      for (int p = 0; p < P; ++p) s += double(a[i * P + p]) * b[p * N + j];
+      ASSERT_EQ(c[i * N + j], float(s)) << "row " << i << " column " << j;
+    }
+}
+
+uint16_t round_one(float x) {
+  uint16_t y = 0;
+  round_to_bf16(&x, &y, 1);
+  return y;
+}
+
+TEST(Bf16Rounding, NearestEvenTiesInfNan) {
+  SKIP_WITHOUT_BF16();
+  EXPECT_EQ(round_one(1.0f), 0x3F80);
+  EXPECT_EQ(round_one(-2.5f), 0xC020);
+  // Halfway between 1 (even) and 1 + 2^-7: down. Halfway between 1 + 2^-7 (odd) and 1 + 2^-6: up.
+  EXPECT_EQ(round_one(1.0f + 0x1p-8f), 0x3F80);
+  EXPECT_EQ(round_one(1.0f + 3 * 0x1p-8f), 0x3F82);
+  EXPECT_EQ(round_one(-(1.0f + 0x1p-8f)), 0xBF80);
+  // Just above / below a tie: nearest.
+  EXPECT_EQ(round_one(1.0f + 0x1p-8f + 0x1p-20f), 0x3F81);
+  EXPECT_EQ(round_one(1.0f + 3 * 0x1p-8f - 0x1p-20f), 0x3F81);
+  // Truncation would give 0x3F80 here: 1 + 0.99 * 2^-7 rounds up.
+  EXPECT_EQ(round_one(1.0f + 0x1.fcp-8f), 0x3F81);
+  const float inf = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(round_one(inf), 0x7F80);
+  EXPECT_EQ(round_one(-inf), 0xFF80);
+  EXPECT_EQ(round_one(std::numeric_limits<float>::max()), 0x7F80) << "rounds up past the largest bf16";
+  const uint16_t nan = round_one(std::numeric_limits<float>::quiet_NaN());
+  EXPECT_TRUE(std::isnan(bf16_to_float(nan))) << std::hex << nan;
+  // A signalling NaN whose payload sits in the low 16 bits must not round to infinity.
+  const uint16_t snan = round_one(float_of(0x7F800001u));
+  EXPECT_TRUE(std::isnan(bf16_to_float(snan))) << std::hex << snan;
+  // vcvtne2ps2bf16 treats subnormal inputs as (signed) zero.
+  EXPECT_EQ(round_one(1e-40f), 0x0000);
+  EXPECT_EQ(round_one(-1e-40f), 0x8000);
+  EXPECT_EQ(bf16_to_float(0x3F81), 1.0f + 0x1p-7f);
+}
+
+TEST(Bf16Rounding, ArraysWithTailsMatchScalarOracle) {
+  SKIP_WITHOUT_BF16();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-100.0f, 100.0f);
+  for (size_t n : {1, 15, 16, 31, 32, 33, 100}) {
+    std::vector<float> x(n);
+    for (auto& v : x) v = u(rng);
+    std::vector<uint16_t> y(n + 4, 0xABCD);
+    round_to_bf16(x.data(), y.data(), n);
+    for (size_t i = 0; i < n; ++i) ASSERT_EQ(bf16_to_float(y[i]), rne_bf16(x[i])) << "n " << n << " i " << i;
+    for (size_t i = n; i < n + 4; ++i) ASSERT_EQ(y[i], 0xABCD) << "wrote past n = " << n;
+  }
+}
+
+TEST(Bf16Cpu, PretendVariableHidesTheInstructions) {
+  const char* old = std::getenv("GRASP_PRETEND_NO_BF16");
+  ASSERT_EQ(old, nullptr) << "run this test without GRASP_PRETEND_NO_BF16";
+  setenv("GRASP_PRETEND_NO_BF16", "1", 1);
+  EXPECT_FALSE(cpu_has_bf16());
+  unsetenv("GRASP_PRETEND_NO_BF16");
+}
+
+}  // namespace
+}  // namespace grasp::kernels
