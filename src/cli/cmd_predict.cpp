@@ -10,6 +10,7 @@
 
 #include "cli/command.h"
 #include "cli/frame_options.h"
+#include "cli/precision_option.h"
 #include "common/check.h"
 #include "common/safetensors.h"
 #include "data/depth_validity.h"
@@ -32,6 +33,7 @@ struct PredictArgs {
   cli::DetectArgs detect;
   cli::PlanArgs plan;
   std::string rgb, depth, vis, json, camera, robot, save_input;
+  std::string precision = "fp32";
 };
 
 nlohmann::ordered_json grasp_json(const Grasp& g) {
@@ -170,7 +172,11 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--camera", a->camera, "Camera YAML: plan the best grasp (needs --robot)");
        sub.add_option("--robot", a->robot, "Robot YAML: plan the best grasp (needs --camera)");
        a->plan.add_to(sub);  // the plan's options, as `grasp plan`
-       return [a] { return run_predict(*a); };
+       grasp::cli::add_precision_option(sub, a->precision);
+       return [a] {
+         grasp::cli::apply_precision(a->precision);
+         return run_predict(*a);
+       };
      }});
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "cli/command.h"
 #include "cli/frame_options.h"
+#include "cli/precision_option.h"
 #include "common/check.h"
 #include "robot/camera.h"
 #include "robot/robot_model.h"
@@ -23,7 +24,7 @@ struct RosNodeArgs {
   cli::ModelArgs model;
   cli::DetectArgs detect;
   cli::PlanArgs plan;
-  std::string robot, camera, command = "none", name = "grasp";
+  std::string robot, camera, command = "none", name = "grasp", precision = "fp32";
   rosnode::Topics topics;
   double slop_s = 0.015, rate_hz = 0, trigger_max_age_s = 0.5, trigger_timeout_s = 5.0;
   double command_repeat_hz = 0, command_hold_s = 5.0;
@@ -123,6 +124,7 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--name", a->name, "ROS node name")->capture_default_str();
        a->detect.add_to(sub, /*with_top_k=*/false);
        a->plan.add_to(sub);
+       grasp::cli::add_precision_option(sub, a->precision);
        sub.allow_extras();  // NAME:=VALUE remappings, checked in the run
        sub.footer(
            "Topics (relative names, in the node's namespace; remap with NAME:=VALUE or __ns:=/NS): inputs "
@@ -130,7 +132,10 @@ const bool registered = grasp::cli::register_command(
            "base frame), grasp/joint_target/pregrasp, grasp/joint_target/grasp (JointState), grasp/status (String), "
            "robot/limb/left/joint_command (with --command). docs/ros.md has the details.");
        CLI::App* app = &sub;
-       return [a, app] { return run_ros_node_command(*a, app->remaining()); };
+       return [a, app] {
+         grasp::cli::apply_precision(a->precision);
+         return run_ros_node_command(*a, app->remaining());
+       };
      }});
 
 }  // namespace
