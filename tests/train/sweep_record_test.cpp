@@ -113,6 +113,8 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
       EXPECT_EQ(eval["correct"].get<int>(), successes);
       EXPECT_NE(slurp(e.path() / "test_eval.md").find("last epoch (no validation images)"), std::string::npos);
     }
+  // The sweep is complete: 5 fractions x 3 methods, seed 1, every cell finished.
+  EXPECT_EQ(cells, 15) << "finished cells in " << record;
   // sweep.csv / sweep.md: what grasp sweep-report writes from these cells, and every cell they list.
   if (cells == 0) {
     EXPECT_FALSE(fs::exists(record / "sweep.csv")) << "a report without finished cells";
