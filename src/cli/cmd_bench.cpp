@@ -52,7 +52,7 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--gemm-size", o.gemm_size, "Side n of the n x n x n reference SGEMM")->capture_default_str();
        sub.add_option("--only", o.only,
                       "Cases to run: gemm ginnet_train ginnet_infer ginnet_infer_batch grconvnet_train vqvae_train "
-                      "rginnet_train ginnet_train_bf16 ginnet_infer_bf16")
+                      "rginnet_train ginnet_train_bf16 ginnet_infer_bf16 rginnet_train_bf16")
            ->delimiter(',');
        sub.add_option("--json", a->json_path, "Also write the results as JSON to this file");
        sub.add_flag("--quick", a->quick, "Smoke run: no warm-up, 1 repeat, 512^3 SGEMM (numbers not meaningful)");
@@ -67,7 +67,7 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--layers-png", a->layers_png, "--layers: also draw the time per layer as stacked bars (PNG)");
        sub.add_option("--precision", o.precision,
                       "--layers and --onnx: convolution arithmetic, fp32 or bf16 (the timing cases fix their own: "
-                      "ginnet_train_bf16 and ginnet_infer_bf16 are the bf16 ones)")
+                      "ginnet_train_bf16, ginnet_infer_bf16 and rginnet_train_bf16 are the bf16 ones)")
            ->check(CLI::IsMember({"fp32", "bf16"}))
            ->capture_default_str();
        sub.add_option("--arch", a->layers_arch, "--layers: the model (ginnet, rginnet, grconvnet)")->capture_default_str();

@@ -199,16 +199,17 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {
   GRASP_CHECK(o.gemm_size >= 16, "bench: --gemm-size must be >= 16, got ", o.gemm_size);
   const std::vector<std::string> known = {"gemm",          "ginnet_train",      "ginnet_infer",
                                           "ginnet_infer_batch", "grconvnet_train", "vqvae_train",
-                                          "rginnet_train", "ginnet_train_bf16", "ginnet_infer_bf16"};
+                                          "rginnet_train", "ginnet_train_bf16", "ginnet_infer_bf16",
+                                          "rginnet_train_bf16"};
   for (const auto& n : o.only)
     GRASP_CHECK(std::find(known.begin(), known.end(), n) != known.end(), "bench: unknown case '", n,
                 "' (known: gemm, ginnet_train, ginnet_infer, ginnet_infer_batch, grconvnet_train, vqvae_train, "
-                "rginnet_train, ginnet_train_bf16, ginnet_infer_bf16)");
+                "rginnet_train, ginnet_train_bf16, ginnet_infer_bf16, rginnet_train_bf16)");
   // The bf16 cases: run when named (set_conv_precision then fails with its one line on a CPU
   // without AVX512_BF16), and by default where the CPU has the instructions.
   const bool bf16 = !o.only.empty() || kernels::cpu_has_bf16();
   if (o.only.empty() && !bf16)
-    std::fprintf(stderr, "bench: this CPU has no AVX512_BF16: the bf16 cases (ginnet_train_bf16, ginnet_infer_bf16) are left out\n");
+    std::fprintf(stderr, "bench: this CPU has no AVX512_BF16: the bf16 cases (ginnet_train_bf16, ginnet_infer_bf16, rginnet_train_bf16) are left out\n");
   SpeedBenchResult r;
   r.options = o;
   r.threads = omp_get_max_threads();
@@ -226,6 +227,8 @@ SpeedBenchResult run_speed_bench(const SpeedBenchOptions& o) {
   if (wanted(o, "grconvnet_train")) r.cases.push_back(grasp_train_case("grconvnet_train", "grconvnet", o));
   if (wanted(o, "vqvae_train")) r.cases.push_back(vqvae_train_case(o));
   if (wanted(o, "rginnet_train")) r.cases.push_back(grasp_train_case("rginnet_train", "rginnet", o));
+  if (bf16 && wanted(o, "rginnet_train_bf16"))
+    r.cases.push_back(grasp_train_case("rginnet_train_bf16", "rginnet", o, bf16_precision));
   return r;
 }
 
@@ -274,6 +277,7 @@ std::string format_bench_json(const SpeedBenchResult& r) {
   put("grconvnet_train_step_s", "grconvnet_train", [](const BenchCase& c) { return c.median_s; });
   put("vqvae_train_step_s", "vqvae_train", [](const BenchCase& c) { return c.median_s; });
   put("rginnet_train_step_s", "rginnet_train", [](const BenchCase& c) { return c.median_s; });
+  put("rginnet_train_step_bf16_s", "rginnet_train_bf16", [](const BenchCase& c) { return c.median_s; });
   j["threads"] = r.threads;
   j["cpu"] = r.cpu;
   j["batch"] = r.options.batch;

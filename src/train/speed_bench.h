@@ -17,8 +17,8 @@ struct SpeedBenchOptions {
   int gemm_size = 2048;  // Eigen SGEMM n x n x n, measured in the same run as the reference rate
   // Cases to run (empty: all): gemm, ginnet_train, ginnet_infer (batch 1), ginnet_infer_batch
   // (`batch` images a pass), grconvnet_train, vqvae_train, rginnet_train (frozen VQ-VAE encoder +
-  // decoder + GI-NNet RGB), ginnet_train_bf16 and ginnet_infer_bf16 (the two GI-NNet cases under
-  // ConvPrecision::bf16; left out, with a note, on a CPU without AVX512_BF16 unless named).
+  // decoder + GI-NNet RGB), ginnet_train_bf16, ginnet_infer_bf16 and rginnet_train_bf16 (those
+  // cases under ConvPrecision::bf16; left out, with a note, on a CPU without AVX512_BF16 unless named).
   std::vector<std::string> only;
   // Conv arithmetic of `grasp bench --layers` (fp32 | bf16); the cases above fix their own.
   std::string precision = "fp32";
@@ -70,7 +70,7 @@ std::string format_bench_table(const SpeedBenchResult& r);
 // The flat keys of the issues (gemm_gflops, ginnet_train_step_s, ginnet_train_gflops, ginnet_infer_ms,
 // ginnet_infer_images_per_s, ginnet_infer_bB_images_per_s (B = the batch),
 // ginnet_train_peak_rss_mb, grconvnet_train_step_s, vqvae_train_step_s, ginnet_train_step_bf16_s,
-// ginnet_infer_bf16_ms, threads, cpu) plus every case in full under "cases".
+// ginnet_infer_bf16_ms, rginnet_train_step_s, rginnet_train_step_bf16_s, threads, cpu) plus every case in full under "cases".
 std::string format_bench_json(const SpeedBenchResult& r);
 
 }  // namespace grasp::train

@@ -70,7 +70,7 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
   EXPECT_NEAR(j["ginnet_train_gflops"].get<double>(), train_flops / j["ginnet_train_step_s"].get<double>() * 1e-9, 1e-6);
   // The bf16 twins of the GI-NNet cases, in the same run where the CPU has AVX512_BF16.
   if (!grasp::kernels::cpu_has_bf16()) return;
-  for (const char* key : {"ginnet_train_step_bf16_s", "ginnet_infer_bf16_ms"}) {
+  for (const char* key : {"ginnet_train_step_bf16_s", "ginnet_infer_bf16_ms", "rginnet_train_step_bf16_s"}) {
     ASSERT_TRUE(j.contains(key)) << key;
     EXPECT_GT(j[key].get<double>(), 0) << key;
   }
@@ -80,6 +80,10 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
     }
     if (c["name"] == "ginnet_infer_bf16") {
       EXPECT_EQ(c["flops"].get<double>(), infer_flops);
+    }
+    if (c["name"] == "rginnet_train_bf16") {
+      for (const auto& f32 : j["cases"])
+        if (f32["name"] == "rginnet_train") EXPECT_EQ(c["flops"].get<double>(), f32["flops"].get<double>());
     }
   }
 }
