@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "common/check.h"
 #include "common/safetensors.h"
@@ -171,4 +172,45 @@ TEST(TrainConfig, CommittedVqvaeModelWasTrainedByItsConfigAndHoldsWeightsOnly) {
   for (const auto& [name, t] : file.tensors) EXPECT_NE(name.rfind("optim.", 0), 0u) << name;
   EXPECT_EQ(file.metadata.count("generator"), 0u);
   EXPECT_EQ(file.metadata.at("weights_only"), "true");
+}
+
+// models/{rginnet,ginnet_rgb}_cornell75_f{0.1,0.5}.safetensors (issue 17) are what
+// scripts/train_few_label_models.sh trains: configs/rginnet_cornell.yaml on every image with the
+// labels at fraction F (seed 1), the RGI-NNet on the committed VQ-VAE; weights only; and each
+// baseline was trained on exactly its RGI-NNet's labelled images (the `train` lines beside them).
+TEST(TrainConfig, CommittedFewLabelModelsWereTrainedByTheirScriptOnTheSameLabelledImages) {
+  const auto root = std::filesystem::path(GRASP_SOURCE_DIR);
+  auto train_ids = [&](const std::string& stem) {
+    std::ifstream in(root / ("models/" + stem + "_split.txt"));
+    EXPECT_TRUE(in) << stem << "_split.txt";
+    std::vector<std::string> ids;
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("train ", 0) == 0) ids.push_back(line.substr(6));
+    return ids;
+  };
+  for (const std::string f : {"0.1", "0.5"}) {
+    for (const std::string method : {"rginnet", "ginnet_rgb"}) {
+      const std::string stem = method + "_cornell75_f" + f;
+      SCOPED_TRACE(stem);
+      const SafeTensorsFile file = read_safetensors(root / ("models/" + stem + ".safetensors"));
+      const auto meta = nn::read_checkpoint_meta(file);
+      ASSERT_TRUE(meta.has_value());
+      EXPECT_EQ(meta->model.arch, method == "rginnet" ? "rginnet" : "ginnet");
+      EXPECT_EQ(meta->model.input_channels, 3);
+      std::vector<std::string> sets = {"data.split=all", "data.labels=train:" + f + ":1", "data.val_fraction=0",
+                                       "train.early_stopping_patience=0", "train.seed=1", "train.threads=1",
+                                       "model.input_channels=3"};
+      if (method == "rginnet")
+        sets.insert(sets.end(), {"model.arch=rginnet", "model.vqvae_checkpoint=models/vqvae_cornell75.safetensors"});
+      else
+        sets.push_back("model.arch=ginnet");
+      const TrainConfig trained = parse_config(meta->config_yaml, stem);
+      EXPECT_EQ(to_yaml(trained), to_yaml(load_config(root / "configs/rginnet_cornell.yaml", sets)));
+      for (const auto& [name, t] : file.tensors) EXPECT_NE(name.rfind("optim.", 0), 0u) << name;
+      EXPECT_EQ(file.metadata.at("weights_only"), "true");
+    }
+    const std::vector<std::string> ids = train_ids("rginnet_cornell75_f" + f);
+    EXPECT_EQ(ids.size(), size_t(f == "0.1" ? 7 : 37));  // 75 images, floor(75 F)
+    EXPECT_EQ(ids, train_ids("ginnet_rgb_cornell75_f" + f));
+  }
 }
