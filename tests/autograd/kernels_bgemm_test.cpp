@@ -10,6 +10,7 @@
 
 #include "autograd/kernels/bgemm.h"
 #include "autograd/kernels/sgemm.h"
+#include "support/gemm_case.h"
 
 namespace grasp::kernels {
 namespace {
@@ -37,10 +38,7 @@ float rne_bf16(float f) {
 constexpr double kU32 = 1.0 / (1 << 24);  // float32 unit roundoff
 constexpr double kU16 = 1.0 / (1 << 8);   // bfloat16 unit roundoff (8 significant bits)
 
-struct Case {
-  int M, N, P;
-  bool a_transposed, accumulate;
-};
+using Case = grasp::testing::GemmCase;
 
 struct Errors {
   double vs_rounded = 0, vs_exact = 0;  // max |c - ref| / bound scale, see below
@@ -49,13 +47,7 @@ struct Errors {
 // Runs bgemm on random operands; returns the largest error relative to sum_p |A(i,p) B(p,j)| (+ |C|)
 // against the float64 product of the bf16-rounded operands and of the float32 operands.
 Errors run_case(const Case& cs, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  const int ldb = cs.N + 3, ldc = cs.N + 5;  // padded rows: strides are honoured
-  std::vector<float> a(size_t(cs.M) * cs.P), b(size_t(cs.P) * ldb), c(size_t(cs.M) * ldc);
-  for (auto* v : {&a, &b, &c})
-    for (auto& e : *v) e = u(rng);
-  const ptrdiff_t a_i = cs.a_transposed ? 1 : cs.P, a_p = cs.a_transposed ? cs.M : 1;
+  auto [ldb, ldc, a_i, a_p, a, b, c] = grasp::testing::random_gemm_operands(cs, seed);  // padded strides
   const std::vector<float> c0 = c;
   bgemm(cs.M, cs.N, cs.P, a.data(), a_i, a_p, b.data(), ldb, c.data(), ldc, cs.accumulate);
   Errors e;

@@ -7,25 +7,17 @@
 #include <vector>
 
 #include "autograd/kernels/sgemm.h"
+#include "support/gemm_case.h"
 
 namespace grasp::kernels {
 namespace {
 
-struct Case {
-  int M, N, P;
-  bool a_transposed, accumulate;
-};
+using Case = grasp::testing::GemmCase;
 
 void expect_matches_naive(const Case& cs, unsigned seed) {
   SCOPED_TRACE(::testing::Message() << "M" << cs.M << " N" << cs.N << " P" << cs.P << " aT" << cs.a_transposed
                                     << " acc" << cs.accumulate);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  const int ldb = cs.N + 3, ldc = cs.N + 5;  // padded rows: strides are honoured
-  std::vector<float> a(size_t(cs.M) * cs.P), b(size_t(cs.P) * ldb), c(size_t(cs.M) * ldc);
-  for (auto* v : {&a, &b, &c})
-    for (auto& e : *v) e = u(rng);
-  const ptrdiff_t a_i = cs.a_transposed ? 1 : cs.P, a_p = cs.a_transposed ? cs.M : 1;
+  auto [ldb, ldc, a_i, a_p, a, b, c] = grasp::testing::random_gemm_operands(cs, seed);  // padded strides
   std::vector<float> expect = c;
   for (int i = 0; i < cs.M; ++i)
     for (int j = 0; j < cs.N; ++j) {
