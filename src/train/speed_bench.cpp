@@ -128,12 +128,15 @@ BenchCase grasp_train_case(const std::string& name, const std::string& arch, con
   auto& model = b.model;
   auto& adam = *b.adam;
   const Tensor &x = b.input, &t = b.target;
-  return time_case(name, o, [&] {
+  const uint64_t bgemm_before = kernels::bgemm_calls();
+  BenchCase c = time_case(name, o, [&] {
     nn::GraspLoss loss = nn::grasp_loss(model->forward(x), t);
     adam.zero_grad();
     loss.total.backward();
     adam.step();
   }, true);
+  c.bf16_gemm_calls = kernels::bgemm_calls() - bgemm_before;
+  return c;
 }
 
 // GI-NNet inference of `batch` images per forward pass (eval mode, no graph).
@@ -146,10 +149,12 @@ BenchCase ginnet_infer_case(const std::string& name, int batch, const SpeedBench
   model->eval();
   std::mt19937_64 gen(2);
   const Tensor x = Tensor::randn({batch, mc.input_channels, o.size, o.size}, gen);  // [B, 4, S, S]
+  const uint64_t bgemm_before = kernels::bgemm_calls();
   BenchCase c = time_case(name, o, [&] {
     ag::NoGradGuard no_grad;
     nn::GraspOutput out = model->forward(x);
   }, false);
+  c.bf16_gemm_calls = kernels::bgemm_calls() - bgemm_before;
   return c;
 }
 
@@ -289,7 +294,7 @@ std::string format_bench_json(const SpeedBenchResult& r) {
     cases.push_back({{"name", c.name}, {"median_s", c.median_s}, {"min_s", c.min_s}, {"max_s", c.max_s},
                      {"seconds", c.seconds}, {"median_cpu_s", c.median_cpu_s}, {"cpu_seconds", c.cpu_seconds},
                      {"flops", c.flops}, {"gflops", c.gflops()}, {"peak_rss_mb", c.peak_rss_mb},
-                     {"peak_tensor_mb", c.peak_tensor_mb}});
+                     {"peak_tensor_mb", c.peak_tensor_mb}, {"bf16_gemm_calls", c.bf16_gemm_calls}});
   j["cases"] = cases;
   return j.dump(2);
 }

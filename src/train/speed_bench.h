@@ -37,6 +37,7 @@ struct BenchCase {
   double gflops() const { return median_s > 0 ? flops / median_s * 1e-9 : 0; }
   double peak_rss_mb = 0;       // process peak resident set during this case (0 if not measured)
   double peak_tensor_mb = 0;    // most tensor storage live at once during this case
+  uint64_t bf16_gemm_calls = 0;  // bgemm calls during this case (0 unless it ran in bf16)
 };
 
 struct SpeedBenchResult {

@@ -68,6 +68,10 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
   const double conv1 = 2.0 * 32 * 224 * 224 * 4 * 81;
   EXPECT_NEAR(train_flops / (8 * (3 * fwd - conv1)), 1.0, 1e-9);
   EXPECT_NEAR(j["ginnet_train_gflops"].get<double>(), train_flops / j["ginnet_train_step_s"].get<double>() * 1e-9, 1e-6);
+  // The fp32 cases never reach the bf16 GEMM.
+  for (const auto& c : j["cases"])
+    if (c["name"].get<std::string>().find("bf16") == std::string::npos)
+      EXPECT_EQ(c["bf16_gemm_calls"].get<uint64_t>(), 0u) << c["name"];
   // The bf16 twins of the GI-NNet cases, in the same run where the CPU has AVX512_BF16.
   if (!grasp::kernels::cpu_has_bf16()) return;
   for (const char* key : {"ginnet_train_step_bf16_s", "ginnet_infer_bf16_ms", "rginnet_train_step_bf16_s"}) {
@@ -75,6 +79,8 @@ TEST(BenchCli, QuickRunWritesTheIssueKeysAndCountsConvFlops) {
     EXPECT_GT(j[key].get<double>(), 0) << key;
   }
   for (const auto& c : j["cases"]) {
+    if (c["name"].get<std::string>().find("bf16") != std::string::npos)
+      EXPECT_GT(c["bf16_gemm_calls"].get<uint64_t>(), 0u) << c["name"] << " did not run on the bf16 GEMM";
     if (c["name"] == "ginnet_train_bf16") {
       EXPECT_EQ(c["flops"].get<double>(), train_flops);
     }

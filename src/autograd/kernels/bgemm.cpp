@@ -5,6 +5,7 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdlib>
 #include <cstring>
 #include <vector>
@@ -215,8 +216,15 @@ void round_to_bf16(const float* x, uint16_t* y, size_t n) {
   for (size_t i = 0; i < n; i += 32) round_block(x + i, y + i, int(std::min<size_t>(32, n - i)));
 }
 
+namespace {
+std::atomic<uint64_t> g_bgemm_calls{0};
+}  // namespace
+
+uint64_t bgemm_calls() { return g_bgemm_calls.load(std::memory_order_relaxed); }
+
 void bgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, const float* b, ptrdiff_t ldb,
            float* c, ptrdiff_t ldc, bool accumulate) {
+  g_bgemm_calls.fetch_add(1, std::memory_order_relaxed);
   if (M <= 0 || N <= 0) return;
   if (P <= 0) {
     if (!accumulate)

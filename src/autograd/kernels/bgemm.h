@@ -22,6 +22,9 @@ void bgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, co
 
 // y[i] = the bfloat16 bits of x[i] rounded to nearest even (vcvtne2ps2bf16: NaN stays a quiet NaN,
 // input and output subnormals become signed zeros). Requires cpu_has_bf16().
+// Calls of bgemm since the process started (benchmarks check that a bf16 case really ran on it).
+uint64_t bgemm_calls();
+
 void round_to_bf16(const float* x, uint16_t* y, size_t n);
 // The float32 value of bfloat16 bits (exact).
 float bf16_to_float(uint16_t bits);
