@@ -36,6 +36,26 @@ void accumulate_into_leaf(Node& node, const Tensor& g) {
   const int64_t n = g.numel();
   for (int64_t i = 0; i < n; ++i) dst[i] += src[i];
 }
+// buf += g for a node that several consumers feed. A buffer someone else also holds (a backward
+// that returned its incoming gradient, as add's does) is not written: the sum goes to a new tensor,
+// one pass instead of a copy and then an add.
+void sum_at_fan_in(Tensor& buf, const Tensor& g) {
+  constexpr int64_t kParallelMin = 1 << 15;
+  const int64_t m = g.numel();
+  const float* s = g.data();
+  if (buf.impl_ptr().use_count() > 1 || buf.impl()->storage.use_count() > 1) {
+    Tensor sum = Tensor::empty(buf.shape());
+    const float* b = buf.data();
+    float* d = sum.data();
+#pragma omp parallel for if (m > kParallelMin) schedule(static)
+    for (int64_t k = 0; k < m; ++k) d[k] = b[k] + s[k];
+    buf = std::move(sum);
+    return;
+  }
+  float* d = buf.data();
+#pragma omp parallel for if (m > kParallelMin) schedule(static)
+  for (int64_t k = 0; k < m; ++k) d[k] += s[k];
+}
 }  // namespace
 
 bool GradMode::is_enabled() { return grad_mode_enabled; }
@@ -155,15 +175,8 @@ void Tensor::backward(Tensor grad_output, bool retain_graph) const {
         GRASP_CHECK(gi.shape() == child->output_shape, "backward of '", n->name, "': gradient for input ", i,
                     " has shape ", gi.shape(), ", expected ", child->output_shape);
         Tensor& buf = buffers[child];
-        if (!buf.defined()) {
-          buf = gi;
-        } else {
-          if (buf.impl_ptr().use_count() > 1 || buf.impl()->storage.use_count() > 1) buf = buf.clone();
-          float* d = buf.data();
-          const float* s = gi.data();
-          const int64_t m = gi.numel();
-          for (int64_t k = 0; k < m; ++k) d[k] += s[k];
-        }
+        if (!buf.defined()) buf = gi;
+        else sum_at_fan_in(buf, gi);
       }
       if (--deps[child] == 0) ready.push_back(child);
     }

@@ -187,6 +187,21 @@ TEST(RGINNet, FrozenPartsGetNoGradientDecoderAndGINNetDo) {
   EXPECT_TRUE(m->ginnet->is_training());
 }
 
+// RGI-NNet's lean path (nearest codes only, no loss or statistics) is the VQ-VAE's reconstruction.
+TEST(RGINNet, ForwardIsGINNetOfTheVQVAEReconstruction) {
+  auto m = std::make_shared<RGINNet>(rginnet_config());
+  m->eval();
+  std::mt19937_64 gen(9);
+  const Tensor x = Tensor::randn({2, 3, 32, 32}, gen);
+  const Tensor direct = m->ginnet->forward(m->vqvae->forward(x).reconstruction).pos;
+  const Tensor lean = m->forward(x).pos;
+  EXPECT_TRUE(all_equal(lean, direct));
+  // and it takes the codes, not z: a codebook moved far away changes the output
+  float* cb = m->vqvae->vq->embedding->weight.data();
+  for (int64_t i = 0; i < m->vqvae->vq->embedding->weight.numel(); ++i) cb[i] += 3.f;
+  EXPECT_FALSE(all_equal(m->forward(x).pos, lean));
+}
+
 TEST(RGINNet, DecoderIsReinitialisedStandardNormal) {
   auto m = std::make_shared<RGINNet>(rginnet_config());
   const Tensor w = m->vqvae->decoder->conv_trans_1->weight;  // 131,072 values

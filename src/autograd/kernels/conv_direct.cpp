@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "autograd/kernels/chunked_sum.h"
 #include "autograd/kernels/conv.h"
 #include "autograd/kernels/lane_vec.h"
 #include "autograd/kernels/scratch.h"
@@ -181,10 +182,7 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
 #pragma omp for schedule(static)
       for (int co = 0; co < g.C_out; ++co) {
         double sum = 0.0;
-        for (int n = 0; n < g.N; ++n) {
-          const float* p = gy + (size_t(n) * g.C_out + co) * HWo;
-          for (size_t i = 0; i < HWo; ++i) sum += p[i];
-        }
+        for (int n = 0; n < g.N; ++n) sum += chunked_sum(gy + (size_t(n) * g.C_out + co) * HWo, int64_t(HWo));
         gbias[co] = float(sum);
       }
     }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "autograd/kernels/bgemm.h"
+#include "autograd/kernels/chunked_sum.h"
 #include "autograd/kernels/conv.h"
 #include "autograd/kernels/scratch.h"
 #include "autograd/kernels/sgemm.h"
@@ -260,10 +261,7 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
       }
       if (gbias)
         for (int co = 0; co < g.C_out; ++co) {
-          double s = 0.0;
-          const float* row = gy_tile + co * HWo;
-          for (int i = 0; i < cols; ++i) s += row[i];
-          part_b[tid][co] += s;
+          part_b[tid][co] += chunked_sum(gy_tile + co * HWo, cols);
         }
     }
   }

@@ -3,6 +3,7 @@
 
 #include <optional>
 
+#include "autograd/kernels/chunked_sum.h"
 #include "autograd/node.h"
 #include "autograd/ops/dropout_mask.h"
 #include "autograd/ops.h"
@@ -36,10 +37,7 @@ Tensor channel_sum(const Tensor& g) {
 #pragma omp parallel for schedule(static)
   for (int64_t ch = 0; ch < c; ++ch) {
     double s = 0;
-    for (int64_t i = 0; i < n; ++i) {
-      const float* p = pg + (i * c + ch) * hw;
-      for (int64_t k = 0; k < hw; ++k) s += p[k];
-    }
+    for (int64_t i = 0; i < n; ++i) s += kernels::chunked_sum(pg + (i * c + ch) * hw, hw);
     gb.data()[ch] = static_cast<float>(s);
   }
   return gb;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "autograd/data_parallel.h"
+#include "autograd/kernels/chunked_sum.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
 #include "autograd/trace.h"
@@ -42,7 +43,7 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
         const float* p = px + (i * c + ch) * hw;
         for (int64_t k = 0; k < hw; ++k) {
           s += p[k];
-          s2 += static_cast<double>(p[k]) * p[k];
+          s2 += static_cast<double>(p[k]) * p[k];  // E[x^2] - mu^2 cancels: kept in double
         }
       }
       stats[static_cast<size_t>(1 + ch)] = s;
@@ -61,18 +62,10 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
       prv[ch] = static_cast<float>((1.0 - o.momentum) * prv[ch] + o.momentum * var * m_all / (m_all - 1));
     } else if (o.training) {
       double s = 0, s2 = 0;
-      for (int64_t i = 0; i < n; ++i) {
-        const float* p = px + (i * c + ch) * hw;
-        for (int64_t k = 0; k < hw; ++k) s += p[k];
-      }
+      for (int64_t i = 0; i < n; ++i) s += kernels::chunked_sum(px + (i * c + ch) * hw, hw);
       mu = s / static_cast<double>(m);
-      for (int64_t i = 0; i < n; ++i) {
-        const float* p = px + (i * c + ch) * hw;
-        for (int64_t k = 0; k < hw; ++k) {
-          const double d = p[k] - mu;
-          s2 += d * d;
-        }
-      }
+      for (int64_t i = 0; i < n; ++i)
+        s2 += kernels::chunked_squared_deviation(px + (i * c + ch) * hw, hw, static_cast<float>(mu));
       var = s2 / static_cast<double>(m);
       prm[ch] = static_cast<float>((1.0 - o.momentum) * prm[ch] + o.momentum * mu);
       prv[ch] = static_cast<float>((1.0 - o.momentum) * prv[ch] + o.momentum * var * m / (m - 1));
@@ -127,10 +120,9 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
                     for (int64_t i = 0; i < n; ++i) {
                       const float* p = px + (i * c + ch) * hw;
                       const float* q = pg + (i * c + ch) * hw;
-                      for (int64_t k = 0; k < hw; ++k) {
-                        sg += q[k];
-                        sgx += q[k] * ((p[k] - mu) * is);
-                      }
+                      const auto [a, b] = kernels::chunked_sum_and_centred_dot(q, p, hw, mu, is);
+                      sg += a;
+                      sgx += b;
                     }
                     sums[static_cast<size_t>(ch)] = sg;
                     sums[static_cast<size_t>(c + ch)] = sgx;

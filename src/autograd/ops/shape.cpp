@@ -16,22 +16,62 @@ int64_t norm_axis(int64_t axis, int64_t dim, const char* op) {
   return a;
 }
 
-// Copies x into out, permuting axes: out dim i = x dim order[i].
+// out[a][c][b] = x[a][b][c] for x [A, B, C], in 32 x 32 tiles (both sides stay in cache lines).
+void batched_transpose(const float* px, float* po, int64_t A, int64_t B, int64_t C) {
+  constexpr int64_t T = 32;
+  const int64_t tb = (B + T - 1) / T, tc = (C + T - 1) / T;
+#pragma omp parallel for collapse(2) if (A * B * C > (1 << 15)) schedule(static)
+  for (int64_t a = 0; a < A; ++a)
+    for (int64_t t = 0; t < tb * tc; ++t) {
+      const int64_t b0 = (t / tc) * T, c0 = (t % tc) * T;
+      const int64_t b1 = std::min(B, b0 + T), c1 = std::min(C, c0 + T);
+      const float* xa = px + a * B * C;
+      float* oa = po + a * B * C;
+      for (int64_t c = c0; c < c1; ++c)
+        for (int64_t b = b0; b < b1; ++b) oa[c * B + b] = xa[b * C + c];
+    }
+}
+
+// Copies x into out, permuting axes: out dim i = x dim order[i]. Axes that stay neighbours are
+// merged first; what is left is a copy, a (batched) transpose of two groups, or the general loop.
 Tensor permute_copy(const Tensor& x, const std::vector<int64_t>& order) {
   const Shape& s = x.shape();
   const int64_t d = x.dim();
   Shape os(d);
-  std::vector<int64_t> xs(d), ost(d);
-  int64_t st = 1;
-  for (int64_t i = d - 1; i >= 0; --i) {
-    xs[i] = st;
-    st *= s[i];
-  }
   for (int64_t i = 0; i < d; ++i) os[i] = s[order[i]];
   Tensor out = Tensor::empty(os);
   const float* px = x.data();
   float* po = out.data();
   const int64_t n = x.numel();
+  // Runs of order that are consecutive input axes: each run is one merged axis.
+  std::vector<std::pair<int64_t, int64_t>> runs;  // [first input axis, last input axis] in output order
+  for (int64_t i = 0; i < d; ++i) {
+    if (!runs.empty() && runs.back().second + 1 == order[i]) runs.back().second = order[i];
+    else runs.push_back({order[i], order[i]});
+  }
+  auto extent = [&s](std::pair<int64_t, int64_t> r) {
+    int64_t e = 1;
+    for (int64_t i = r.first; i <= r.second; ++i) e *= s[i];
+    return e;
+  };
+  if (runs.size() == 1) {
+    std::copy(px, px + n, po);
+    return out;
+  }
+  if (runs.size() == 2 && runs[1].first == 0) {  // [B, C] -> [C, B]
+    batched_transpose(px, po, 1, extent(runs[1]), extent(runs[0]));
+    return out;
+  }
+  if (runs.size() == 3 && runs[0].first == 0 && runs[2].second + 1 == runs[1].first) {  // [A, B, C] -> [A, C, B]
+    batched_transpose(px, po, extent(runs[0]), extent(runs[2]), extent(runs[1]));
+    return out;
+  }
+  std::vector<int64_t> xs(d);
+  int64_t st = 1;
+  for (int64_t i = d - 1; i >= 0; --i) {
+    xs[i] = st;
+    st *= s[i];
+  }
   std::vector<int64_t> idx(d, 0);
   for (int64_t k = 0; k < n; ++k) {
     int64_t off = 0;

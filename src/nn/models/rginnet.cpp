@@ -57,8 +57,9 @@ GraspOutput RGINNet::forward(const Tensor& x) {
               ", H, W], got ", x.shape());
   vqvae->encoder->eval();  // frozen parts stay in eval mode even when the RGI-NNet trains; the
   vqvae->pre_vq_conv->eval();  // codebook is frozen by ema_updates_enabled = false alone
-  VQVAEOutput v = vqvae->forward(x);  // reconstruction [N, 3, H, W]; the VQ loss is not used
-  return ginnet->forward(v.reconstruction);
+  const Tensor z = (*vqvae->pre_vq_conv)((*vqvae->encoder)(x));  // [N, D, H/4, W/4], no gradient (frozen)
+  const Tensor reconstruction = (*vqvae->decoder)(vqvae->vq->nearest(z));  // [N, 3, H, W]
+  return ginnet->forward(reconstruction);
 }
 
 }  // namespace grasp::nn

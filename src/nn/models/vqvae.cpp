@@ -113,6 +113,16 @@ QuantizerOutput VectorQuantizerEMA::quantize(const Tensor& z) {
   return out;
 }
 
+Tensor VectorQuantizerEMA::nearest(const Tensor& z) const {
+  GRASP_CHECK(z.dim() == 4 && z.size(1) == embedding_dim, "VectorQuantizerEMA::nearest: input should be [N, ",
+              embedding_dim, ", h, w], got ", z.shape());
+  GRASP_CHECK(!z.requires_grad(), "VectorQuantizerEMA::nearest: z requires grad; quantize() passes it straight through");
+  const int64_t n = z.size(0), h = z.size(2), w = z.size(3), d = embedding_dim;
+  Tensor flat = ag::permute(z, {0, 2, 3, 1}).reshape({n * h * w, d});  // [M, D]
+  Tensor q = ag::quantize_rows(flat, embedding->weight, nullptr);       // [M, D]
+  return ag::permute(q.reshape({n, h, w, d}), {0, 3, 1, 2});           // [N, D, h, w]
+}
+
 void VectorQuantizerEMA::ema_update(const Tensor& flat, const std::vector<int64_t>& idx, const std::vector<double>& counts) {
   const int64_t k = num_embeddings, d = embedding_dim, m = static_cast<int64_t>(idx.size());
   float* sizes = ema_cluster_size.data();

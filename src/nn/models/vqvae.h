@@ -73,6 +73,9 @@ class VectorQuantizerEMA : public Layer {
   // codes are chosen: sizes n <- decay n + (1 - decay) counts, Laplace-smoothed; dw <- decay dw +
   // (1 - decay) sum of the z assigned to each code; codebook = dw / n.
   QuantizerOutput quantize(const Tensor& z);
+  // The nearest codebook rows of z [N, D, h, w] as [N, D, h, w]: quantize()'s `quantized` without the
+  // loss, the statistics or the EMA update. For a frozen encoder (RGI-NNet): z must not require grad.
+  Tensor nearest(const Tensor& z) const;
   // quantize(), returning `quantized`; the rest of that call waits in take_last_output() (so the
   // call can go through Layer::operator() and be traced).
   Tensor forward(const Tensor& z) override;
