@@ -22,6 +22,9 @@ Tensor log(const Tensor& x);
 Tensor pow(const Tensor& x, float exponent);
 Tensor sqrt(const Tensor& x);
 Tensor relu(const Tensor& x);
+// The same, in x's storage when nothing else can see it (x is the only handle on its storage, not a
+// leaf that requires grad, no trace running): one activation buffer less at every conv/BN + ReLU.
+Tensor relu(Tensor&& x);
 Tensor sigmoid(const Tensor& x);
 Tensor tanh(const Tensor& x);
 // Broadcast result shape of a and b; throws naming both shapes when incompatible.

@@ -78,10 +78,12 @@ Tensor binary_forward(const char* op, const Tensor& a, const Tensor& b, F f) {
 // as the forward pass has no other use for it; relu after a conv or BN keeps one tensor instead of two).
 enum class Keeps { Input, Output };
 
-// y = f(x) elementwise; backward g * df(v), v = x or y as `keeps` says.
+// y = f(x) elementwise; backward g * df(v), v = x or y as `keeps` says. With in_place, y takes
+// x's storage (the caller has checked that nothing else reads it; keeps must be Output).
 template <Keeps keeps, typename F, typename DF>
-Tensor unary(const char* op, const Tensor& x, F f, DF df, OpAttrs attrs = {}) {
-  Tensor y = Tensor::empty(x.shape());
+Tensor unary(const char* op, const Tensor& x, F f, DF df, OpAttrs attrs = {}, bool in_place = false) {
+  static_assert(keeps == Keeps::Output || keeps == Keeps::Input);
+  Tensor y = in_place && keeps == Keeps::Output ? x.detach() : Tensor::empty(x.shape());
   const float* px = x.data();
   float* py = y.data();
   const int64_t n = x.numel();
@@ -221,6 +223,13 @@ Tensor sqrt(const Tensor& x) {
 Tensor relu(const Tensor& x) {
   return unary<Keeps::Output>("relu", x, [](float v) { return v > 0.f ? v : 0.f; },
                               [](float y) { return y > 0.f ? 1.f : 0.f; });
+}
+Tensor relu(Tensor&& x) {
+  // Sole handle on a storage nobody saved (an op that keeps its output holds a second reference).
+  const bool unseen = x.defined() && x.impl_ptr().use_count() == 1 && x.impl()->storage.use_count() == 1 &&
+                      !(x.requires_grad() && !x.grad_fn()) && !tracing();
+  return unary<Keeps::Output>("relu", x, [](float v) { return v > 0.f ? v : 0.f; },
+                              [](float y) { return y > 0.f ? 1.f : 0.f; }, {}, unseen);
 }
 Tensor sigmoid(const Tensor& x) {
   return unary<Keeps::Output>("sigmoid", x, [](float v) { return 1.f / (1.f + std::exp(-v)); },
