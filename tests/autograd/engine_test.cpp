@@ -250,3 +250,39 @@ TEST(Engine, WeightedLossesAreWeightedMeans) {
   EXPECT_THROW(mse_loss(p, t, Tensor::zeros({4})), grasp::Error);  // weights sum to 0
   EXPECT_THROW(mse_loss(p, t, Tensor::zeros({2, 2})), grasp::Error);  // wrong shape
 }
+
+// relu(Tensor&&) reuses the storage of a temporary, and only when no one else can read it.
+TEST(Engine, ReluOfATemporaryReusesItsStorageOnlyWhenNothingElseReadsIt) {
+  Tensor x = Tensor::full({4}, 0.f);
+  for (int i = 0; i < 4; ++i) x.data()[i] = -1.5f + i;  // -1.5 -0.5 0.5 1.5
+  x.set_requires_grad(true);
+
+  Tensor t = mul(x, 2.f);  // mul keeps its inputs, not its output
+  const float* p = t.data();
+  Tensor r = relu(std::move(t));
+  EXPECT_EQ(r.data(), p);
+  sum(r).backward();
+  EXPECT_EQ(x.grad().to_vector(), (std::vector<float>{0.f, 0.f, 2.f, 2.f}));
+  x.zero_grad();
+
+  // tanh keeps its output for its backward: relu must not overwrite it
+  Tensor u = tanh(x);
+  const float* q = u.data();
+  Tensor r2 = relu(std::move(u));
+  EXPECT_NE(r2.data(), q);
+  sum(r2).backward();
+  for (int i = 0; i < 4; ++i) {
+    const float th = std::tanh(x.data()[i]);
+    EXPECT_FLOAT_EQ(x.grad().data()[i], th > 0.f ? 1.f - th * th : 0.f) << i;
+  }
+
+  Tensor v = mul(x, 2.f);
+  const Tensor alias = v;  // a second handle
+  EXPECT_NE(relu(std::move(v)).data(), alias.data());
+  EXPECT_EQ(alias.to_vector(), (std::vector<float>{-3.f, -1.f, 1.f, 3.f}));
+
+  Tensor leaf = Tensor::full({2}, -1.f);
+  leaf.set_requires_grad(true);
+  const float* l = leaf.data();
+  EXPECT_NE(relu(std::move(leaf)).data(), l);
+}
