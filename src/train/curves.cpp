@@ -88,8 +88,24 @@ void plot(cv::Mat& canvas, cv::Rect area, const std::vector<Series>& series, con
                s.color, 2, cv::LINE_AA);
     for (auto [x, y] : s.points) cv::circle(canvas, px(x, y), 2, s.color, cv::FILLED, cv::LINE_AA);
   }
-  // Legend over the curves, on white, so that no line runs through its text.
-  const cv::Rect box(area.x + area.width - 112, area.y + 4, 108, 8 + 16 * static_cast<int>(series.size()));
+  // Legend over the curves, on white, so that no line runs through its text: in the corner that
+  // hides the fewest points (top right when that is a tie).
+  const cv::Size size(108, 8 + 16 * static_cast<int>(series.size()));
+  const int left = area.x + 4, right = area.x + area.width - 4 - size.width;
+  const int top = area.y + 4, low = area.y + area.height - 4 - size.height;
+  cv::Rect box(right, top, size.width, size.height);
+  int hidden_least = -1;
+  for (const cv::Point corner : {cv::Point(right, top), cv::Point(right, low), cv::Point(left, top), cv::Point(left, low)}) {
+    const cv::Rect candidate(corner, size);
+    int hidden = 0;
+    for (const auto& s : series)
+      for (size_t i = 0; i < s.points.size(); ++i) {
+        const cv::Point a = px(s.points[i].first, s.points[i].second);
+        hidden += candidate.contains(a);
+        if (i > 0) hidden += candidate.contains((a + px(s.points[i - 1].first, s.points[i - 1].second)) / 2);
+      }
+    if (hidden_least < 0 || hidden < hidden_least) hidden_least = hidden, box = candidate;
+  }
   cv::rectangle(canvas, box, cv::Scalar(255, 255, 255), cv::FILLED);
   cv::rectangle(canvas, box, cv::Scalar(200, 200, 200), 1);
   for (size_t i = 0; i < series.size(); ++i) {

@@ -110,3 +110,19 @@ TEST(RunCurves, TwoRunsAreDrawnInTheirOwnColoursInEveryPanel) {
   EXPECT_GT(columns_with_colour(img, 600, 700, 30 + 231 - 3, 30 + 231 + 4, first), 90);
   EXPECT_GT(columns_with_colour(img, 560, 640, 30 + 58 - 3, 30 + 58 + 4, second), 70);
 }
+
+// The legend goes to the corner that hides the fewest points: an accuracy near 1 keeps the top free.
+TEST(RunCurves, TheLegendMovesOffCurvesRunningAlongTheTop) {
+  const grasp::testing::Scratch tmp("run_curves_legend");
+  std::string a = "epoch,val_accuracy\n";
+  for (int e = 1; e <= 30; ++e) a += std::to_string(e) + ",0.95\n";
+  write(tmp / "run" / "metrics.csv", a);
+  const auto png = tmp / "top.png";
+  draw_run_comparison({read_metrics_csv(tmp / "run")}, {"val_accuracy"}, png);
+  const cv::Mat img = cv::imread(png.string());
+  ASSERT_FALSE(img.empty());
+  // 0.95 -> row 30 + 289 * 0.05 = 44, across the panel (x 70..430), right through where a top-right
+  // legend (x 318..426, y 34..58) would sit.
+  const int row = 30 + 14;
+  EXPECT_GT(columns_with_colour(img, 330, 420, row - 2, row + 3, cv::Vec3b(180, 90, 20)), 80);
+}
