@@ -84,6 +84,7 @@ struct BatchNormOptions {
   bool training = true;
   float momentum = 0.1f;
   float eps = 1e-5f;
+  bool relu = false;  // y = max(0, BN(x)) in the same pass; the ReLU's backward folds into BN's
 };
 Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Tensor running_mean,
                     Tensor running_var, BatchNormOptions options = {});

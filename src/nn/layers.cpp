@@ -71,10 +71,10 @@ BatchNorm2d::BatchNorm2d(int c, float m, float e) : Layer("BatchNorm2d"), channe
 
 Tensor BatchNorm2d::forward(const Tensor& x) {
   if (is_training()) num_batches_tracked.data()[0] += 1.f;
-  return ag::batch_norm2d(x, weight, bias, running_mean, running_var, {is_training(), momentum, eps});
+  return ag::batch_norm2d(x, weight, bias, running_mean, running_var, {is_training(), momentum, eps, relu});
 }
 
-std::string BatchNorm2d::describe() const { return str_cat("BatchNorm2d(", channels, ")"); }
+std::string BatchNorm2d::describe() const { return str_cat("BatchNorm2d(", channels, ")", relu ? " + ReLU" : ""); }
 
 Dropout::Dropout(float prob) : Layer("Dropout"), p(prob) {
   GRASP_CHECK(p >= 0.f && p < 1.f, "Dropout: probability must be in [0, 1), got ", p);

@@ -73,6 +73,7 @@ class BatchNorm2d : public Layer {
   Tensor weight, bias;               // [C]
   Tensor running_mean, running_var;  // [C] buffers
   Tensor num_batches_tracked;        // [] integer buffer
+  bool relu = false;                 // forward returns max(0, BN(x)) in one op (ag::BatchNormOptions::relu)
 };
 
 class Dropout : public Layer {

@@ -200,9 +200,12 @@ class GraphBuilder {
       if (q != 0) ints(n, "output_padding", {q, q});
     } else if (t == "batch_norm2d") {
       GRASP_CHECK(op.attr_int("training") == 0, "export: batch_norm2d in training mode has no ONNX form");
-      NodeProto& n = node("BatchNormalization", {in(0), in(1), in(2), in(3), in(4)}, out);
+      const bool relu = op.attr_int("relu") != 0;  // BN + ReLU fused in one op: two ONNX nodes
+      const std::string bn_out = relu ? temp() : out;
+      NodeProto& n = node("BatchNormalization", {in(0), in(1), in(2), in(3), in(4)}, bn_out);
       real(n, "epsilon", op.attr_real("eps"));
       real(n, "momentum", 1.0 - op.attr_real("momentum"));  // ONNX's momentum weighs the old statistics
+      if (relu) node("Relu", {bn_out}, out);
     } else if (t == "pow") {
       node("Pow", {in(0), float_scalar(static_cast<float>(op.attr_real("exponent")))}, out);
     } else if (t == "max_pool2d") {

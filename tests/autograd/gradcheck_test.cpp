@@ -108,6 +108,40 @@ TEST(Gradcheck, BatchNorm2dTrainingAndEval) {
   EXPECT_GRADCHECK([&](const V& v) { return batch_norm2d(v[0], v[1], v[2], rm2, rv2, {false, 0.1f, 1e-5f}); }, {x, w, b});
 }
 
+TEST(Gradcheck, BatchNorm2dWithItsReLU) {
+  Tensor x = param({3, 2, 4, 3}, 25), w = param({2}, 26), b = param({2}, 27);
+  Tensor rm = Tensor::zeros({2}), rv = Tensor::ones({2});
+  EXPECT_GRADCHECK([&](const V& v) { return batch_norm2d(v[0], v[1], v[2], rm, rv, {true, 0.1f, 1e-5f, true}); }, {x, w, b});
+  Tensor rm2 = Tensor::full({2}, 0.3f), rv2 = Tensor::full({2}, 1.7f);
+  EXPECT_GRADCHECK([&](const V& v) { return batch_norm2d(v[0], v[1], v[2], rm2, rv2, {false, 0.1f, 1e-5f, true}); }, {x, w, b});
+}
+
+// The fused op is relu(batch_norm2d(...)) bit for bit, forward and every gradient, over a long
+// channel (several 256-value chunks of the sums) with about half the outputs cut by the ReLU.
+TEST(BatchNormReLU, FusedEqualsBatchNormThenReLUBitForBit) {
+  for (bool training : {true, false}) {
+    std::vector<std::vector<float>> grads[2];
+    std::vector<float> outs[2];
+    for (int fused = 0; fused < 2; ++fused) {
+      Tensor x = param({2, 3, 20, 30}, 40), w = param({3}, 41), b = param({3}, 42);
+      Tensor rm = Tensor::full({3}, 0.1f), rv = Tensor::full({3}, 0.9f);
+      Tensor g = param({2, 3, 20, 30}, 43);
+      g.set_requires_grad(false);
+      Tensor y = fused ? batch_norm2d(x, w, b, rm, rv, {training, 0.1f, 1e-5f, true})
+                       : relu(batch_norm2d(x, w, b, rm, rv, {training, 0.1f, 1e-5f}));
+      sum(mul(y, g)).backward();
+      outs[fused] = y.to_vector();
+      grads[fused] = {x.grad().to_vector(), w.grad().to_vector(), b.grad().to_vector(), rm.to_vector(), rv.to_vector()};
+    }
+    EXPECT_EQ(outs[0], outs[1]) << training;
+    for (size_t i = 0; i < grads[0].size(); ++i) EXPECT_EQ(grads[0][i], grads[1][i]) << "training " << training << " item " << i;
+    int cut = 0;
+    for (float v : outs[1]) cut += v == 0.f;
+    EXPECT_GT(cut, 600);
+    EXPECT_LT(cut, 3000);
+  }
+}
+
 TEST(Gradcheck, Dropout) {
   Tensor x = param({4, 6}, 28);
   // the same seed on every evaluation gives the same mask, so the function is deterministic

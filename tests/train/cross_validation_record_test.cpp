@@ -4,6 +4,7 @@
 // figures are recomputed here from the fold files.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -114,7 +115,13 @@ std::vector<int> claimed_folds(const fs::path& summary) {
 }
 
 // Checks one record folder; returns its folds (every fold cv_summary.md claims must be there).
-std::vector<Fold> check_record(const fs::path& record, const std::vector<std::string>& ids, bool select_on_test) {
+// `sets`: the recipe's --set options beyond data.split (train.select_on=test marks the reference
+// protocol); every one also appears in cv_summary.md's options line after --quiet.
+std::vector<Fold> check_record(const fs::path& record, const std::vector<std::string>& ids,
+                               const std::vector<std::string>& sets = {}) {
+  const bool select_on_test = std::find(sets.begin(), sets.end(), "train.select_on=test") != sets.end();
+  std::string options;
+  for (const auto& s : sets) options += (options.empty() ? "--quiet" : "") + std::string(" --set ") + s;
   const fs::path source = GRASP_SOURCE_DIR;
   const std::vector<int> claimed = claimed_folds(record / "cv_summary.md");
   EXPECT_FALSE(claimed.empty()) << record;
@@ -129,10 +136,10 @@ std::vector<Fold> check_record(const fs::path& record, const std::vector<std::st
 
     // Trained by the committed recipe, with only the split (and, for the reference protocol, the
     // selection) changed.
-    std::vector<std::string> sets = {"data.split=" + spec};
-    if (select_on_test) sets.push_back("train.select_on=test");
+    std::vector<std::string> all_sets = {"data.split=" + spec};
+    all_sets.insert(all_sets.end(), sets.begin(), sets.end());
     const train::TrainConfig trained = train::load_config(fold / "config.yaml");
-    const train::TrainConfig recipe = train::load_config(source / "configs/ginnet_cornell75.yaml", sets);
+    const train::TrainConfig recipe = train::load_config(source / "configs/ginnet_cornell75.yaml", all_sets);
     EXPECT_EQ(train::to_yaml(trained), train::to_yaml(recipe));
 
     // Its split file is the spec's split; validation came from the training side only, or (the
@@ -173,7 +180,7 @@ std::vector<Fold> check_record(const fs::path& record, const std::vector<std::st
   for (int k = 1; k <= kFolds; ++k)
     if (fs::exists(record / ("fold" + std::to_string(k)) / "test_eval.json"))
       EXPECT_NE(std::find(claimed.begin(), claimed.end(), k), claimed.end()) << "fold " << k << " not in cv_summary.md";
-  EXPECT_EQ(slurp(record / "cv_summary.md"), summary_of(folds, select_on_test ? "--quiet --set train.select_on=test" : ""));
+  EXPECT_EQ(slurp(record / "cv_summary.md"), summary_of(folds, options));
   return folds;
 }
 
@@ -194,7 +201,7 @@ TEST(CrossValidationRecord, HonestFoldsAreAllPresentAndTheirFiguresRecomputeTheS
   GRASP_SHARED_FILE(root, "data/cornell");
   const std::vector<std::string> ids = data::CornellDataset(root).ids();
   const fs::path source = GRASP_SOURCE_DIR;
-  const std::vector<Fold> folds = check_record(source / "docs/results/cv5", ids, false);
+  const std::vector<Fold> folds = check_record(source / "docs/results/cv5", ids);
   ASSERT_EQ(folds.size(), 5u) << "the honest record claims all five folds";
   int held_out = 0;
   for (const Fold& f : folds) held_out += f.images;
@@ -225,7 +232,7 @@ TEST(CrossValidationRecord, ReferenceProtocolFoldsAreLabelledPresentAndRecompute
   GRASP_SHARED_FILE(root, "data/cornell");
   const std::vector<std::string> ids = data::CornellDataset(root).ids();
   const fs::path source = GRASP_SOURCE_DIR;
-  const std::vector<Fold> folds = check_record(source / "docs/results/cv5_reference_protocol", ids, true);
+  const std::vector<Fold> folds = check_record(source / "docs/results/cv5_reference_protocol", ids, {"train.select_on=test"});
   ASSERT_GE(folds.size(), 3u);
   // README: "scores 13/15, 14/15 and 13/15 on folds 1-3 (**40/45 = 88.9 % ± 3.8 %**".
   std::string scores;

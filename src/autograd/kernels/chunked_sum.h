@@ -2,6 +2,7 @@
 // values, each chunk's lane sum added in double (a plain `double s += x` loop is one dependent
 // add per value: about 4 cycles each, 10x slower than the memory it reads).
 #pragma once
+#include <cmath>
 #include <cstdint>
 #include <utility>
 
@@ -41,19 +42,26 @@ inline double chunked_squared_deviation(const float* p, int64_t n, float mu) {
   });
 }
 
-// {sum g[k], sum g[k] * (x[k] - mu) * is}, k < n, in one pass (batch norm's backward)
-inline std::pair<double, double> chunked_sum_and_centred_dot(const float* g, const float* x, int64_t n, float mu,
-                                                             float is) {
-  using chunked_detail::kChunk;
-  using chunked_detail::kLanes;
+namespace chunked_detail {
+// g[k], or 0 where relu_out[k] <= 0 when masked.
+template <bool masked>
+inline float gradient_at(const float* g, const float* relu_out, int64_t k) {
+  if constexpr (masked) return relu_out[k] > 0.f ? g[k] : 0.f;
+  return g[k];
+}
+
+template <bool masked>
+inline std::pair<double, double> sum_and_centred_dot(const float* g, const float* x, int64_t n, float mu, float is,
+                                                     const float* relu_out) {
   double sg = 0.0, sgx = 0.0;
   int64_t k0 = 0;
   for (; k0 + kChunk <= n; k0 += kChunk) {
     float a[kLanes] = {}, b[kLanes] = {};
     for (int64_t k = k0; k < k0 + kChunk; k += kLanes)
       for (int64_t j = 0; j < kLanes; ++j) {
-        a[j] += g[k + j];
-        b[j] += g[k + j] * ((x[k + j] - mu) * is);
+        const float gk = gradient_at<masked>(g, relu_out, k + j);
+        a[j] += gk;
+        b[j] = std::fma(gk, (x[k + j] - mu) * is, b[j]);  // one rounding, masked or not: the same bits
       }
     float sa = 0.f, sb = 0.f;
     for (int64_t j = 0; j < kLanes; ++j) sa += a[j], sb += b[j];
@@ -61,10 +69,21 @@ inline std::pair<double, double> chunked_sum_and_centred_dot(const float* g, con
     sgx += sb;
   }
   for (int64_t k = k0; k < n; ++k) {
-    sg += g[k];
-    sgx += g[k] * ((x[k] - mu) * is);
+    const float gk = gradient_at<masked>(g, relu_out, k);
+    sg += gk;
+    sgx += static_cast<double>(gk) * ((x[k] - mu) * is);
   }
   return {sg, sgx};
+}
+}  // namespace chunked_detail
+
+// {sum g[k], sum g[k] * (x[k] - mu) * is}, k < n, in one pass (batch norm's backward). With
+// relu_out, g[k] counts only where relu_out[k] > 0 (a ReLU after the batch norm): the same sums,
+// bit for bit, as of a gradient the ReLU's own backward had zeroed there.
+inline std::pair<double, double> chunked_sum_and_centred_dot(const float* g, const float* x, int64_t n, float mu,
+                                                             float is, const float* relu_out = nullptr) {
+  return relu_out ? chunked_detail::sum_and_centred_dot<true>(g, x, n, mu, is, relu_out)
+                  : chunked_detail::sum_and_centred_dot<false>(g, x, n, mu, is, nullptr);
 }
 
 }  // namespace grasp::kernels

@@ -80,18 +80,25 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
     for (int64_t i = 0; i < n; ++i) {
       const float* p = px + (i * c + ch) * hw;
       float* q = py + (i * c + ch) * hw;
-      for (int64_t k = 0; k < hw; ++k) q[k] = p[k] * scale + shift;
+      if (o.relu)
+        for (int64_t k = 0; k < hw; ++k) q[k] = std::max(p[k] * scale + shift, 0.f);
+      else
+        for (int64_t k = 0; k < hw; ++k) q[k] = p[k] * scale + shift;
     }
   }
-  const bool training = o.training;
+  const bool training = o.training, relu = o.relu;
   if (tracing())
     note_op("batch_norm2d", y, {x, weight, bias, running_mean, running_var},
             {{"eps", static_cast<double>(o.eps)}, {"momentum", static_cast<double>(o.momentum)},
-             {"training", static_cast<int64_t>(o.training)}});
-  return record("batch_norm2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
-                [mean, invstd, n, c, hw, m_all, training, sync](Node& node, const Tensor& g) -> std::vector<Tensor> {
+             {"training", static_cast<int64_t>(o.training)}, {"relu", static_cast<int64_t>(o.relu)}});
+  if (!needs_grad({x, weight, bias})) return y;
+  std::vector<Tensor> saved{x.detach(), weight.detach()};
+  if (relu) saved.push_back(y.detach());  // where the ReLU passed its gradient
+  return record("batch_norm2d", y, {x, weight, bias}, std::move(saved),
+                [mean, invstd, n, c, hw, m_all, training, sync, relu](Node& node, const Tensor& g) -> std::vector<Tensor> {
                   const float* px = node.saved[0].data();
                   const float* pw = node.saved[1].data();
+                  const float* py = relu ? node.saved[2].data() : nullptr;
                   const float* pg = g.data();
                   Tensor gx = Tensor::empty(node.saved[0].shape());
                   Tensor gw = Tensor::empty({c});
@@ -107,7 +114,12 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
                       const float* p = px + (i * c + ch) * hw;
                       const float* q = pg + (i * c + ch) * hw;
                       float* r = pgx + (i * c + ch) * hw;
-                      for (int64_t k = 0; k < hw; ++k) r[k] = wi * (q[k] - a - (p[k] - mu) * is * b);
+                      if (relu) {
+                        const float* yy = py + (i * c + ch) * hw;
+                        for (int64_t k = 0; k < hw; ++k) r[k] = wi * ((yy[k] > 0.f ? q[k] : 0.f) - a - (p[k] - mu) * is * b);
+                      } else {
+                        for (int64_t k = 0; k < hw; ++k) r[k] = wi * (q[k] - a - (p[k] - mu) * is * b);
+                      }
                     }
                   };
                   // sum g and sum g * xhat per channel ([C] and [C]): this process's values are the
@@ -120,7 +132,8 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
                     for (int64_t i = 0; i < n; ++i) {
                       const float* p = px + (i * c + ch) * hw;
                       const float* q = pg + (i * c + ch) * hw;
-                      const auto [a, b] = kernels::chunked_sum_and_centred_dot(q, p, hw, mu, is);
+                      const auto [a, b] =
+                          kernels::chunked_sum_and_centred_dot(q, p, hw, mu, is, relu ? py + (i * c + ch) * hw : nullptr);
                       sg += a;
                       sgx += b;
                     }

@@ -20,6 +20,7 @@ EncoderDecoderNet::EncoderDecoderNet(std::string type, ModelConfig c, bool bound
   conv5 = register_module("conv5", std::make_shared<ConvTranspose2d>(ConvTranspose2dConfig{2 * cs, cs, 4, 2, 2, 1}));
   bn5 = register_module("bn5", std::make_shared<BatchNorm2d>(cs));
   conv6 = register_module("conv6", std::make_shared<ConvTranspose2d>(ConvTranspose2dConfig{cs, cs, 9, 1, 4, 0}));
+  for (auto* bn : {&bn1, &bn2, &bn3, &bn4, &bn5}) (*bn)->relu = true;  // each feeds a ReLU: one op, one pass
   pos_output = register_module("pos_output", std::make_shared<Conv2d>(Conv2dConfig{cs, 1, 2}));
   cos_output = register_module("cos_output", std::make_shared<Conv2d>(Conv2dConfig{cs, 1, 2}));
   sin_output = register_module("sin_output", std::make_shared<Conv2d>(Conv2dConfig{cs, 1, 2}));
@@ -34,12 +35,13 @@ EncoderDecoderNet::EncoderDecoderNet(std::string type, ModelConfig c, bool bound
 GraspOutput EncoderDecoderNet::forward(const Tensor& x) {
   GRASP_CHECK(x.dim() == 4 && x.size(1) == config.input_channels, type_name(), ": input should be [N, ",
               config.input_channels, ", H, W], got ", x.shape());
-  Tensor h = ag::relu((*bn1)((*conv1)(x)));  // [N, cs, H, W]
-  h = ag::relu((*bn2)((*conv2)(h)));          // [N, 2cs, H/2, W/2]
-  h = ag::relu((*bn3)((*conv3)(h)));          // [N, 4cs, H/4, W/4]
+  // bn1..bn5 end in their ReLU (BatchNorm2d::relu)
+  Tensor h = (*bn1)((*conv1)(x));  // [N, cs, H, W]
+  h = (*bn2)((*conv2)(h));         // [N, 2cs, H/2, W/2]
+  h = (*bn3)((*conv3)(h));         // [N, 4cs, H/4, W/4]
   h = middle(h);
-  h = ag::relu((*bn4)((*conv4)(h)));  // [N, 2cs, H/2+1, W/2+1]
-  h = ag::relu((*bn5)((*conv5)(h)));  // [N, cs, H+1, W+1]
+  h = (*bn4)((*conv4)(h));  // [N, 2cs, H/2+1, W/2+1]
+  h = (*bn5)((*conv5)(h));  // [N, cs, H+1, W+1]
   h = (*conv6)(h);                    // [N, cs, H+1, W+1]
   // Each head: its own dropout, then a 2x2 conv. In training the two run fused (the same values and
   // generator draws) so that h is stored once, not four dropped-out copies of it (4 x 52 MB at batch 8).

@@ -11,10 +11,11 @@ ResidualBlock::ResidualBlock(int c) : Layer("ResidualBlock") {
   bn1 = register_module("bn1", std::make_shared<BatchNorm2d>(c));
   conv2 = register_module("conv2", std::make_shared<Conv2d>(Conv2dConfig{c, c, 3, 1, 1}));
   bn2 = register_module("bn2", std::make_shared<BatchNorm2d>(c));
+  bn1->relu = true;
 }
 
 Tensor ResidualBlock::forward(const Tensor& x) {
-  Tensor h = ag::relu((*bn1)((*conv1)(x)));
+  Tensor h = (*bn1)((*conv1)(x));  // bn1 ends in its ReLU
   return ag::add((*bn2)((*conv2)(h)), x);
 }
 
