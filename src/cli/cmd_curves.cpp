@@ -38,7 +38,7 @@ const bool registered = grasp::cli::register_command(
            runs.push_back(grasp::train::read_metrics_csv(a->runs[i], a->labels.empty() ? "" : a->labels[i]));
          const std::vector<std::string> metrics = split_list(a->metrics);
          grasp::train::draw_run_comparison(runs, metrics, a->out);
-         std::printf("| run | epochs | final loss | best val_accuracy (epoch) | training minutes |\n|---|---:|---:|---|---:|\n");
+         std::printf("| run | epochs | final loss | highest val_accuracy (first epoch) | training minutes |\n|---|---:|---:|---|---:|\n");
          for (const auto& r : runs) {
            double best = -1, minutes = 0;
            int best_epoch = 0;

@@ -90,7 +90,12 @@ void plot(cv::Mat& canvas, cv::Rect area, const std::vector<Series>& series, con
   }
   // Legend over the curves, on white, so that no line runs through its text: in the corner that
   // hides the fewest points (top right when that is a tie).
-  const cv::Size size(108, 8 + 16 * static_cast<int>(series.size()));
+  int text_width = 72;  // the box fits the longest legend (108 px at least, as before)
+  for (const auto& s : series) {
+    int baseline = 0;
+    text_width = std::max(text_width, cv::getTextSize(s.name, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &baseline).width + 4);
+  }
+  const cv::Size size(36 + text_width, 8 + 16 * static_cast<int>(series.size()));
   const int left = area.x + 4, right = area.x + area.width - 4 - size.width;
   const int top = area.y + 4, low = area.y + area.height - 4 - size.height;
   cv::Rect box(right, top, size.width, size.height);

@@ -67,6 +67,7 @@ TEST(ExitCodes, EverySubcommandExitsTwoOnBadInput) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"bench", "bench --only nosuch"},
       {"convert-pcd", "convert-pcd " + none},
+      {"curves", "curves " + none + " --out " + (s.dir / "c.png").string()},
       {"data-info", "data-info --data " + none},
       {"depth-fill-eval", "depth-fill-eval --data " + none},
       {"eval", "eval --checkpoint " + none + ".safetensors --data " + none},
