@@ -245,3 +245,21 @@ TEST(CrossValidationRecord, ReferenceProtocolFoldsAreLabelledPresentAndRecompute
             std::string::npos)
       << scores << " " << fraction_line(folds);
 }
+
+// docs/results/cv5_bf16: fold 1 trained with train.precision=bf16 (issue 22's accuracy parity), by
+// the committed recipe on its own split, and its README's comparison line recomputed from the files.
+TEST(CrossValidationRecord, Bf16FoldIsTheRecipeInBf16AndItsComparisonRecomputes) {
+  GRASP_SHARED_FILE(root, "data/cornell");
+  const std::vector<std::string> ids = data::CornellDataset(root).ids();
+  const fs::path source = GRASP_SOURCE_DIR;
+  const std::vector<Fold> folds = check_record(source / "docs/results/cv5_bf16", ids, {"train.precision=bf16"});
+  ASSERT_FALSE(folds.empty());
+  ASSERT_EQ(folds[0].k, 1);
+  const Fold fp32 = read_fold(source / "docs/results/cv5/fold1", 1);
+  const Fold& bf16 = folds[0];
+  const std::string line = "bf16 " + std::to_string(bf16.correct) + "/" + std::to_string(bf16.images) +
+                           " (best epoch " + std::to_string(bf16.best_epoch) + " of " + std::to_string(bf16.epochs) +
+                           "), fp32 record " + std::to_string(fp32.correct) + "/" + std::to_string(fp32.images) +
+                           " (best epoch " + std::to_string(fp32.best_epoch) + " of " + std::to_string(fp32.epochs) + ")";
+  EXPECT_NE(slurp(source / "docs/results/cv5_bf16/README.md").find(line), std::string::npos) << line;
+}
