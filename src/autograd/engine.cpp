@@ -4,6 +4,7 @@
 
 #include "autograd/grad_mode.h"
 #include "autograd/node.h"
+#include "autograd/ops.h"
 #include "autograd/profile.h"
 #include "common/check.h"
 
@@ -24,6 +25,13 @@ std::shared_ptr<Node> accumulator_of(const Tensor& leaf) {
   return node;
 }
 
+// d[k] += s[k], k < n, OpenMP-parallel for long runs.
+void add_into(float* d, const float* s, int64_t n) {
+  constexpr int64_t kParallelMin = 1 << 15;
+#pragma omp parallel for if (n > kParallelMin) schedule(static)
+  for (int64_t k = 0; k < n; ++k) d[k] += s[k];
+}
+
 void accumulate_into_leaf(Node& node, const Tensor& g) {
   auto impl = node.leaf.lock();
   if (!impl) return;  // the leaf is gone: nothing to accumulate into
@@ -31,30 +39,17 @@ void accumulate_into_leaf(Node& node, const Tensor& g) {
     impl->grad = g.clone();
     return;
   }
-  float* dst = impl->grad.data();
-  const float* src = g.data();
-  const int64_t n = g.numel();
-  for (int64_t i = 0; i < n; ++i) dst[i] += src[i];
+  add_into(impl->grad.data(), g.data(), g.numel());
 }
 // buf += g for a node that several consumers feed. A buffer someone else also holds (a backward
 // that returned its incoming gradient, as add's does) is not written: the sum goes to a new tensor,
 // one pass instead of a copy and then an add.
 void sum_at_fan_in(Tensor& buf, const Tensor& g) {
-  constexpr int64_t kParallelMin = 1 << 15;
-  const int64_t m = g.numel();
-  const float* s = g.data();
   if (buf.impl_ptr().use_count() > 1 || buf.impl()->storage.use_count() > 1) {
-    Tensor sum = Tensor::empty(buf.shape());
-    const float* b = buf.data();
-    float* d = sum.data();
-#pragma omp parallel for if (m > kParallelMin) schedule(static)
-    for (int64_t k = 0; k < m; ++k) d[k] = b[k] + s[k];
-    buf = std::move(sum);
+    buf = add(buf, g);  // grad mode is off in backward(): a plain parallel sum into a new tensor
     return;
   }
-  float* d = buf.data();
-#pragma omp parallel for if (m > kParallelMin) schedule(static)
-  for (int64_t k = 0; k < m; ++k) d[k] += s[k];
+  add_into(buf.data(), g.data(), g.numel());
 }
 }  // namespace
 

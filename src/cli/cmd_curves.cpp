@@ -1,6 +1,5 @@
 // `grasp curves RUN... --out F.png`: several training runs' curves in one picture, and a line per run.
 #include <cstdio>
-#include <sstream>
 
 #include "cli/command.h"
 #include "common/check.h"
@@ -8,27 +7,19 @@
 
 namespace {
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  std::istringstream in(s);
-  while (std::getline(in, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 const bool registered = grasp::cli::register_command(
     {"curves", "Draw several training runs' curves together (their metrics.csv) and summarise each run",
      [](CLI::App& sub) {
        struct Args {
-         std::vector<std::string> runs, labels;
-         std::string out, metrics = "loss,val_loss,val_accuracy";
+         std::vector<std::string> runs, labels, metrics = {"loss", "val_loss", "val_accuracy"};
+         std::string out;
        };
        auto a = std::make_shared<Args>();
        sub.add_option("runs", a->runs, "Run folders (or their metrics.csv)")->required();
        sub.add_option("--out", a->out, "PNG to write")->required();
        sub.add_option("--label", a->labels, "Legend text per run, in order (default: the folder names)");
        sub.add_option("--metrics", a->metrics, "Comma-separated metrics.csv columns, one panel each")
+           ->delimiter(',')
            ->capture_default_str();
        return [a] {
          GRASP_CHECK(a->labels.empty() || a->labels.size() == a->runs.size(), "curves: got ", a->labels.size(),
@@ -36,8 +27,7 @@ const bool registered = grasp::cli::register_command(
          std::vector<grasp::train::RunMetrics> runs;
          for (size_t i = 0; i < a->runs.size(); ++i)
            runs.push_back(grasp::train::read_metrics_csv(a->runs[i], a->labels.empty() ? "" : a->labels[i]));
-         const std::vector<std::string> metrics = split_list(a->metrics);
-         grasp::train::draw_run_comparison(runs, metrics, a->out);
+         grasp::train::draw_run_comparison(runs, a->metrics, a->out);
          std::printf("| run | epochs | final loss | highest val_accuracy (first epoch) | training minutes |\n|---|---:|---:|---|---:|\n");
          for (const auto& r : runs) {
            double best = -1, minutes = 0;

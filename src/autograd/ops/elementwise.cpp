@@ -82,7 +82,6 @@ enum class Keeps { Input, Output };
 // x's storage (the caller has checked that nothing else reads it; keeps must be Output).
 template <Keeps keeps, typename F, typename DF>
 Tensor unary(const char* op, const Tensor& x, F f, DF df, OpAttrs attrs = {}, bool in_place = false) {
-  static_assert(keeps == Keeps::Output || keeps == Keeps::Input);
   Tensor y = in_place && keeps == Keeps::Output ? x.detach() : Tensor::empty(x.shape());
   const float* px = x.data();
   float* py = y.data();
@@ -220,16 +219,18 @@ Tensor sqrt(const Tensor& x) {
   return unary<Keeps::Output>("sqrt", x, [](float v) { return std::sqrt(v); }, [](float y) { return 0.5f / y; });
 }
 // relu'(x) = [x > 0] = [y > 0] (0 at x = 0, as PyTorch's threshold_backward on the output).
-Tensor relu(const Tensor& x) {
+namespace {
+Tensor relu_of(const Tensor& x, bool in_place) {
   return unary<Keeps::Output>("relu", x, [](float v) { return v > 0.f ? v : 0.f; },
-                              [](float y) { return y > 0.f ? 1.f : 0.f; });
+                              [](float y) { return y > 0.f ? 1.f : 0.f; }, {}, in_place);
 }
+}  // namespace
+Tensor relu(const Tensor& x) { return relu_of(x, false); }
 Tensor relu(Tensor&& x) {
   // Sole handle on a storage nobody saved (an op that keeps its output holds a second reference).
   const bool unseen = x.defined() && x.impl_ptr().use_count() == 1 && x.impl()->storage.use_count() == 1 &&
                       !(x.requires_grad() && !x.grad_fn()) && !tracing();
-  return unary<Keeps::Output>("relu", x, [](float v) { return v > 0.f ? v : 0.f; },
-                              [](float y) { return y > 0.f ? 1.f : 0.f; }, {}, unseen);
+  return relu_of(x, unseen);
 }
 Tensor sigmoid(const Tensor& x) {
   return unary<Keeps::Output>("sigmoid", x, [](float v) { return 1.f / (1.f + std::exp(-v)); },
