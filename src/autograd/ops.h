@@ -68,11 +68,13 @@ struct ConvTranspose2dOptions {
 Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions options = {});
 Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bias, ConvTranspose2dOptions options = {});
 // conv2d(dropout(x, p, training, gen), weight, bias): the same values, gradients and generator
-// draws as the two ops in sequence, but the dropped-out copy of x is never stored (backward
-// regenerates it from the mask seed). Several heads reading one feature map through their own
-// dropout then keep one [N, C, H, W] tensor instead of one per head.
+// draws as the two ops in sequence, but the dropped-out copy of x is never stored (the direct
+// kernels read x through the keep mask's bits; other algorithms regenerate the copy from the mask
+// seed in backward). With mask_groups G (dividing C_out), output channel group i sees its own
+// dropout of x, drawn from gen in group order: several heads on one feature map (GI-NNet's four)
+// run as one convolution, equal to concatenating G calls with weight and bias sliced per group.
 Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& gen, const Tensor& weight,
-                      const Tensor& bias, Conv2dOptions options = {});
+                      const Tensor& bias, Conv2dOptions options = {}, int mask_groups = 1);
 
 // ---- pool.cpp: x [N, C, H, W]; padding is -inf, as PyTorch.
 Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding);

@@ -106,12 +106,19 @@ LayerBenchResult run_layer_bench(const SpeedBenchOptions& o, const std::string& 
   r.adam_s /= o.repeats;
 
   // Convolution calls by (layer, pass), in first-seen order; named by their weight's parameter.
-  std::map<const void*, std::string> names;
+  // A call with more output channels than its tag's weight ran several layers concatenated (the heads).
+  std::map<const void*, std::pair<std::string, int64_t>> names;  // weight -> (layer, output channels)
   for (const auto& [name, p] : model->named_parameters())
-    if (name.size() > 7 && name.compare(name.size() - 7, 7, ".weight") == 0) names[p.data()] = name.substr(0, name.size() - 7);
+    if (name.size() > 7 && name.compare(name.size() - 7, 7, ".weight") == 0 && p.dim() > 0)
+      names[p.data()] = {name.substr(0, name.size() - 7), p.size(0)};
   std::map<std::pair<std::string, std::string>, size_t> row_of;
   for (const auto& c : calls) {
-    const std::string layer = names.count(c.tag) ? names[c.tag] : "(unnamed)";
+    std::string layer = "(unnamed)";
+    if (const auto it = names.find(c.tag); it != names.end()) {
+      layer = it->second.first;
+      if (!c.transposed && c.geom.C_out > it->second.second)
+        layer += "+" + std::to_string(c.geom.C_out / it->second.second - 1);
+    }
     const auto key = std::make_pair(layer, std::string(pass_name(c)));
     if (!row_of.count(key)) {
       row_of[key] = r.convs.size();
@@ -152,6 +159,12 @@ std::string format_layer_table(const LayerBenchResult& r) {
                   100.0 * p.gflops() / std::max(r.sgemm_gflops, 1e-9));
     s += line;
   }
+  for (const auto& p : r.convs)
+    if (p.layer.find('+') != std::string::npos) {
+      s += "\n" + p.layer + ": one convolution for " + p.layer.substr(0, p.layer.find('+')) + " and " +
+           p.layer.substr(p.layer.find('+') + 1) + " more layers of its shape, their weights concatenated (the heads).\n";
+      break;
+    }
   s += "\n| not a convolution | forward ms | backward ms | calls |\n|---|---:|---:|---:|\n";
   double rest = 0;
   for (const auto& op : r.other_ops) {

@@ -72,6 +72,18 @@ TEST(DataParallelOps, DropoutMaskOfAShardIsTheSliceOfTheGlobalBatchsMask) {
   sum(ys).backward();
   EXPECT_LT(max_abs_diff(ys, samples(ya, 1, 3)), 1e-6f);
   EXPECT_LT(max_abs_diff(xs.grad(), samples(xa.grad(), 1, 3)), 1e-6f);
+
+  // Two mask groups on the direct path (2x2, its keep bits written per shard) the same way.
+  const Tensor w2 = Tensor::randn({2, 3, 2, 2}, data), b2 = Tensor::randn({2}, data);
+  std::mt19937_64 h_all(10), h_shard(10);
+  const Tensor za = dropout_conv2d(x, 0.3f, true, h_all, w2, b2, {}, 2);
+  Tensor zs;
+  {
+    DataParallelScope scope({});
+    scope.set_batch_offset(1);
+    zs = dropout_conv2d(samples(x, 1, 3), 0.3f, true, h_shard, w2, b2, {}, 2);
+  }
+  EXPECT_EQ(max_abs_diff(zs, samples(za, 1, 3)), 0.f);
 }
 
 namespace {

@@ -182,6 +182,47 @@ TEST(Engine, DropoutConv2dEqualsDropoutThenConv2d) {
   EXPECT_EQ(dropout_conv2d(x, 0.25f, false, g3, w, b).to_vector(), conv2d(x, w, b).to_vector());  // eval: no dropout
 }
 
+// Mask groups: one call equals concatenating one dropout_conv2d per group (weight and bias sliced),
+// drawing from the generator in group order; on the direct path (2x2 heads) and on the others (3x3).
+TEST(Engine, DropoutConv2dMaskGroupsEqualOneCallPerGroup) {
+  for (const auto& [k, pad, groups] : {std::tuple{2, 0, 4}, std::tuple{2, 1, 2}, std::tuple{3, 1, 2}}) {
+    SCOPED_TRACE("kernel " + std::to_string(k) + " groups " + std::to_string(groups));
+    std::mt19937_64 init(11);
+    Tensor x = Tensor::randn({2, 5, 9, 8}, init).set_requires_grad(true);
+    Tensor w = Tensor::randn({4, 5, k, k}, init).set_requires_grad(true);
+    Tensor b = Tensor::randn({4}, init).set_requires_grad(true);
+    std::mt19937_64 g1(21), g2(21);
+    Tensor fused = dropout_conv2d(x, 0.4f, true, g1, w, b, {1, pad}, groups);
+    Tensor gy = Tensor::randn(fused.shape(), init);
+    fused.backward(gy);
+    const std::vector<float> fx = x.grad().to_vector(), fw = w.grad().to_vector(), fb = b.grad().to_vector();
+    x.zero_grad(), w.zero_grad(), b.zero_grad();
+    const int64_t per = 4 / groups;
+    std::vector<Tensor> ys;
+    for (int64_t i = 0; i < groups; ++i)
+      ys.push_back(dropout_conv2d(x, 0.4f, true, g2, slice(w, 0, i * per, (i + 1) * per),
+                                  slice(b, 0, i * per, (i + 1) * per), {1, pad}));
+    Tensor separate = concat(ys, 1);
+    separate.backward(gy);
+    EXPECT_EQ(fused.to_vector(), separate.to_vector());
+    const std::vector<float> sx = x.grad().to_vector();  // summed in another order: to rounding
+    for (size_t i = 0; i < fx.size(); ++i) ASSERT_NEAR(fx[i], sx[i], 1e-5f * (1.f + std::abs(sx[i]))) << "element " << i;
+    EXPECT_EQ(fw, w.grad().to_vector());
+    EXPECT_EQ(fb, b.grad().to_vector());
+    EXPECT_EQ(g1(), g2());  // the same generator draws
+    // The groups' masks differ: a channel of group 0 and one of group 1 see different inputs.
+    std::mt19937_64 g3(21);
+    Tensor ones = Tensor::ones({4, 5, k, k});
+    const std::vector<float> y = dropout_conv2d(x.detach(), 0.4f, true, g3, ones, Tensor(), {1, pad}, groups).to_vector();
+    const size_t plane = y.size() / 8;
+    EXPECT_NE(std::vector<float>(y.begin(), y.begin() + plane),
+              std::vector<float>(y.begin() + per * plane, y.begin() + (per + 1) * plane));
+  }
+  std::mt19937_64 gen(1);
+  EXPECT_THROW(dropout_conv2d(Tensor::ones({1, 2, 4, 4}), 0.5f, true, gen, Tensor::ones({4, 2, 2, 2}), Tensor(), {}, 3),
+               Error);
+}
+
 // max_pool2d against plain loops: first maximum wins, NaN propagates, -inf windows, padding, strides.
 TEST(Engine, MaxPool2dMatchesNaiveLoopsWithTiesNanAndInfinity) {
   struct Case { int k, s, p; };

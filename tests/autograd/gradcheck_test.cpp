@@ -163,6 +163,16 @@ TEST(Gradcheck, DropoutConv2d) {
       {x, w, b});
 }
 
+TEST(Gradcheck, DropoutConv2dWithMaskGroups) {
+  Tensor x = param({2, 3, 6, 5}, 34), w = param({4, 3, 2, 2}, 35, 0.3f), b = param({4}, 36);
+  EXPECT_GRADCHECK(
+      [](const V& v) {
+        std::mt19937_64 gen(8);
+        return dropout_conv2d(v[0], 0.3f, true, gen, v[1], v[2], {1, 1}, 4);
+      },
+      {x, w, b});
+}
+
 TEST(Gradcheck, Losses) {
   Tensor p = param({3, 5}, 29), t = param({3, 5}, 30);
   // keep |p - t| away from beta = 1 (the Huber kink)

@@ -64,14 +64,25 @@ Kernels kernels_for(ConvAlgo algo, const fft::Options& opt = {}) {
                 fft::conv2d_backward_weight(g, x, gy, gw, gb, opt);
               }};
     case ConvAlgo::Direct:
-      return {&direct::conv2d_forward, &direct::conv2d_backward_input,
+      return {[](const ConvGeom& g, const float* x, const float* w, const float* b, float* y) {
+                direct::conv2d_forward(g, x, w, b, y);
+              },
+              [](const ConvGeom& g, const float* gy, const float* w, float* gx) {
+                direct::conv2d_backward_input(g, gy, w, gx);
+              },
               [](const ConvGeom& g, const float* x, const float* gy, float* gw, float* gb) {
                 // Shapes without a register-resident weight gradient go through the dispatcher.
                 if (direct::supports_weight_grad(g)) direct::conv2d_backward_weight(g, x, gy, gw, gb);
                 else conv2d_backward_weight(g, x, gy, gw, gb);
               }};
     default:
-      return {&conv2d_forward, &conv2d_backward_input, &conv2d_backward_weight};
+      return {[](const ConvGeom& g, const float* x, const float* w, const float* b, float* y) {
+                conv2d_forward(g, x, w, b, y);
+              },
+              [](const ConvGeom& g, const float* gy, const float* w, float* gx) { conv2d_backward_input(g, gy, w, gx); },
+              [](const ConvGeom& g, const float* x, const float* gy, float* gw, float* gb) {
+                conv2d_backward_weight(g, x, gy, gw, gb);
+              }};
   }
 }
 
@@ -279,6 +290,92 @@ TEST(ConvKernelsDirect, MatchesReferenceOnRegisterResidentWeightGradShapes) {
   // GI-NNet heads (32 -> 1, k2, 225 -> 224) and the inception 1x1 128 -> 8, reduced input channels.
   expect_matches_reference(geom(2, 6, 225, 225, 1, 2, 1, 0), ConvAlgo::Direct, kTol, seed++);
   expect_matches_reference(geom(2, 24, 56, 56, 8, 1, 1, 0), ConvAlgo::Direct, kTol, seed++);
+}
+
+// The direct kernels with an InputDropout against the reference on explicitly dropped-out copies:
+// output channel group i of count sees x * scale where plane i's bit is set.
+void expect_dropout_matches_reference(const ConvGeom& g, int count, unsigned seed) {
+  SCOPED_TRACE(describe(g) + " planes " + std::to_string(count));
+  std::mt19937 rng(seed);
+  const size_t nx = size_t(g.N) * g.C_in * g.H * g.W, ny = size_t(g.N) * g.C_out * g.H_out() * g.W_out();
+  const size_t nw = size_t(g.C_out) * g.C_in * g.kH * g.kW, per = g.C_out / count, hw = size_t(g.H_out()) * g.W_out();
+  const auto x = random_values(nx, rng), w = random_values(nw, rng), gy = random_values(ny, rng);
+  const auto bias = random_values(g.C_out, rng);
+  const float scale = 1.f / 0.7f;
+  std::vector<std::vector<uint8_t>> bytes(count, std::vector<uint8_t>(dropout_plane_bytes(int64_t(nx)), 0));
+  std::vector<const uint8_t*> planes;
+  std::vector<std::vector<float>> xd(count, std::vector<float>(nx));
+  for (int p = 0; p < count; ++p) {
+    for (size_t i = 0; i < nx; ++i) {
+      const bool keep = std::uniform_real_distribution<float>(0.f, 1.f)(rng) < 0.7f;
+      if (keep) bytes[p][i / 8] |= uint8_t(1u << (i % 8));
+      xd[p][i] = keep ? x[i] * scale : 0.f;
+    }
+    planes.push_back(bytes[p].data());
+  }
+  const InputDropout d{planes.data(), count, scale};
+  auto group_of = [&](size_t channel) { return int(channel / per); };
+
+  std::vector<float> y(ny), y_ref(ny), t(ny);
+  direct::conv2d_forward(g, x.data(), w.data(), bias.data(), y.data(), &d);
+  for (int p = 0; p < count; ++p) {
+    reference::conv2d_forward(g, xd[p].data(), w.data(), bias.data(), t.data());
+    for (size_t i = 0; i < ny; ++i)
+      if (group_of(i / hw % g.C_out) == p) y_ref[i] = t[i];
+  }
+  EXPECT_LE(relative_error(y, y_ref), kTol) << "forward";
+
+  // d/dx: each group's part of the input gradient, through its own mask.
+  std::vector<float> gx(nx), gx_ref(nx, 0.f), gyp(ny), tx(nx);
+  direct::conv2d_backward_input(g, gy.data(), w.data(), gx.data(), &d);
+  for (int p = 0; p < count; ++p) {
+    for (size_t i = 0; i < ny; ++i) gyp[i] = group_of(i / hw % g.C_out) == p ? gy[i] : 0.f;
+    reference::conv2d_backward_input(g, gyp.data(), w.data(), tx.data());
+    for (size_t i = 0; i < nx; ++i) gx_ref[i] += (bytes[p][i / 8] >> (i % 8) & 1) ? tx[i] * scale : 0.f;
+  }
+  EXPECT_LE(relative_error(gx, gx_ref), kTol) << "backward_input";
+
+  std::vector<float> gw(nw), gw_ref(nw), tw(nw), gb(g.C_out), gb_ref(g.C_out), tb(g.C_out);
+  direct::conv2d_backward_weight(g, x.data(), gy.data(), gw.data(), gb.data(), &d);
+  const size_t per_channel = nw / g.C_out;
+  for (int p = 0; p < count; ++p) {
+    reference::conv2d_backward_weight(g, xd[p].data(), gy.data(), tw.data(), tb.data());
+    for (size_t i = 0; i < nw; ++i)
+      if (group_of(i / per_channel) == p) gw_ref[i] = tw[i];
+    gb_ref = tb;  // the bias gradient does not see the dropout
+  }
+  EXPECT_LE(relative_error(gw, gw_ref), kTol) << "backward_weight";
+  EXPECT_LE(relative_error(gb, gb_ref), kTol) << "backward_weight bias";
+}
+
+TEST(ConvKernelsDirect, InputDropoutMatchesReferenceOnDroppedOutCopies) {
+  unsigned seed = 1000;
+  // Register-resident weight-gradient shapes, one plane and one per output channel; padding makes
+  // windows start before a row (and before the first element), odd widths leave ragged bytes.
+  for (int co = 1; co <= 4; ++co)
+    for (int count : {1, co}) {
+      expect_dropout_matches_reference(geom(2, 5, 11, 21, co, 2, 1, co % 2), count, seed++);
+      expect_dropout_matches_reference(geom(1, 3, 9, 37, co, 1, 1, 0), count, seed++);
+    }
+  expect_dropout_matches_reference(geom(2, 6, 13, 70, 8, 1, 1, 0), 4, seed++);   // two channels per plane
+  expect_dropout_matches_reference(geom(3, 4, 17, 19, 1, 3, 1, 1), 1, seed++);   // 3x3, padding 1
+  expect_dropout_matches_reference(geom(2, 6, 225, 225, 4, 2, 1, 0), 4, seed++);  // GI-NNet's four heads
+}
+
+TEST(ConvKernelsDirect, InputDropoutOutsideTheDirectPathIsRefused) {
+  std::vector<uint8_t> bytes(dropout_plane_bytes(2 * 4 * 16 * 16), 0xff);
+  const uint8_t* planes[] = {bytes.data()};
+  const InputDropout d{planes, 1, 1.f};
+  const ConvGeom strided = geom(2, 4, 16, 16, 2, 2, 2, 0), wide = geom(2, 4, 16, 16, 16, 2, 1, 0);
+  std::vector<float> x(2 * 4 * 16 * 16), w(16 * 4 * 4), y(2 * 16 * 16 * 16);
+  EXPECT_FALSE(supports_input_dropout(strided));
+  EXPECT_FALSE(supports_input_dropout(wide));
+  EXPECT_THROW(conv2d_forward(strided, x.data(), w.data(), nullptr, y.data(), &d), grasp::Error);
+  EXPECT_THROW(conv2d_forward(wide, x.data(), w.data(), nullptr, y.data(), &d), grasp::Error);
+  EXPECT_TRUE(supports_input_dropout(geom(8, 32, 225, 225, 4, 2, 1, 0)));
+  const InputDropout three{planes, 3, 1.f};  // 3 planes do not divide 4 output channels
+  const ConvGeom heads = geom(1, 4, 16, 16, 4, 2, 1, 0);
+  EXPECT_THROW(direct::conv2d_forward(heads, x.data(), w.data(), nullptr, y.data(), &three), grasp::Error);
 }
 
 TEST(ConvKernelsDirect, AutoPicksDirectForFewOutputChannels) {

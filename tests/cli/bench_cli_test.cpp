@@ -171,7 +171,7 @@ TEST(BenchCli, LayersProfileEveryConvolutionPassOfTheTrainingStep) {
   std::istringstream lines(r.out);
   for (std::string line; std::getline(lines, line);) {
     std::smatch m;
-    static const std::regex row(R"(^\| ([a-z0-9_.]+) \| (forward|input grad|weight grad) \| (gemm|fft|direct) \| [0-9]+x.* \| ([0-9.]+) \| ([0-9.]+) \| )");
+    static const std::regex row(R"(^\| ([a-z0-9_.+]+) \| (forward|input grad|weight grad) \| (gemm|fft|direct) \| [0-9]+x.* \| ([0-9.]+) \| ([0-9.]+) \| )");
     if (!std::regex_search(line, m, row)) continue;
     ++rows;
     layers.insert(m[1]);
@@ -180,8 +180,10 @@ TEST(BenchCli, LayersProfileEveryConvolutionPassOfTheTrainingStep) {
     weight += m[2] == "weight grad";
     if (m[1] == "conv1") EXPECT_NE(m[2], "input grad") << line;
   }
-  // GI-NNet: conv1-3, five inception blocks of six convolutions, conv4-6 (transposed), four heads.
-  EXPECT_EQ(layers.size(), 3u + 5 * 6 + 3 + 4) << r.out;
+  // GI-NNet: conv1-3, five inception blocks of six convolutions, conv4-6 (transposed), the four
+  // heads as one 4-channel convolution (dropout_conv2d with a mask per head).
+  EXPECT_EQ(layers.size(), 3u + 5 * 6 + 3 + 1) << r.out;
+  EXPECT_EQ(layers.count("pos_output+3"), 1u) << r.out;
   EXPECT_EQ(forward, static_cast<int>(layers.size()));
   EXPECT_EQ(weight, static_cast<int>(layers.size()));
   EXPECT_EQ(input, static_cast<int>(layers.size()) - 1);

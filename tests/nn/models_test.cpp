@@ -244,3 +244,74 @@ TEST(RGINNet, LoadsPretrainedVQVAEAndOptionallyKeepsTheDecoder) {
     EXPECT_NE(std::string(e.what()).find("_pre_vq_conv.bias"), std::string::npos) << e.what();
   }
 }
+
+namespace {
+
+// GI-NNet with the per-head forward the fused training path replaces: the encoder, middle and
+// decoder as EncoderDecoderNet::forward runs them, then each head its own dropout_conv2d.
+class PerHeadGINNet : public GINNet {
+ public:
+  using GINNet::GINNet;
+  GraspOutput per_head_forward(const Tensor& x) {
+    Tensor h = (*bn1)((*conv1)(x));
+    h = (*bn2)((*conv2)(h));
+    h = (*bn3)((*conv3)(h));
+    h = middle(h);
+    h = (*bn4)((*conv4)(h));
+    h = (*bn5)((*conv5)(h));
+    h = (*conv6)(h);
+    auto head = [&](Dropout& d, Conv2d& c) {
+      return ag::dropout_conv2d(h, d.p, true, generator(), c.weight, c.bias, {c.config.stride, c.config.padding});
+    };
+    GraspOutput o;
+    o.pos = ag::sigmoid(head(*dropout_pos, *pos_output));
+    o.cos = ag::tanh(head(*dropout_cos, *cos_output));
+    o.sin = ag::tanh(head(*dropout_sin, *sin_output));
+    o.width = head(*dropout_wid, *width_output);
+    return o;
+  }
+};
+
+}  // namespace
+
+// Training runs the four heads as one 4-channel dropout_conv2d: the same outputs, generator draws
+// and (to rounding) gradients as four heads each with its own dropout and 2x2 conv.
+TEST(GINNet, FusedTrainingHeadsEqualFourHeadsWithTheirOwnDropout) {
+  ModelConfig c;
+  c.channel_size = 8;
+  c.dropout_prob = 0.3f;
+  PerHeadGINNet net(c);
+  net.train();
+  std::mt19937_64 data(5);
+  const Tensor x = Tensor::randn({2, 4, 32, 32}, data);
+  const std::mt19937_64 start = generator();
+  const GraspOutput fused = net.forward(x);
+  sum_of_heads(fused).backward();
+  std::vector<std::vector<float>> fused_grads;
+  for (const auto& [name, p] : net.named_parameters()) fused_grads.push_back(p.grad().to_vector());
+  const std::mt19937_64 after_fused = generator();
+  for (auto& [name, p] : net.named_parameters()) p.zero_grad();
+
+  generator() = start;
+  const GraspOutput heads = net.per_head_forward(x);
+  sum_of_heads(heads).backward();
+  EXPECT_TRUE(generator() == after_fused) << "the same generator draws";
+  for (auto [a, b] : {std::pair{fused.pos, heads.pos}, {fused.cos, heads.cos}, {fused.sin, heads.sin},
+                      {fused.width, heads.width}}) {
+    ASSERT_EQ(a.shape(), b.shape());
+    EXPECT_TRUE(all_equal(a, b));
+  }
+  // Each parameter's gradient to rounding, relative to the largest gradient of the network (the
+  // biases before batch norm have a true gradient of 0: theirs is rounding noise either way).
+  double largest = 0;
+  for (const auto& [name, p] : net.named_parameters())
+    for (float v : p.grad().to_vector()) largest = std::max(largest, std::abs(double(v)));
+  ASSERT_GT(largest, 0.0);
+  size_t i = 0;
+  for (const auto& [name, p] : net.named_parameters()) {
+    const std::vector<float> g = p.grad().to_vector(), f = fused_grads[i++];
+    double diff = 0;
+    for (size_t k = 0; k < g.size(); ++k) diff = std::max(diff, std::abs(double(f[k]) - g[k]));
+    EXPECT_LE(diff, 1e-5 * largest) << name;
+  }
+}

@@ -42,24 +42,29 @@ inline double chunked_squared_deviation(const float* p, int64_t n, float mu) {
   });
 }
 
+// A ReLU after a batch norm that computed y = fma(x, scale, shift): its gradient passed where that is > 0.
+struct ReluAfter {
+  float scale, shift;
+};
+
 namespace chunked_detail {
-// g[k], or 0 where relu_out[k] <= 0 when masked.
+// g[k], or 0 where the ReLU after the batch norm stopped it (masked).
 template <bool masked>
-inline float gradient_at(const float* g, const float* relu_out, int64_t k) {
-  if constexpr (masked) return relu_out[k] > 0.f ? g[k] : 0.f;
+inline float gradient_at(const float* g, const float* x, int64_t k, ReluAfter r) {
+  if constexpr (masked) return std::fma(x[k], r.scale, r.shift) > 0.f ? g[k] : 0.f;
   return g[k];
 }
 
 template <bool masked>
 inline std::pair<double, double> sum_and_centred_dot(const float* g, const float* x, int64_t n, float mu, float is,
-                                                     const float* relu_out) {
+                                                     ReluAfter r) {
   double sg = 0.0, sgx = 0.0;
   int64_t k0 = 0;
   for (; k0 + kChunk <= n; k0 += kChunk) {
     float a[kLanes] = {}, b[kLanes] = {};
     for (int64_t k = k0; k < k0 + kChunk; k += kLanes)
       for (int64_t j = 0; j < kLanes; ++j) {
-        const float gk = gradient_at<masked>(g, relu_out, k + j);
+        const float gk = gradient_at<masked>(g, x, k + j, r);
         a[j] += gk;
         b[j] = std::fma(gk, (x[k + j] - mu) * is, b[j]);  // one rounding, masked or not: the same bits
       }
@@ -69,7 +74,7 @@ inline std::pair<double, double> sum_and_centred_dot(const float* g, const float
     sgx += sb;
   }
   for (int64_t k = k0; k < n; ++k) {
-    const float gk = gradient_at<masked>(g, relu_out, k);
+    const float gk = gradient_at<masked>(g, x, k, r);
     sg += gk;
     sgx += static_cast<double>(gk) * ((x[k] - mu) * is);
   }
@@ -77,13 +82,14 @@ inline std::pair<double, double> sum_and_centred_dot(const float* g, const float
 }
 }  // namespace chunked_detail
 
-// {sum g[k], sum g[k] * (x[k] - mu) * is}, k < n, in one pass (batch norm's backward). With
-// relu_out, g[k] counts only where relu_out[k] > 0 (a ReLU after the batch norm): the same sums,
-// bit for bit, as of a gradient the ReLU's own backward had zeroed there.
+// {sum g[k], sum g[k] * (x[k] - mu) * is}, k < n, in one pass (batch norm's backward). With relu,
+// g[k] counts only where fma(x[k], scale, shift) > 0 (a ReLU after the batch norm, its mask
+// recomputed from x instead of read from y): the same sums, bit for bit, as of a gradient the
+// ReLU's own backward had zeroed there.
 inline std::pair<double, double> chunked_sum_and_centred_dot(const float* g, const float* x, int64_t n, float mu,
-                                                             float is, const float* relu_out = nullptr) {
-  return relu_out ? chunked_detail::sum_and_centred_dot<true>(g, x, n, mu, is, relu_out)
-                  : chunked_detail::sum_and_centred_dot<false>(g, x, n, mu, is, nullptr);
+                                                             float is, const ReluAfter* relu = nullptr) {
+  return relu ? chunked_detail::sum_and_centred_dot<true>(g, x, n, mu, is, *relu)
+              : chunked_detail::sum_and_centred_dot<false>(g, x, n, mu, is, ReluAfter{1.f, 0.f});
 }
 
 }  // namespace grasp::kernels

@@ -1,5 +1,6 @@
 // Raw float32 convolution kernels shared by conv2d and conv_transpose2d (NCHW, PyTorch layouts).
 #pragma once
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -22,16 +23,35 @@ struct ConvGeom {
   double flops() const { return 2.0 * N * C_out * H_out() * W_out() * C_in * kH * kW; }
 };
 
+// Dropout on the input, folded into a direct convolution: output channel oc reads x[i] * scale where
+// bit i of planes[oc / (C_out / count)] is set and 0 where it is clear (i the flat index into x
+// [N, C_in, H, W]; bit i is bit i % 8 of byte i / 8). Each plane holds dropout_plane_bytes(numel of x)
+// bytes. count divides C_out: output channel groups that each see their own dropout of x (several
+// heads on one feature map) read x once instead of each a dropped-out copy.
+struct InputDropout {
+  const uint8_t* const* planes = nullptr;
+  int count = 0;
+  float scale = 1.f;
+};
+size_t dropout_plane_bytes(int64_t numel);  // ceil(numel / 8) plus the slack the kernels read past it
+// True when the three kernels below can take an InputDropout for g (the direct path, chosen by Auto or forced).
+bool supports_input_dropout(const ConvGeom& g);
+
 // y[N, C_out, H_out, W_out] = conv(x, w) + bias (bias [C_out] may be null). Overwrites y.
-void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
+// With `dropout` (supports_input_dropout(g)), x is seen through it: conv(dropout(x), w) + bias.
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y,
+                    const InputDropout* dropout = nullptr);
 
 // gx[N, C_in, H, W] = d(sum gy * conv(x, w)) / dx. Overwrites gx. (This is also the forward pass
-// of the transposed convolution.)
-void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
+// of the transposed convolution.) With `dropout`: the gradient with respect to x of the forward
+// with that dropout (each channel group's part masked and scaled by its own plane).
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx,
+                           const InputDropout* dropout = nullptr);
 
 // gw[C_out, C_in, kH, kW] = d/dw and, if gbias is not null, gbias[C_out] = sum of gy over N, H, W.
-// Overwrites both.
-void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+// Overwrites both. With `dropout`: of the forward with that dropout.
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
+                            const InputDropout* dropout = nullptr);
 
 // Algorithm behind the three kernels above. Auto picks per geometry (choose_conv_algo); the
 // explicit namespaces below run one algorithm regardless (tests and benchmarks use them).
@@ -93,6 +113,8 @@ void start_conv_profile();               // clears the record and starts it
 std::vector<ConvCall> stop_conv_profile();  // stops it; the calls in order
 bool conv_profiling();
 void note_conv_call(const ConvCall& call);
+// The tag of the calling thread (null outside every ConvProfileTag).
+const void* conv_profile_tag();
 class ConvProfileTag {
  public:
   explicit ConvProfileTag(const void* layer, bool transposed = false);
@@ -123,9 +145,12 @@ namespace direct {
 constexpr int kMaxOutChannels = 8;
 bool supports(const ConvGeom& g);
 bool supports_weight_grad(const ConvGeom& g);
-void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y);
-void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx);
-void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias);
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y,
+                    const InputDropout* dropout = nullptr);
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx,
+                           const InputDropout* dropout = nullptr);
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
+                            const InputDropout* dropout = nullptr);
 }  // namespace direct
 
 // Overlap-save FFT convolution, stride 1 only. The input is cut into tiles of tile_h x tile_w

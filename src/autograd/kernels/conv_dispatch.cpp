@@ -104,38 +104,57 @@ void dispatch(ConvPass pass, const ConvGeom& g, ConvAlgo algo, F&& run) {
 }
 }  // namespace
 
-void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y) {
+size_t dropout_plane_bytes(int64_t numel) { return size_t((std::max<int64_t>(numel, 0) + 7) / 8) + 4; }
+
+bool supports_input_dropout(const ConvGeom& g) {
+  return choose_conv_algo(g) == ConvAlgo::Direct && direct::supports_weight_grad(g);
+}
+
+namespace {
+// The algorithm for one pass: Direct whenever a dropout rides along (supports_input_dropout).
+ConvAlgo algo_for(const ConvGeom& g, const InputDropout* dropout) {
+  if (!dropout) return choose_conv_algo(g);
+  GRASP_CHECK(supports_input_dropout(g), "conv: input dropout needs the direct path, which does not run this "
+              "geometry (C_out ", g.C_out, ", kernel ", g.kH, "x", g.kW, ", stride ", g.stride_h, ")");
+  return ConvAlgo::Direct;
+}
+}  // namespace
+
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y,
+                    const InputDropout* dropout) {
   count(g);
-  const ConvAlgo algo = choose_conv_algo(g);
+  const ConvAlgo algo = algo_for(g, dropout);
   dispatch(ConvPass::forward, g, algo, [&] {
     switch (algo) {
       case ConvAlgo::Fft: return fft::conv2d_forward(g, x, w, bias, y);
-      case ConvAlgo::Direct: return direct::conv2d_forward(g, x, w, bias, y);
+      case ConvAlgo::Direct: return direct::conv2d_forward(g, x, w, bias, y, dropout);
       default: return gemm::conv2d_forward(g, x, w, bias, y);
     }
   });
 }
 
-void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx) {
+void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx,
+                           const InputDropout* dropout) {
   count(g);
-  const ConvAlgo algo = choose_conv_algo(g);
+  const ConvAlgo algo = algo_for(g, dropout);
   dispatch(ConvPass::input_grad, g, algo, [&] {
     switch (algo) {
       case ConvAlgo::Fft: return fft::conv2d_backward_input(g, gy, w, gx);
-      case ConvAlgo::Direct: return direct::conv2d_backward_input(g, gy, w, gx);
+      case ConvAlgo::Direct: return direct::conv2d_backward_input(g, gy, w, gx, dropout);
       default: return gemm::conv2d_backward_input(g, gy, w, gx);
     }
   });
 }
 
-void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias) {
+void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
+                            const InputDropout* dropout) {
   count(g);
-  ConvAlgo algo = choose_conv_algo(g);
+  ConvAlgo algo = algo_for(g, dropout);
   if (algo == ConvAlgo::Direct && !direct::supports_weight_grad(g)) algo = ConvAlgo::Gemm;
   dispatch(ConvPass::weight_grad, g, algo, [&] {
     switch (algo) {
       case ConvAlgo::Fft: return fft::conv2d_backward_weight(g, x, gy, gw, gbias);
-      case ConvAlgo::Direct: return direct::conv2d_backward_weight(g, x, gy, gw, gbias);
+      case ConvAlgo::Direct: return direct::conv2d_backward_weight(g, x, gy, gw, gbias, dropout);
       default: return gemm::conv2d_backward_weight(g, x, gy, gw, gbias);
     }
   });

@@ -38,6 +38,8 @@ void note_conv_call(const ConvCall& call) {
   g_calls.back().transposed = t_transposed;
 }
 
+const void* conv_profile_tag() { return t_tag; }
+
 ConvProfileTag::ConvProfileTag(const void* layer, bool transposed) : previous_(t_tag), previous_transposed_(t_transposed) {
   t_tag = layer;
   t_transposed = transposed;

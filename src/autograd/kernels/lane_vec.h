@@ -94,6 +94,18 @@ inline vec load_range(const float* p, int lo, int hi) {
 #endif
 }
 
+// v[i] * scale[i] in the lanes whose bit i of `bits` is set, 0 in the others (dropout's keep mask).
+inline vec masked_scale(vec v, unsigned bits, vec scale) {
+#if defined(__AVX512F__)
+  return _mm512_maskz_mul_ps(__mmask16(bits), v, scale);
+#else
+  vec out = splat(0.0f);
+  for (int i = 0; i < 16; ++i)
+    if (bits >> i & 1u) out[i] = v[i] * scale[i];
+  return out;
+#endif
+}
+
 // Stores v[i] to p[i] for i in [0, n) (n <= 16).
 inline void store_first(float* p, vec v, int n) {
 #if defined(__AVX512F__)

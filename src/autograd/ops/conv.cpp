@@ -1,7 +1,9 @@
 // conv2d and conv_transpose2d ops; both run on the shared kernels in kernels/conv.h.
 #include "autograd/kernels/conv.h"
 
+#include <memory>
 #include <optional>
+#include <vector>
 
 #include "autograd/kernels/chunked_sum.h"
 #include "autograd/node.h"
@@ -118,6 +120,63 @@ Tensor conv2d_masked(const char* op, const Tensor& x, const Tensor& weight, cons
                   return {dx, dw, db};
                 });
 }
+
+// The keep masks of one dropout_conv2d call as kernels::InputDropout bit planes, one per mask group.
+struct DropoutPlanes {
+  std::vector<uint8_t> bytes;
+  std::vector<const uint8_t*> planes;
+  float scale = 1.f;
+  DropoutPlanes(const std::vector<DropoutMask>& masks, int64_t numel) {
+    const size_t per = kernels::dropout_plane_bytes(numel);
+    bytes.assign(per * masks.size(), 0);
+    for (size_t i = 0; i < masks.size(); ++i) {
+      masks[i].write_bits(bytes.data() + i * per, numel);
+      planes.push_back(bytes.data() + i * per);
+    }
+    scale = masks.front().scale;
+  }
+  kernels::InputDropout view() const { return {planes.data(), static_cast<int>(planes.size()), scale}; }
+};
+
+// conv2d with output channel group i reading dropout(x) under masks[i], on the direct kernels: x is
+// read through bit planes, never copied (forward, input and weight gradient alike).
+Tensor conv2d_direct_dropout(const char* op, const Tensor& x, const Tensor& weight, const Tensor& bias,
+                             Conv2dOptions o, const std::vector<DropoutMask>& masks) {
+  const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);
+  auto planes = std::make_shared<const DropoutPlanes>(masks, x.numel());  // G x numel / 8 bytes
+  Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
+  // A caller's tag names the layer (heads whose weights were concatenated for this call).
+  const void* layer = kernels::conv_profile_tag() ? kernels::conv_profile_tag() : weight.data();
+  {
+    const kernels::ConvProfileTag tag(layer);
+    const kernels::InputDropout d = planes->view();
+    kernels::conv2d_forward(g, x.data(), weight.data(), bias.defined() ? bias.data() : nullptr, y.data(), &d);
+  }
+  if (tracing())
+    note_op(op, y, {x, weight, bias}, {{"stride", int64_t{o.stride}}, {"padding", int64_t{o.padding}}, {"dropout", int64_t{1}}});
+  if (!needs_grad({x, weight, bias})) return y;
+  const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
+  return record(op, y, {x, weight, bias}, {x.detach(), weight.detach()},
+                [g, gx, gw, gb, planes, layer](Node& node, const Tensor& gy) -> std::vector<Tensor> {
+                  const Tensor& xs = node.saved[0];
+                  const Tensor& ws = node.saved[1];
+                  const kernels::ConvProfileTag tag(layer);
+                  const kernels::InputDropout d = planes->view();
+                  Tensor dx, dw, db;
+                  if (gx) {
+                    dx = Tensor::empty(xs.shape());
+                    kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data(), &d);
+                  }
+                  if (gw || gb) {
+                    Tensor w_grad = Tensor::empty(ws.shape());
+                    Tensor b_grad = Tensor::empty({g.C_out});
+                    kernels::conv2d_backward_weight(g, xs.data(), gy.data(), w_grad.data(), b_grad.data(), &d);
+                    if (gw) dw = w_grad;
+                    if (gb) db = b_grad;
+                  }
+                  return {dx, dw, db};
+                });
+}
 }  // namespace
 
 Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
@@ -125,11 +184,23 @@ Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dO
 }
 
 Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& gen, const Tensor& weight,
-                      const Tensor& bias, Conv2dOptions o) {
+                      const Tensor& bias, Conv2dOptions o, int mask_groups) {
   GRASP_CHECK(p >= 0.f && p < 1.f, "dropout_conv2d: probability must be in [0, 1), got ", p);
+  const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);  // check the operands before drawing
+  GRASP_CHECK(mask_groups >= 1 && g.C_out % mask_groups == 0, "dropout_conv2d: ", mask_groups,
+              " mask groups do not divide the ", g.C_out, " output channels of weight ", weight.shape());
   if (!training || p == 0.f) return conv2d(x, weight, bias, o);
-  conv2d_geometry(x, weight, bias, o);  // check the operands before drawing from the generator
-  return conv2d_masked("dropout_conv2d", x, weight, bias, o, DropoutMask::draw(p, gen, x));
+  std::vector<DropoutMask> masks;
+  for (int i = 0; i < mask_groups; ++i) masks.push_back(DropoutMask::draw(p, gen, x));  // group order
+  if (kernels::supports_input_dropout(g)) return conv2d_direct_dropout("dropout_conv2d", x, weight, bias, o, masks);
+  if (mask_groups == 1) return conv2d_masked("dropout_conv2d", x, weight, bias, o, masks[0]);
+  // Other algorithms: one dropped-out convolution per group, concatenated along the channels.
+  const int64_t per = g.C_out / mask_groups;
+  std::vector<Tensor> ys;
+  for (int i = 0; i < mask_groups; ++i)
+    ys.push_back(conv2d_masked("dropout_conv2d", x, slice(weight, 0, i * per, (i + 1) * per),
+                               bias.defined() ? slice(bias, 0, i * per, (i + 1) * per) : Tensor(), o, masks[i]));
+  return concat(ys, 1);
 }
 
 Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bias, ConvTranspose2dOptions o) {

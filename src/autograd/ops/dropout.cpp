@@ -1,6 +1,8 @@
 // Inverted dropout; the keep mask is a counter-based hash of (seed, index), recomputed in backward.
 #include "autograd/ops/dropout_mask.h"
 
+#include <algorithm>
+
 #include "autograd/data_parallel.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
@@ -38,6 +40,21 @@ void DropoutMask::apply(const float* x, float* y, int64_t n) const {
   for (int64_t i = 0; i < n; ++i) {
     const uint64_t h = mix64(s + static_cast<uint64_t>(i) * 0x9e3779b97f4a7c15ULL);
     y[i] = (h >> 32) < t ? x[i] * k : 0.f;
+  }
+}
+
+void DropoutMask::write_bits(uint8_t* plane, int64_t n) const {
+  const uint64_t s = seed + first * 0x9e3779b97f4a7c15ULL, t = keep_threshold;
+  const int64_t bytes = (n + 7) / 8;
+#pragma omp parallel for if (n > kParallelMin) schedule(static)
+  for (int64_t b = 0; b < bytes; ++b) {
+    unsigned bits = 0;
+    for (int j = 0; j < 8; ++j) {  // GCC turns this into one 8-lane vector of 64-bit hashes
+      const uint64_t h = mix64(s + static_cast<uint64_t>(b * 8 + j) * 0x9e3779b97f4a7c15ULL);
+      bits |= unsigned((h >> 32) < t) << j;
+    }
+    const int64_t valid = std::min<int64_t>(8, n - b * 8);
+    plane[b] = static_cast<uint8_t>(bits & ((1u << valid) - 1u));
   }
 }
 

@@ -20,6 +20,9 @@ struct DropoutMask {
   static DropoutMask draw(float p, std::mt19937_64& gen, const Tensor& x);
   // y[i] = x[i] * scale if kept, else 0, for i < n. y may equal x (in place). OpenMP-parallel.
   void apply(const float* x, float* y, int64_t n) const;
+  // The keep mask of elements 0 .. n-1 as bits: bit i % 8 of plane[i / 8] set when element i is
+  // kept (kernels::InputDropout's layout); the bits of the last byte past n are clear. OpenMP-parallel.
+  void write_bits(uint8_t* plane, int64_t n) const;
 };
 
 }  // namespace grasp::ag

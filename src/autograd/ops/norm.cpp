@@ -24,6 +24,7 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
               x.shape());
   auto mean = std::make_shared<std::vector<float>>(c);
   auto invstd = std::make_shared<std::vector<float>>(c);
+  auto affine = std::make_shared<std::vector<kernels::ReluAfter>>(c);  // y = fma(x, scale, shift) per channel
   const float* px = x.data();
   const float *pw = weight.data(), *pb = bias.data();
   float *prm = running_mean.data(), *prv = running_var.data();
@@ -77,13 +78,15 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
     (*mean)[ch] = static_cast<float>(mu);
     (*invstd)[ch] = is;
     const float scale = pw[ch] * is, shift = pb[ch] - static_cast<float>(mu) * scale;
+    (*affine)[ch] = {scale, shift};
+    // Explicit fma: the fused ReLU's backward recomputes its mask from x with the same rounding.
     for (int64_t i = 0; i < n; ++i) {
       const float* p = px + (i * c + ch) * hw;
       float* q = py + (i * c + ch) * hw;
       if (o.relu)
-        for (int64_t k = 0; k < hw; ++k) q[k] = std::max(p[k] * scale + shift, 0.f);
+        for (int64_t k = 0; k < hw; ++k) q[k] = std::max(std::fma(p[k], scale, shift), 0.f);
       else
-        for (int64_t k = 0; k < hw; ++k) q[k] = p[k] * scale + shift;
+        for (int64_t k = 0; k < hw; ++k) q[k] = std::fma(p[k], scale, shift);
     }
   }
   const bool training = o.training, relu = o.relu;
@@ -92,13 +95,11 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
             {{"eps", static_cast<double>(o.eps)}, {"momentum", static_cast<double>(o.momentum)},
              {"training", static_cast<int64_t>(o.training)}, {"relu", static_cast<int64_t>(o.relu)}});
   if (!needs_grad({x, weight, bias})) return y;
-  std::vector<Tensor> saved{x.detach(), weight.detach()};
-  if (relu) saved.push_back(y.detach());  // where the ReLU passed its gradient
-  return record("batch_norm2d", y, {x, weight, bias}, std::move(saved),
-                [mean, invstd, n, c, hw, m_all, training, sync, relu](Node& node, const Tensor& g) -> std::vector<Tensor> {
+  // The ReLU's mask is recomputed from x (fma(x, scale, shift) > 0): y is neither kept nor read.
+  return record("batch_norm2d", y, {x, weight, bias}, {x.detach(), weight.detach()},
+                [mean, invstd, affine, n, c, hw, m_all, training, sync, relu](Node& node, const Tensor& g) -> std::vector<Tensor> {
                   const float* px = node.saved[0].data();
                   const float* pw = node.saved[1].data();
-                  const float* py = relu ? node.saved[2].data() : nullptr;
                   const float* pg = g.data();
                   Tensor gx = Tensor::empty(node.saved[0].shape());
                   Tensor gw = Tensor::empty({c});
@@ -115,8 +116,9 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
                       const float* q = pg + (i * c + ch) * hw;
                       float* r = pgx + (i * c + ch) * hw;
                       if (relu) {
-                        const float* yy = py + (i * c + ch) * hw;
-                        for (int64_t k = 0; k < hw; ++k) r[k] = wi * ((yy[k] > 0.f ? q[k] : 0.f) - a - (p[k] - mu) * is * b);
+                        const kernels::ReluAfter ra = (*affine)[ch];
+                        for (int64_t k = 0; k < hw; ++k)
+                          r[k] = wi * ((std::fma(p[k], ra.scale, ra.shift) > 0.f ? q[k] : 0.f) - a - (p[k] - mu) * is * b);
                       } else {
                         for (int64_t k = 0; k < hw; ++k) r[k] = wi * (q[k] - a - (p[k] - mu) * is * b);
                       }
@@ -132,8 +134,7 @@ Tensor batch_norm2d(const Tensor& x, const Tensor& weight, const Tensor& bias, T
                     for (int64_t i = 0; i < n; ++i) {
                       const float* p = px + (i * c + ch) * hw;
                       const float* q = pg + (i * c + ch) * hw;
-                      const auto [a, b] =
-                          kernels::chunked_sum_and_centred_dot(q, p, hw, mu, is, relu ? py + (i * c + ch) * hw : nullptr);
+                      const auto [a, b] = kernels::chunked_sum_and_centred_dot(q, p, hw, mu, is, relu ? &(*affine)[ch] : nullptr);
                       sg += a;
                       sgx += b;
                     }

@@ -1,6 +1,11 @@
 // Shared encoder/decoder of GI-NNet and GR-ConvNet (REFERENCE.md §1.1, §2).
 #include "nn/models/grasp_model.h"
 
+#include <algorithm>
+#include <iterator>
+#include <vector>
+
+#include "autograd/kernels/conv.h"
 #include "common/check.h"
 
 namespace grasp::nn {
@@ -43,18 +48,37 @@ GraspOutput EncoderDecoderNet::forward(const Tensor& x) {
   h = (*bn4)((*conv4)(h));  // [N, 2cs, H/2+1, W/2+1]
   h = (*bn5)((*conv5)(h));  // [N, cs, H+1, W+1]
   h = (*conv6)(h);                    // [N, cs, H+1, W+1]
-  // Each head: its own dropout, then a 2x2 conv. In training the two run fused (the same values and
-  // generator draws) so that h is stored once, not four dropped-out copies of it (4 x 52 MB at batch 8).
-  auto head = [&](Dropout& drop, Conv2d& conv) {
-    if (!drop.is_training() || drop.p == 0.f) return conv(drop(h));
-    return ag::dropout_conv2d(h, drop.p, true, generator(), conv.weight, conv.bias,
-                              {conv.config.stride, conv.config.padding});
-  };
+  // Each head: its own dropout, then a 2x2 conv. In training the four run as one 4-channel
+  // dropout_conv2d with a mask per channel (the same values and generator draws as four heads):
+  // h is read through the masks' bits, never copied, and once instead of four times.
+  Dropout* drops[] = {dropout_pos.get(), dropout_cos.get(), dropout_sin.get(), dropout_wid.get()};
+  Conv2d* convs[] = {pos_output.get(), cos_output.get(), sin_output.get(), width_output.get()};
+  const bool fused = std::all_of(std::begin(drops), std::end(drops), [&](const Dropout* d) {
+    return d->is_training() && d->p > 0.f && d->p == drops[0]->p;
+  }) && std::all_of(std::begin(convs), std::end(convs), [&](const Conv2d* c) {
+    return c->config.stride == convs[0]->config.stride && c->config.padding == convs[0]->config.padding &&
+           c->bias.defined() == convs[0]->bias.defined();
+  });
+  Tensor heads[4];
+  if (fused) {
+    std::vector<Tensor> ws, bs;
+    for (Conv2d* c : convs) {
+      ws.push_back(c->weight);
+      if (c->bias.defined()) bs.push_back(c->bias);
+    }
+    const kernels::ConvProfileTag tag(pos_output->weight.data());  // `grasp bench --layers`: the heads' row
+    const Tensor y = ag::dropout_conv2d(h, drops[0]->p, true, generator(), ag::concat(ws, 0),
+                                        bs.empty() ? Tensor() : ag::concat(bs, 0),
+                                        {convs[0]->config.stride, convs[0]->config.padding}, 4);  // [N, 4, H, W]
+    for (int i = 0; i < 4; ++i) heads[i] = ag::slice(y, 1, i, i + 1);
+  } else {
+    for (int i = 0; i < 4; ++i) heads[i] = (*convs[i])((*drops[i])(h));
+  }
   GraspOutput out;
-  out.pos = head(*dropout_pos, *pos_output);  // [N, 1, H, W]
-  out.cos = head(*dropout_cos, *cos_output);
-  out.sin = head(*dropout_sin, *sin_output);
-  out.width = head(*dropout_wid, *width_output);
+  out.pos = heads[0];  // [N, 1, H, W]
+  out.cos = heads[1];
+  out.sin = heads[2];
+  out.width = heads[3];
   if (bounded_heads_) {
     out.pos = ag::sigmoid(out.pos);
     out.cos = ag::tanh(out.cos);
