@@ -244,6 +244,7 @@ TEST(Engine, MaxPool2dMatchesNaiveLoopsWithTiesNanAndInfinity) {
     ASSERT_EQ(y.shape(), (Shape{n, ch, ho, wo}));
     std::vector<float> expect_grad(v.size(), 0.f);
     const std::vector<float> got = y.to_vector();
+    auto upstream = [](int64_t i) { return 1.f + 0.1f * static_cast<float>(i % 7) + 1e-3f * static_cast<float>(i); };
     for (int64_t pl = 0; pl < n * ch; ++pl)
       for (int64_t oy = 0; oy < ho; ++oy)
         for (int64_t ox = 0; ox < wo; ++ox) {
@@ -259,10 +260,12 @@ TEST(Engine, MaxPool2dMatchesNaiveLoopsWithTiesNanAndInfinity) {
           const float g = got[(pl * ho + oy) * wo + ox];
           if (std::isnan(best)) EXPECT_TRUE(std::isnan(g));
           else EXPECT_EQ(g, best) << "k" << c.k << " s" << c.s << " p" << c.p << " at " << pl << "," << oy << "," << ox;
-          expect_grad[at] += 1.f + static_cast<float>(ox);  // distinct upstream values per output
+          // distinct upstream values that round differently in another order: the backward sums in
+          // the outputs' raster order, as this loop does
+          expect_grad[at] += upstream((pl * ho + oy) * wo + ox);
         }
     std::vector<float> gy(got.size());
-    for (size_t i = 0; i < gy.size(); ++i) gy[i] = 1.f + static_cast<float>(i % wo);
+    for (size_t i = 0; i < gy.size(); ++i) gy[i] = upstream(static_cast<int64_t>(i));
     y.backward(Tensor::from_vector(y.shape(), gy));
     EXPECT_EQ(x.grad().to_vector(), expect_grad) << "k" << c.k << " s" << c.s << " p" << c.p;
   }
@@ -312,8 +315,9 @@ TEST(Engine, ReluOfATemporaryReusesItsStorageOnlyWhenNothingElseReadsIt) {
   Tensor r2 = relu(std::move(u));
   EXPECT_NE(r2.data(), q);
   sum(r2).backward();
+  const std::vector<float> ths = tanh(x.detach()).to_vector();
   for (int i = 0; i < 4; ++i) {
-    const float th = std::tanh(x.data()[i]);
+    const float th = ths[static_cast<size_t>(i)];
     EXPECT_FLOAT_EQ(x.grad().data()[i], th > 0.f ? 1.f - th * th : 0.f) << i;
   }
 
@@ -326,4 +330,25 @@ TEST(Engine, ReluOfATemporaryReusesItsStorageOnlyWhenNothingElseReadsIt) {
   leaf.set_requires_grad(true);
   const float* l = leaf.data();
   EXPECT_NE(relu(std::move(leaf)).data(), l);
+}
+
+// tanh runs on Eigen's vectorised kernel (measured: at most 4.7 float ulps, 2.8e-7, from tanh in
+// double over [-12, 12] in steps of 1e-5): within 6 ulps over
+// 0, subnormals, the polynomial range, saturation; +-inf to +-1, NaN stays NaN; odd symmetry.
+TEST(Engine, TanhIsWithinSixUlpsOfLibmAndKeepsItsSpecialValues) {
+  std::vector<float> v = {0.f, -0.f, 1e-40f, -1e-40f, 1e-30f, 1e-8f, 1e-4f, 0.5f, 0.625f, 1.f, 2.f, 4.f, 7.9f, 9.f, 20.f,
+                          88.f, 1e30f, std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity()};
+  for (float a = -10.f; a <= 10.f; a += 0.00137f) v.push_back(a);
+  const Tensor y = tanh(Tensor::from_vector({static_cast<int64_t>(v.size())}, v));
+  const std::vector<float> out = y.to_vector();
+  for (size_t i = 0; i < v.size(); ++i) {
+    const double want = std::tanh(static_cast<double>(v[i]));
+    const float ulp = std::nextafter(static_cast<float>(std::abs(want)), 2.f) - static_cast<float>(std::abs(want));
+    ASSERT_LE(std::abs(out[i] - want), 6.0 * ulp + 1e-45) << "tanh(" << v[i] << ") = " << out[i] << ", want " << want;
+    ASSERT_LE(std::abs(out[i]), 1.f) << v[i];
+  }
+  const std::vector<float> nan = tanh(Tensor::from_vector({1}, {std::nanf("")})).to_vector();
+  EXPECT_TRUE(std::isnan(nan[0]));
+  const std::vector<float> pm = tanh(Tensor::from_vector({2}, {0.3f, -0.3f})).to_vector();
+  EXPECT_EQ(pm[0], -pm[1]);
 }

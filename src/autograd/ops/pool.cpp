@@ -73,50 +73,38 @@ void pool_plane(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std:
 
 #if defined(__AVX512F__)
 // pool_plane for kernel 3, stride 1, padding 1 (the inception pool branch), 16 output columns a
-// vector: the plane is copied once into rows padded to whole vectors, so every window tap is a
-// plain load, and the taps that fall on the padding are masked out (the first *valid* element is
-// taken, exactly as pool_plane does).
-void pool_plane_3x3s1p1(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>& buf) {
-  const int64_t w = g.w, h = g.h, chunks = (w + 15) / 16, stride = chunks * 16 + 16;
-  buf.resize(static_cast<size_t>(h * stride + 2 * chunks * 16));
-  float* pad = buf.data();  // pad[iy * stride + 1 + ix] = x[iy][ix]
-  float* best_row = pad + h * stride;
-  float* where_row = best_row + chunks * 16;
-  for (int64_t iy = 0; iy < h; ++iy) {
-    float* d = pad + iy * stride;
-    d[0] = 0.f;
-    std::copy(xp + iy * w, xp + (iy + 1) * w, d + 1);
-    std::fill(d + 1 + w, d + stride, 0.f);
-  }
+// vector straight from the plane: taps that fall on the padding are masked out of the loads and of
+// the compare (the first *valid* element is taken, exactly as pool_plane does); the maxima and
+// their offsets (as bytes) are stored with the row's tail masked.
+void pool_plane_3x3s1p1(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>&) {
+  const int64_t w = g.w, h = g.h, chunks = (w + 15) / 16;
   for (int64_t oy = 0; oy < g.ho; ++oy) {
     for (int64_t c = 0; c < chunks; ++c) {
-      // Columns whose left tap (ox - 1) and right tap (ox + 1) are inside the plane.
-      const __mmask16 left_ok = c == 0 ? __mmask16(0xFFFE) : __mmask16(0xFFFF);
-      const int64_t right_n = std::clamp<int64_t>(w - 1 - c * 16, 0, 16);
-      const __mmask16 right_ok = __mmask16((1u << right_n) - 1u);
-      __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity()), where = _mm512_set1_ps(-1.f);
+      const int64_t ox0 = c * 16, valid = std::min<int64_t>(16, w - ox0);
+      // Lanes whose tap kx (input column ox - 1 + kx) lies inside the plane.
+      const __mmask16 cols = __mmask16((1u << valid) - 1u);
+      const __mmask16 ok[3] = {__mmask16(cols & (c == 0 ? 0xFFFEu : 0xFFFFu)), cols,
+                               __mmask16((1u << std::clamp<int64_t>(w - 1 - ox0, 0, 16)) - 1u)};
+      __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
+      __m512i where = _mm512_set1_epi32(0);
       __mmask16 have = 0;  // columns that took a valid tap already
       for (int64_t ky = 0; ky < 3; ++ky) {
         const int64_t iy = oy - 1 + ky;
         if (iy < 0 || iy >= h) continue;
-        const float* r = pad + iy * stride + c * 16;  // tap kx of column ox reads r[ox + kx]
+        const float* r = xp + iy * w + ox0 - 1;  // tap kx of column ox0 + j reads r[j + kx]
         for (int kx = 0; kx < 3; ++kx) {
-          const __m512 v = _mm512_loadu_ps(r + kx);
-          const __mmask16 ok = kx == 0 ? left_ok : kx == 2 ? right_ok : __mmask16(0xFFFF);
-          const __mmask16 take = ok & (_mm512_cmp_ps_mask(v, best, _CMP_GT_OQ) | _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q) |
-                                       __mmask16(~have));
+          const __m512 v = ok[kx] == 0xFFFF ? _mm512_loadu_ps(r + kx) : _mm512_maskz_loadu_ps(ok[kx], r + kx);
+          const __mmask16 take = ok[kx] & (_mm512_cmp_ps_mask(v, best, _CMP_GT_OQ) |
+                                           _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q) | __mmask16(~have));
           best = _mm512_mask_mov_ps(best, take, v);
-          where = _mm512_mask_mov_ps(where, take, _mm512_set1_ps(static_cast<float>(ky * 3 + kx)));
+          where = _mm512_mask_mov_epi32(where, take, _mm512_set1_epi32(int(ky * 3 + kx)));
           have |= take;
         }
       }
-      _mm512_storeu_ps(best_row + c * 16, best);
-      _mm512_storeu_ps(where_row + c * 16, where);
+      if (valid == 16) _mm512_storeu_ps(yp + oy * g.wo + ox0, best);
+      else _mm512_mask_storeu_ps(yp + oy * g.wo + ox0, cols, best);
+      if (ap) _mm_mask_storeu_epi8(ap + oy * g.wo + ox0, cols, _mm512_cvtepi32_epi8(where));
     }
-    std::copy(best_row, best_row + w, yp + oy * g.wo);
-    if (!ap) continue;
-    uint8_t* arow = ap + oy * g.wo;
-    for (int64_t ox = 0; ox < g.wo; ++ox) arow[ox] = static_cast<uint8_t>(where_row[ox]);
   }
 }
 #else
