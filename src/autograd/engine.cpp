@@ -1,6 +1,8 @@
 // The reverse-mode engine: graph recording, iterative backward with dependency counts, grad mode.
+#include <algorithm>
 #include <chrono>
 #include <unordered_map>
+#include <vector>
 
 #include "autograd/grad_mode.h"
 #include "autograd/node.h"
@@ -41,15 +43,33 @@ void accumulate_into_leaf(Node& node, const Tensor& g) {
   }
   add_into(impl->grad.data(), g.data(), g.numel());
 }
-// buf += g for a node that several consumers feed. A buffer someone else also holds (a backward
-// that returned its incoming gradient, as add's does) is not written: the sum goes to a new tensor,
-// one pass instead of a copy and then an add.
-void sum_at_fan_in(Tensor& buf, const Tensor& g) {
-  if (buf.impl_ptr().use_count() > 1 || buf.impl()->storage.use_count() > 1) {
-    buf = add(buf, g);  // grad mode is off in backward(): a plain parallel sum into a new tensor
-    return;
+// The gradients a node's consumers delivered, summed once: one pass over k inputs instead of k - 1
+// pairwise adds that each read and rewrite the running sum (GI-NNet's inception input has five
+// consumers). In delivery order, so the same bits as the pairwise sums. The first buffer is written
+// when nothing else holds it (a backward that returned its incoming gradient, as add's does, shares
+// it: then the sum goes to a new tensor).
+Tensor sum_of_gradients(std::vector<Tensor>& gs) {
+  if (gs.empty()) return Tensor();
+  if (gs.size() == 1) return std::move(gs[0]);
+  const Tensor& first = gs[0];
+  const bool reuse = first.impl_ptr().use_count() == 1 && first.impl()->storage.use_count() == 1;
+  Tensor out = reuse ? first : Tensor::empty(first.shape());
+  std::vector<const float*> src;
+  for (const Tensor& g : gs) src.push_back(g.data());
+  float* d = out.data();
+  const int64_t n = out.numel(), k = static_cast<int64_t>(src.size());
+  constexpr int64_t kBlock = 2048, kParallelMin = 1 << 15;  // a block of the sum stays in L1 across the inputs
+#pragma omp parallel for if (n > kParallelMin) schedule(static)
+  for (int64_t b0 = 0; b0 < n; b0 += kBlock) {
+    const int64_t b1 = std::min(n, b0 + kBlock);
+    const float *s0 = src[0], *s1 = src[1];
+    for (int64_t i = b0; i < b1; ++i) d[i] = s0[i] + s1[i];
+    for (int64_t j = 2; j < k; ++j) {
+      const float* sj = src[static_cast<size_t>(j)];
+      for (int64_t i = b0; i < b1; ++i) d[i] += sj[i];
+    }
   }
-  add_into(buf.data(), g.data(), g.numel());
+  return out;
 }
 }  // namespace
 
@@ -140,15 +160,20 @@ void Tensor::backward(Tensor grad_output, bool retain_graph) const {
       if (inserted) stack.push_back(e.get());
     }
   }
-  // 2. Run nodes whose consumers have all delivered their gradient; sum at fan-in.
-  std::unordered_map<Node*, Tensor> buffers;
-  buffers[root.get()] = grad_output;
+  // 2. Run nodes whose consumers have all delivered their gradient; sum at fan-in (once all have
+  // arrived, or when kMaxPending wait: a bound on the gradients kept alive for one node).
+  constexpr size_t kMaxPending = 8;
+  std::unordered_map<Node*, std::vector<Tensor>> pending;
+  pending[root.get()].push_back(grad_output);
   std::vector<Node*> ready{root.get()};
   while (!ready.empty()) {
     Node* n = ready.back();
     ready.pop_back();
-    Tensor g = std::move(buffers[n]);
-    buffers.erase(n);
+    Tensor g;
+    if (auto it = pending.find(n); it != pending.end()) {
+      g = sum_of_gradients(it->second);
+      pending.erase(it);
+    }
     if (n->is_accumulator()) {
       if (g.defined()) accumulate_into_leaf(*n, g);
       continue;
@@ -169,9 +194,12 @@ void Tensor::backward(Tensor grad_output, bool retain_graph) const {
         const Tensor& gi = input_grads[i];
         GRASP_CHECK(gi.shape() == child->output_shape, "backward of '", n->name, "': gradient for input ", i,
                     " has shape ", gi.shape(), ", expected ", child->output_shape);
-        Tensor& buf = buffers[child];
-        if (!buf.defined()) buf = gi;
-        else sum_at_fan_in(buf, gi);
+        std::vector<Tensor>& gs = pending[child];
+        gs.push_back(gi);
+        if (gs.size() == kMaxPending) {
+          Tensor sum = sum_of_gradients(gs);
+          gs.assign(1, std::move(sum));
+        }
       }
       if (--deps[child] == 0) ready.push_back(child);
     }

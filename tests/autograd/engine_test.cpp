@@ -352,3 +352,41 @@ TEST(Engine, TanhIsWithinSixUlpsOfLibmAndKeepsItsSpecialValues) {
   const std::vector<float> pm = tanh(Tensor::from_vector({2}, {0.3f, -0.3f})).to_vector();
   EXPECT_EQ(pm[0], -pm[1]);
 }
+
+// Fan-in: every consumer's gradient counts once, past the bound on pending gradients (8) too, and a
+// gradient tensor delivered twice (add's backward returns its incoming gradient to both inputs) is
+// not summed into itself.
+TEST(Engine, FanInSumsEveryConsumersGradientOnce) {
+  Tensor x = Tensor::from_vector({2}, {1.5f, -2.f}).set_requires_grad(true);
+  std::vector<Tensor> terms;
+  for (int i = 0; i < 11; ++i) terms.push_back(sum(mul(x, static_cast<float>(i + 1))));
+  Tensor total = terms[0];
+  for (size_t i = 1; i < terms.size(); ++i) total = add(total, terms[i]);
+  total.backward();
+  EXPECT_EQ(x.grad().to_vector(), (std::vector<float>{66.f, 66.f}));  // 1 + 2 + ... + 11
+
+  x.zero_grad();
+  Tensor t = mul(x, 3.f);
+  Tensor loss = add(sum(add(t, t)), sum(mul(t, 0.5f)));  // dt = 2 + 0.5
+  loss.backward();
+  EXPECT_EQ(x.grad().to_vector(), (std::vector<float>{7.5f, 7.5f}));
+
+  // Large tensors take the parallel blocked sum: the same values as summing in order.
+  const int64_t n = 100003;
+  std::mt19937_64 gen(4);
+  Tensor big = Tensor::randn({n}, gen).set_requires_grad(true);
+  std::vector<Tensor> weights;
+  Tensor acc;
+  for (int i = 0; i < 5; ++i) {
+    weights.push_back(Tensor::randn({n}, gen));
+    const Tensor term = sum(mul(big, weights.back()));
+    acc = i == 0 ? term : add(acc, term);
+  }
+  acc.backward();
+  const std::vector<float> got = big.grad().to_vector();
+  for (int64_t i = 0; i < n; i += 997) {
+    double want = 0;
+    for (const Tensor& w : weights) want += w.data()[i];
+    ASSERT_NEAR(got[static_cast<size_t>(i)], want, 1e-5) << i;
+  }
+}
