@@ -197,6 +197,14 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
   const RowTiling t = row_tiling(g, ceil_div(g.kH, g.stride_h));
   const bool direct = is_pointwise(g);
   const size_t planes = size_t(g.N) * g.C_in;
+  // A(k, co) = w[co * K + k]. The bf16 GEMM packs A for every tile: strided along co that is a
+  // scalar gather per value, so it gets W^T [K, C_out] once here and packs with vector loads (the
+  // same values: the same bits). sgemm reads A unpacked and keeps w.
+  const bool transpose_w = conv_precision() == ConvPrecision::bf16;
+  ScratchBuffer wt(transpose_w ? size_t(K) * g.C_out : 0);
+  if (transpose_w) transpose_tile(w, K, g.C_out, K, wt.get());
+  const float* a = transpose_w ? wt.get() : w;
+  const ptrdiff_t a_i = transpose_w ? g.C_out : 1, a_p = transpose_w ? 1 : K;
 #pragma omp parallel
   {
     if (!direct) {
@@ -213,11 +221,11 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
         const int r0 = tile * t.rows, nr = std::min(t.rows, Ho - r0), cols = nr * Wo;
         const float* gyt = gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;  // [C_out, cols], stride HWo
         float* gxn = gx + size_t(n) * g.C_in * HW;
-        // col[K, cols] = W^T gy: A(k, co) = w[co * K + k].
+        // col[K, cols] = W^T gy.
         if (direct) {
-          mm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), gxn + size_t(r0) * Wo, ptrdiff_t(HW), false);
+          mm(K, cols, g.C_out, a, a_i, a_p, gyt, ptrdiff_t(HWo), gxn + size_t(r0) * Wo, ptrdiff_t(HW), false);
         } else {
-          mm(K, cols, g.C_out, w, 1, K, gyt, ptrdiff_t(HWo), col.get(), cols, false);
+          mm(K, cols, g.C_out, a, a_i, a_p, gyt, ptrdiff_t(HWo), col.get(), cols, false);
           col2im_add(g, col.get(), r0, nr, gxn);
         }
       }
