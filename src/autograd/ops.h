@@ -50,6 +50,11 @@ Tensor mean(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim = fa
 Tensor permute(const Tensor& x, const std::vector<int64_t>& order);
 Tensor concat(const std::vector<Tensor>& xs, int64_t axis);
 Tensor slice(const Tensor& x, int64_t axis, int64_t start, int64_t end);  // [start, end)
+// relu(concat(parts, 1) + residual) in one pass and one op (GI-NNet's inception output), with
+// relu_parts relu(concat(relu(parts), 1) + residual): parts [N, C_i, H, W] with sum C_i = C of
+// residual [N, C, H, W]. The same values and gradients as the separate ops, which a trace records
+// instead (the ONNX export writes them).
+Tensor concat_add_relu(const std::vector<Tensor>& parts, const Tensor& residual, bool relu_parts = false);
 
 // ---- linalg.cpp
 Tensor matmul(const Tensor& a, const Tensor& b);  // [M, K] x [K, N] -> [M, N]

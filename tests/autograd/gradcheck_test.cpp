@@ -173,6 +173,12 @@ TEST(Gradcheck, DropoutConv2dWithMaskGroups) {
       {x, w, b});
 }
 
+TEST(Gradcheck, ConcatAddRelu) {
+  Tensor a = param({2, 2, 3, 3}, 37), b = param({2, 1, 3, 3}, 38), r = param({2, 3, 3, 3}, 39);
+  EXPECT_GRADCHECK([](const V& v) { return concat_add_relu({v[0], v[1]}, v[2]); }, {a, b, r});
+  EXPECT_GRADCHECK([](const V& v) { return concat_add_relu({v[0], v[1]}, v[2], true); }, {a, b, r});
+}
+
 TEST(Gradcheck, Losses) {
   Tensor p = param({3, 5}, 29), t = param({3, 5}, 30);
   // keep |p - t| away from beta = 1 (the Huber kink)

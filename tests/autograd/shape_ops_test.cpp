@@ -2,9 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
+#include <random>
 
 #include "autograd/autograd.h"
+#include "common/check.h"
 
 using namespace grasp;
 using namespace grasp::ag;
@@ -63,4 +66,47 @@ TEST(Permute, BackwardIsTheInversePermutation) {
   expect_permuted(w, {0, 3, 1, 2});
   const Tensor back = permute(w, {0, 3, 1, 2});
   for (int64_t i = 0; i < x.numel(); ++i) ASSERT_EQ(x.grad().data()[i], back.data()[i]);
+}
+
+// concat_add_relu: the values and gradients of relu(add(concat(parts, 1), residual)), bit for bit,
+// NaN to 0 as relu; mismatched parts are one clear error.
+TEST(ConcatAddRelu, EqualsTheThreeOpsAndTheirGradients) {
+  std::mt19937_64 gen(12);
+  std::vector<Tensor> parts = {Tensor::randn({2, 3, 4, 5}, gen), Tensor::randn({2, 1, 4, 5}, gen),
+                               Tensor::randn({2, 2, 4, 5}, gen)};
+  parts[1].data()[3] = std::nanf("");
+  Tensor residual = Tensor::randn({2, 6, 4, 5}, gen);
+  for (auto& p : parts) p.set_requires_grad(true);
+  residual.set_requires_grad(true);
+  const Tensor gy = Tensor::randn({2, 6, 4, 5}, gen);
+  Tensor fused = concat_add_relu(parts, residual);
+  fused.backward(gy);
+  std::vector<std::vector<float>> got;
+  for (auto& p : parts) got.push_back(p.grad().to_vector()), p.zero_grad();
+  got.push_back(residual.grad().to_vector());
+  residual.zero_grad();
+  Tensor plain = relu(add(concat(parts, 1), residual));
+  plain.backward(gy);
+  EXPECT_EQ(fused.to_vector(), plain.to_vector());
+  for (size_t i = 0; i < parts.size(); ++i) EXPECT_EQ(got[i], parts[i].grad().to_vector()) << "part " << i;
+  EXPECT_EQ(got.back(), residual.grad().to_vector());
+  // With the parts' own ReLUs folded in: relu(concat(relu(parts)) + residual).
+  for (auto& p : parts) p.zero_grad();
+  residual.zero_grad();
+  Tensor fused2 = concat_add_relu(parts, residual, true);
+  fused2.backward(gy);
+  got.clear();
+  for (auto& p : parts) got.push_back(p.grad().to_vector()), p.zero_grad();
+  got.push_back(residual.grad().to_vector());
+  residual.zero_grad();
+  std::vector<Tensor> relued;
+  for (const auto& p : parts) relued.push_back(relu(p));
+  Tensor plain2 = relu(add(concat(relued, 1), residual));
+  plain2.backward(gy);
+  EXPECT_EQ(fused2.to_vector(), plain2.to_vector());
+  EXPECT_NE(fused2.to_vector(), fused.to_vector());  // the parts' ReLUs matter on this data
+  for (size_t i = 0; i < parts.size(); ++i) EXPECT_EQ(got[i], parts[i].grad().to_vector()) << "part " << i;
+  EXPECT_EQ(got.back(), residual.grad().to_vector());
+  EXPECT_THROW(concat_add_relu({parts[0], parts[1]}, residual), grasp::Error);  // 4 of 6 channels
+  EXPECT_THROW(concat_add_relu({Tensor::zeros({2, 6, 4, 4})}, residual), grasp::Error);
 }

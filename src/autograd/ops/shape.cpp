@@ -145,6 +145,75 @@ Tensor concat(const std::vector<Tensor>& xs, int64_t axis) {
   });
 }
 
+Tensor concat_add_relu(const std::vector<Tensor>& parts, const Tensor& residual, bool relu_parts) {
+  // Traced as the ops it stands for: the ONNX export writes (Relu,) Concat, Add and Relu.
+  if (tracing()) {
+    std::vector<Tensor> ps = parts;
+    if (relu_parts)
+      for (Tensor& p : ps) p = relu(p);
+    return relu(add(concat(ps, 1), residual));
+  }
+  GRASP_CHECK(residual.dim() == 4, "concat_add_relu: residual should be [N, C, H, W], got ", residual.shape());
+  GRASP_CHECK(!parts.empty(), "concat_add_relu: no parts given");
+  const int64_t n = residual.size(0), c = residual.size(1), hw = residual.size(2) * residual.size(3);
+  std::vector<int64_t> first{0};  // channel where each part starts
+  for (const Tensor& t : parts) {
+    GRASP_CHECK(t.dim() == 4 && t.size(0) == n && t.size(2) == residual.size(2) && t.size(3) == residual.size(3),
+                "concat_add_relu: part of shape ", t.shape(), " does not match the residual ", residual.shape());
+    first.push_back(first.back() + t.size(1));
+  }
+  GRASP_CHECK(first.back() == c, "concat_add_relu: parts have ", first.back(), " channels, the residual ",
+              residual.shape(), " has ", c);
+  const int64_t k = static_cast<int64_t>(parts.size());
+  Tensor y = Tensor::empty(residual.shape());
+  const float* pr = residual.data();
+  float* py = y.data();
+#pragma omp parallel for collapse(2) schedule(static)
+  for (int64_t i = 0; i < n; ++i)
+    for (int64_t j = 0; j < k; ++j) {
+      const int64_t cj = first[static_cast<size_t>(j + 1)] - first[static_cast<size_t>(j)];
+      const float* a = parts[static_cast<size_t>(j)].data() + i * cj * hw;
+      const int64_t at = (i * c + first[static_cast<size_t>(j)]) * hw;
+      for (int64_t e = 0; e < cj * hw; ++e) {
+        const float p = relu_parts ? (a[e] > 0.f ? a[e] : 0.f) : a[e];
+        const float v = p + pr[at + e];
+        py[at + e] = v > 0.f ? v : 0.f;  // as relu(add(...)): NaN -> 0
+      }
+    }
+  std::vector<Tensor> inputs = parts;
+  inputs.push_back(residual);
+  std::vector<Tensor> saved{y.detach()};
+  if (relu_parts)
+    for (const Tensor& t : parts) saved.push_back(t.detach());  // where the parts' ReLUs pass
+  return record("concat_add_relu", y, inputs, std::move(saved), [n, c, hw, k, first, relu_parts](Node& node, const Tensor& g) {
+    // The ReLU's gradient (g * [y > 0], as relu's backward) goes to the residual whole and to each
+    // part as its channels (times [part > 0] through the part's ReLU): one pass over g and y.
+    const float* pg = g.data();
+    const float* pyv = node.saved[0].data();
+    std::vector<Tensor> grads;
+    for (int64_t j = 0; j < k; ++j)
+      grads.push_back(Tensor::empty({n, first[static_cast<size_t>(j + 1)] - first[static_cast<size_t>(j)],
+                                     node.saved[0].size(2), node.saved[0].size(3)}));
+    Tensor gr = Tensor::empty(node.saved[0].shape());
+    float* pgr = gr.data();
+#pragma omp parallel for collapse(2) schedule(static)
+    for (int64_t i = 0; i < n; ++i)
+      for (int64_t j = 0; j < k; ++j) {
+        const int64_t cj = first[static_cast<size_t>(j + 1)] - first[static_cast<size_t>(j)];
+        float* d = grads[static_cast<size_t>(j)].data() + i * cj * hw;
+        const int64_t at = (i * c + first[static_cast<size_t>(j)]) * hw;
+        const float* part = relu_parts ? node.saved[static_cast<size_t>(j + 1)].data() + i * cj * hw : nullptr;
+        for (int64_t e = 0; e < cj * hw; ++e) {
+          const float v = pg[at + e] * (pyv[at + e] > 0.f ? 1.f : 0.f);
+          d[e] = relu_parts ? v * (part[e] > 0.f ? 1.f : 0.f) : v;
+          pgr[at + e] = v;
+        }
+      }
+    grads.push_back(gr);
+    return grads;
+  });
+}
+
 Tensor slice(const Tensor& x, int64_t axis, int64_t start, int64_t end) {
   const int64_t d = x.dim();
   const int64_t a = norm_axis(axis, d, "slice");

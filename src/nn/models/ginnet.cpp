@@ -24,11 +24,12 @@ InceptionBlock::InceptionBlock(int c) : Layer("InceptionBlock") {
 }
 
 Tensor InceptionBlock::forward(const Tensor& x) {
-  Tensor b1 = ag::relu((*conv_cat1)(x));
-  Tensor b2 = ag::relu((*conv_cat2)(ag::relu((*conv_cat2pre)(x))));
-  Tensor b3 = ag::relu((*conv_cat3)(ag::relu((*conv_cat3pre)(x))));
-  Tensor b4 = ag::relu((*conv_cat4)((*pool)(x)));
-  return ag::relu(ag::add(ag::concat({b1, b2, b3, b4}, 1), x));  // [N, C, H, W]
+  // Each branch ends in a ReLU; concat_add_relu applies those with the block's own (one pass).
+  Tensor b1 = (*conv_cat1)(x);
+  Tensor b2 = (*conv_cat2)(ag::relu((*conv_cat2pre)(x)));
+  Tensor b3 = (*conv_cat3)(ag::relu((*conv_cat3pre)(x)));
+  Tensor b4 = (*conv_cat4)((*pool)(x));
+  return ag::concat_add_relu({b1, b2, b3, b4}, x, /*relu_parts=*/true);  // relu(concat(relu(b)) + x) [N, C, H, W]
 }
 
 std::string InceptionBlock::describe() const {
