@@ -162,6 +162,46 @@ uint16_t round_one(float x) {
   return y;
 }
 
+// The implicit im2col B (a stride-2 conv's input read in place) gives the bits of bgemm on the
+// explicit column matrix: padding on every side, rows past the image, tiles starting mid-image,
+// column vectors spanning two output rows and (Wo < 16) more, ragged strips, kernel widths 2 and 4.
+TEST(Bgemm, ImplicitIm2colEqualsTheColumnMatrixBitForBit) {
+  SKIP_WITHOUT_BF16();
+  struct G {
+    int C, H, W, kH, kW, pad, M, r0, rows;
+  };
+  unsigned seed = 70;
+  for (const G& t : {G{3, 20, 20, 4, 4, 1, 8, 0, 10}, G{2, 29, 27, 4, 4, 2, 13, 3, 7}, G{4, 9, 9, 2, 2, 0, 5, 1, 3},
+                     G{1, 64, 70, 3, 4, 1, 1, 0, 32}, G{5, 33, 225, 4, 4, 2, 16, 5, 9}, G{2, 12, 40, 4, 2, 1, 9, 0, 6}}) {
+    SCOPED_TRACE(::testing::Message() << "C" << t.C << " " << t.H << "x" << t.W << " k" << t.kH << "x" << t.kW
+                                      << " p" << t.pad << " rows " << t.r0 << "+" << t.rows);
+    std::mt19937 rng(seed++);
+    std::uniform_real_distribution<float> u(-2.f, 2.f);
+    const int Ho = (t.H + 2 * t.pad - t.kH) / 2 + 1, Wo = (t.W + 2 * t.pad - t.kW) / 2 + 1;
+    const int rows = std::min(t.rows, Ho - t.r0), N = rows * Wo, P = t.C * t.kH * t.kW;
+    ASSERT_GT(rows, 0);
+    std::vector<float> x(size_t(t.C) * t.H * t.W), a(size_t(t.M) * P), col(size_t(P) * N, 0.f);
+    for (auto& e : x) e = u(rng);
+    for (auto& e : a) e = u(rng);
+    for (int ci = 0; ci < t.C; ++ci)
+      for (int kh = 0; kh < t.kH; ++kh)
+        for (int kw = 0; kw < t.kW; ++kw)
+          for (int j = 0; j < N; ++j) {
+            const int oh = t.r0 + j / Wo, ow = j % Wo, ih = 2 * oh - t.pad + kh, iw = 2 * ow - t.pad + kw;
+            if (ih >= 0 && ih < t.H && iw >= 0 && iw < t.W)
+              col[size_t((ci * t.kH + kh) * t.kW + kw) * N + j] = x[(size_t(ci) * t.H + ih) * t.W + iw];
+          }
+    std::vector<float> want(size_t(t.M) * N), got(size_t(t.M) * N, std::nanf(""));
+    bgemm(t.M, N, P, a.data(), P, 1, col.data(), N, want.data(), N, false);
+    const Im2colB b{x.data(), t.C, t.H, t.W, t.kH, t.kW, t.pad, t.pad, Wo, t.r0};
+    bgemm_im2col_b(t.M, N, P, a.data(), P, 1, b, got.data(), N, false);
+    for (size_t k = 0; k < want.size(); ++k) ASSERT_EQ(bits_of(got[k]), bits_of(want[k])) << "element " << k;
+  }
+  EXPECT_TRUE(bgemm_im2col_supports(2, 2, 4));
+  EXPECT_FALSE(bgemm_im2col_supports(1, 1, 4));
+  EXPECT_FALSE(bgemm_im2col_supports(2, 2, 3));
+}
+
 TEST(Bf16Rounding, NearestEvenTiesInfNan) {
   SKIP_WITHOUT_BF16();
   EXPECT_EQ(round_one(1.0f), 0x3F80);

@@ -181,6 +181,10 @@ TEST(ConvKernels, GemmHandlesLargeColumnTilesAndPointwise) {
   expect_matches_reference(geom(2, 9, 17, 23, 5, 1, 1, 0), ConvAlgo::Gemm, kTol, 6);
   expect_matches_reference(geom(3, 4, 12, 9, 6, 1, 2, 0), ConvAlgo::Gemm, kTol, 7);
   expect_matches_reference(geom(1, 3, 10, 10, 2, 1, 1, 1), ConvAlgo::Gemm, kTol, 8);
+  // Output channels past 16: the weight gradient's transposes run 16 x 16 register blocks, with
+  // ragged rows (37) and columns (tiles of 29 and 8 pixels a row) left over, or none (32 x 64).
+  expect_matches_reference(geom(2, 5, 13, 29, 37, 3, 1, 1), ConvAlgo::Gemm, kTol, 9);
+  expect_matches_reference(geom(1, 4, 16, 16, 32, 4, 2, 1), ConvAlgo::Gemm, kTol, 10);
 }
 
 // GI-NNet layer geometries at full spatial size, reduced channel counts.

@@ -222,8 +222,101 @@ std::atomic<uint64_t> g_bgemm_calls{0};
 
 uint64_t bgemm_calls() { return g_bgemm_calls.load(std::memory_order_relaxed); }
 
-void bgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, const float* b, ptrdiff_t ldb,
-           float* c, ptrdiff_t ldc, bool accumulate) {
+namespace {
+
+// B as dense float rows (row p at b + p * ldb): pack_b_strip.
+struct DenseB {
+  const float* b;
+  ptrdiff_t ldb;
+  GRASP_BF16_TARGET void pack(int p0, int kc, int j0, int nv, int cols, uint16_t* dst) const {
+    pack_b_strip(b + p0 * ldb + j0, ldb, kc, nv, cols, dst);
+  }
+};
+
+// B as an implicit im2col (Im2colB): each vector of 16 columns is one or two runs of pixels along
+// output rows, each run 2 x its length consecutive floats of one input row, loaded (masked where
+// the run leaves the image) and rounded to bf16 pairs in one instruction. What depends only on the
+// column (the runs, their load offsets and masks per kernel column, their input rows per kernel
+// row) is worked out once per strip; the depth loop steps (ci, kh, kw) without dividing.
+struct ImplicitB {
+  const Im2colB& g;
+  static constexpr int kMaxK = 16;  // kH and kW up to this; larger kernels take the per-lane path
+  GRASP_BF16_TARGET void pack(int p0, int kc, int j0, int nv, int cols, uint16_t* dst) const {
+    struct Run {
+      int row[kMaxK];        // per kh: offset of the input row in the plane, -1 outside the image
+      int shift[kMaxK / 2];  // per kw / 2: float f of the vector reads row[f + shift]
+      __mmask16 lo[kMaxK / 2], hi[kMaxK / 2];
+    };
+    struct Vec {
+      Run run[2];
+      int runs = 0;
+      bool slow = false;  // 16 columns over more than two output rows (Wo < 16), or a large kernel
+    } vs[kNV];
+    const bool small_kernel = g.kH <= kMaxK && g.kW <= kMaxK;
+    for (int v = 0; v < nv; ++v) {
+      Vec& d = vs[v];
+      const int n = std::clamp(cols - 16 * v, 0, 16);
+      int lane = 0, j = j0 + 16 * v;
+      while (lane < n && d.runs < 2 && small_kernel) {
+        Run& r = d.run[d.runs++];
+        const int oh = g.r0 + j / g.Wo, ow = j % g.Wo, lanes = std::min(n - lane, g.Wo - ow);
+        for (int kh = 0; kh < g.kH; ++kh) {
+          const int ih = 2 * oh - g.pad_h + kh;
+          r.row[kh] = ih >= 0 && ih < g.H ? ih * g.W : -1;
+        }
+        for (int e = 0; e < g.kW / 2; ++e) {
+          const int shift = 2 * (ow - lane) - g.pad_w + 2 * e;
+          const int f0 = std::max(2 * lane, -shift), f1 = std::min(2 * (lane + lanes), g.W - shift);
+          const uint64_t m = f1 > f0 ? ((uint64_t(1) << (f1 - f0)) - 1) << f0 : 0;  // f1 - f0 <= 32
+          r.shift[e] = shift, r.lo[e] = __mmask16(m), r.hi[e] = __mmask16(m >> 16);
+        }
+        lane += lanes, j += lanes;
+      }
+      d.slow = lane < n;
+    }
+    int kw = p0 % g.kW, kh = p0 / g.kW % g.kH, ci = p0 / (g.kW * g.kH);  // p0 even, kW even: kw even
+    for (int p = p0; p < p0 + kc; p += 2, dst += 32 * nv) {
+      const float* plane = g.x + size_t(ci) * g.H * g.W;
+      for (int v = 0; v < nv; ++v) {
+        const Vec& d = vs[v];
+        __m512 lo = _mm512_setzero_ps(), hi = _mm512_setzero_ps();
+        if (d.slow) {
+          alignas(64) float t[32] = {};
+          const int n = std::clamp(cols - 16 * v, 0, 16);
+          for (int l = 0; l < n; ++l) {
+            const int j = j0 + 16 * v + l, oh = g.r0 + j / g.Wo, ow = j % g.Wo;
+            const int ih = 2 * oh - g.pad_h + kh, iw = 2 * ow - g.pad_w + kw;
+            if (ih < 0 || ih >= g.H) continue;
+            for (int e = 0; e < 2; ++e)
+              if (iw + e >= 0 && iw + e < g.W) t[2 * l + e] = plane[size_t(ih) * g.W + iw + e];
+          }
+          lo = _mm512_load_ps(t), hi = _mm512_load_ps(t + 16);
+        } else {
+          for (int ri = 0; ri < d.runs; ++ri) {
+            const Run& r = d.run[ri];
+            if (r.row[kh] < 0) continue;
+            const int e = kw / 2;
+            const float* at = plane + r.row[kh] + r.shift[e];
+            if (r.lo[e] == 0xFFFF) lo = _mm512_loadu_ps(at);
+            else if (r.lo[e]) lo = _mm512_mask_loadu_ps(lo, r.lo[e], at);
+            if (r.hi[e] == 0xFFFF) hi = _mm512_loadu_ps(at + 16);
+            else if (r.hi[e]) hi = _mm512_mask_loadu_ps(hi, r.hi[e], at + 16);
+          }
+        }
+        // halfword f = bf16 of float f: dword l = (kw, kw + 1) of lane l, the packed pair layout
+        _mm512_storeu_si512(dst + 32 * v, (__m512i)_mm512_cvtne2ps_pbh(hi, lo));
+      }
+      if ((kw += 2) == g.kW) {
+        kw = 0;
+        if (++kh == g.kH) kh = 0, ++ci;
+      }
+    }
+  }
+};
+
+template <typename B>
+void bgemm_impl(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, const B& b, float* c,
+                ptrdiff_t ldc, bool accumulate) {
   g_bgemm_calls.fetch_add(1, std::memory_order_relaxed);
   if (M <= 0 || N <= 0) return;
   if (P <= 0) {
@@ -249,7 +342,7 @@ void bgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, co
     for (int s = 0, j0 = 0; s < strips; ++s) {
       const int nv = vectors / strips + (s < vectors % strips ? 1 : 0);
       const int nj = std::min(16 * nv, N - j0), tail = nj - 16 * (nv - 1);
-      pack_b_strip(b + p0 * ldb + j0, ldb, kc, nv, nj, bp);
+      b.pack(p0, kc, j0, nv, nj, bp);
       for (int blk = 0; blk < blocks; ++blk) {
         const int i0 = blk * kMR, mr = std::min(kMR, M - i0);
         const MicroFn fn = tail == 16 ? micro_fn<true>(mr, nv) : micro_fn<false>(mr, nv);
@@ -258,6 +351,22 @@ void bgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, co
       j0 += nj;
     }
   }
+}
+
+}  // namespace
+
+void bgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, const float* b, ptrdiff_t ldb,
+           float* c, ptrdiff_t ldc, bool accumulate) {
+  bgemm_impl(M, N, P, a, a_i, a_p, DenseB{b, ldb}, c, ldc, accumulate);
+}
+
+bool bgemm_im2col_supports(int stride_h, int stride_w, int kW) { return stride_h == 2 && stride_w == 2 && kW % 2 == 0; }
+
+void bgemm_im2col_b(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, const Im2colB& b, float* c,
+                    ptrdiff_t ldc, bool accumulate) {
+  GRASP_CHECK(b.kW % 2 == 0 && P == b.C * b.kH * b.kW, "bgemm_im2col_b: expected an even kernel width and P = C kH kW, got kW ",
+              b.kW, ", P ", P);
+  bgemm_impl(M, N, P, a, a_i, a_p, ImplicitB{b}, c, ldc, accumulate);
 }
 
 }  // namespace grasp::kernels

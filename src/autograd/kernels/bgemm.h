@@ -20,6 +20,21 @@ bool cpu_has_bf16();
 void bgemm(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, const float* b, ptrdiff_t ldb,
            float* c, ptrdiff_t ldc, bool accumulate);
 
+// The B operand of a stride-2 convolution's forward GEMM read straight from its input image, an
+// implicit im2col: B[k][j] = x[ci][ih][iw] for k = (ci * kH + kh) * kW + kw and tile column
+// j = (oh - r0) * Wo + ow, ih = 2 * oh - pad_h + kh, iw = 2 * ow - pad_w + kw, 0 outside the
+// image. With an even kW the bf16 pairs along k (kw, kw + 1) are neighbours in a row of x, so a
+// packed vector of 16 columns is 32 consecutive floats of x: no column matrix is written or read.
+struct Im2colB {
+  const float* x;  // one image [C, H, W]
+  int C, H, W, kH, kW, pad_h, pad_w, Wo, r0;
+};
+// True when bgemm_im2col_b runs this convolution: stride 2 both ways, an even kernel width.
+bool bgemm_im2col_supports(int stride_h, int stride_w, int kW);
+// bgemm (same contract and bits) with B given as an Im2colB of P = C * kH * kW rows.
+void bgemm_im2col_b(int M, int N, int P, const float* a, ptrdiff_t a_i, ptrdiff_t a_p, const Im2colB& b, float* c,
+                    ptrdiff_t ldc, bool accumulate);
+
 // y[i] = the bfloat16 bits of x[i] rounded to nearest even (vcvtne2ps2bf16: NaN stays a quiet NaN,
 // input and output subnormals become signed zeros). Requires cpu_has_bf16().
 // Calls of bgemm since the process started (benchmarks check that a bf16 case really ran on it).

@@ -1,4 +1,4 @@
-// im2col / col2im + register-blocked SGEMM (or bf16 GEMM) convolution kernels, tiled over output rows, parallel with OpenMP.
+// im2col / col2im + register-blocked SGEMM (or bf16 GEMM, whose stride-2 forwards read the input in place), tiled over output rows, parallel with OpenMP.
 #include <omp.h>
 #if defined(__AVX512F__)
 #include <immintrin.h>
@@ -11,6 +11,7 @@
 #include "autograd/kernels/bgemm.h"
 #include "autograd/kernels/chunked_sum.h"
 #include "autograd/kernels/conv.h"
+#include "autograd/kernels/lane_vec.h"
 #include "autograd/kernels/scratch.h"
 #include "autograd/kernels/sgemm.h"
 
@@ -142,8 +143,24 @@ GemmFn gemm_fn() { return conv_precision() == ConvPrecision::bf16 ? &bgemm : &sg
 // Uninitialized per-thread scratch from the pool.
 ScratchBuffer scratch(size_t n) { return ScratchBuffer(n); }
 
-// dst[cols, rows] = src[rows, cols] (row stride lds), blocked so both sides stay in L1.
+// dst[cols, rows] = src[rows, cols] (row stride lds): 16 x 16 blocks transposed in registers, the
+// ragged edges (and the whole of it without AVX-512) blocked so both sides stay in L1.
 void transpose_tile(const float* src, ptrdiff_t lds, int rows, int cols, float* dst) {
+#if defined(__AVX512F__)
+  const int rows16 = rows / 16 * 16, cols16 = cols / 16 * 16;
+  for (int r0 = 0; r0 < rows16; r0 += 16)
+    for (int c0 = 0; c0 < cols16; c0 += 16) {
+      fft::detail::vec v[16];
+      for (int i = 0; i < 16; ++i) v[i] = fft::detail::loadu(src + (r0 + i) * lds + c0);
+      fft::detail::transpose16(v);
+      for (int i = 0; i < 16; ++i) fft::detail::storeu(dst + ptrdiff_t(c0 + i) * rows + r0, v[i]);
+    }
+  // The rest: rows past rows16 for every column, columns past cols16 for the rows before.
+  for (int r = rows16; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) dst[ptrdiff_t(c) * rows + r] = src[r * lds + c];
+  for (int r = 0; r < rows16; ++r)
+    for (int c = cols16; c < cols; ++c) dst[ptrdiff_t(c) * rows + r] = src[r * lds + c];
+#else
   constexpr int kB = 64;
   for (int c0 = 0; c0 < cols; c0 += kB) {
     const int c1 = std::min(cols, c0 + kB);
@@ -152,6 +169,7 @@ void transpose_tile(const float* src, ptrdiff_t lds, int rows, int cols, float* 
       for (int c = c0; c < c1; ++c) dst[ptrdiff_t(c) * rows + r] = s[c];
     }
   }
+#endif
 }
 
 }  // namespace
@@ -163,10 +181,12 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
   const int K = g.C_in * g.kH * g.kW;
   const RowTiling t = row_tiling(g, 1);
   const bool direct = is_pointwise(g);
+  const bool implicit = !direct && conv_precision() == ConvPrecision::bf16 &&
+                        bgemm_im2col_supports(g.stride_h, g.stride_w, g.kW);
   const int items = g.N * t.tiles;
 #pragma omp parallel
   {
-    auto col = scratch(direct ? 0 : size_t(K) * t.rows * Wo);
+    auto col = scratch(direct || implicit ? 0 : size_t(K) * t.rows * Wo);
 #pragma omp for schedule(dynamic, 1)
     for (int it = 0; it < items; ++it) {
       const int n = it / t.tiles, r0 = (it % t.tiles) * t.rows, nr = std::min(t.rows, Ho - r0);
@@ -175,6 +195,9 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
       float* yt = y + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;  // [C_out, cols], row stride HWo
       if (direct) {
         mm(g.C_out, cols, K, w, K, 1, xn + size_t(r0) * Wo, ptrdiff_t(HW), yt, ptrdiff_t(HWo), false);
+      } else if (implicit) {  // bf16, stride 2, even kernel width: the GEMM packs B straight from x
+        const Im2colB b{xn, g.C_in, g.H, g.W, g.kH, g.kW, g.pad_h, g.pad_w, Wo, r0};
+        bgemm_im2col_b(g.C_out, cols, K, w, K, 1, b, yt, ptrdiff_t(HWo), false);
       } else {
         im2col(g, xn, r0, nr, col.get());
         mm(g.C_out, cols, K, w, K, 1, col.get(), cols, yt, ptrdiff_t(HWo), false);
