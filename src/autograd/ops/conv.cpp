@@ -71,56 +71,6 @@ kernels::ConvGeom conv2d_geometry(const Tensor& x, const Tensor& weight, const T
 }  // namespace
 
 namespace {
-// conv2d of x, or, with a mask, of dropout(x) without storing the dropped-out copy: the forward
-// masks into a temporary, the backward masks the input gradient and re-masks x for the weight
-// gradient.
-Tensor conv2d_masked(const char* op, const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o,
-                     std::optional<DropoutMask> mask) {
-  const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);
-  const int64_t n = x.numel();
-  Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
-  {
-    Tensor xd;  // [N, C_in, H, W] dropped-out copy, freed after the forward
-    if (mask) {
-      xd = Tensor::empty(x.shape());
-      mask->apply(x.data(), xd.data(), n);
-    }
-    const kernels::ConvProfileTag tag(weight.data());
-    kernels::conv2d_forward(g, mask ? xd.data() : x.data(), weight.data(), bias.defined() ? bias.data() : nullptr,
-                            y.data());
-  }
-  if (tracing())
-    note_op(op, y, {x, weight, bias},
-            {{"stride", int64_t{o.stride}}, {"padding", int64_t{o.padding}}, {"dropout", int64_t{mask.has_value()}}});
-  if (!needs_grad({x, weight, bias})) return y;
-  const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
-  return record(op, y, {x, weight, bias}, {x.detach(), weight.detach()},
-                [g, gx, gw, gb, mask, n](Node& node, const Tensor& gy) -> std::vector<Tensor> {
-                  const Tensor& xs = node.saved[0];
-                  const Tensor& ws = node.saved[1];
-                  const kernels::ConvProfileTag tag(ws.data());
-                  Tensor dx, dw, db;
-                  if (gx) {
-                    dx = Tensor::empty(xs.shape());
-                    kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data());
-                    if (mask) mask->apply(dx.data(), dx.data(), n);  // through the dropout: same mask and scale
-                  }
-                  if (gw || gb) {
-                    Tensor xd = xs;
-                    if (mask) {
-                      xd = Tensor::empty(xs.shape());
-                      mask->apply(xs.data(), xd.data(), n);
-                    }
-                    Tensor w_grad = Tensor::empty(ws.shape());
-                    Tensor b_grad = Tensor::empty({g.C_out});
-                    kernels::conv2d_backward_weight(g, xd.data(), gy.data(), w_grad.data(), b_grad.data());
-                    if (gw) dw = w_grad;
-                    if (gb) db = b_grad;
-                  }
-                  return {dx, dw, db};
-                });
-}
-
 // The keep masks of one dropout_conv2d call as kernels::InputDropout bit planes, one per mask group.
 struct DropoutPlanes {
   std::vector<uint8_t> bytes;
@@ -138,39 +88,60 @@ struct DropoutPlanes {
   kernels::InputDropout view() const { return {planes.data(), static_cast<int>(planes.size()), scale}; }
 };
 
-// conv2d with output channel group i reading dropout(x) under masks[i], on the direct kernels: x is
-// read through bit planes, never copied (forward, input and weight gradient alike).
-Tensor conv2d_direct_dropout(const char* op, const Tensor& x, const Tensor& weight, const Tensor& bias,
-                             Conv2dOptions o, const std::vector<DropoutMask>& masks) {
+// conv2d of x, or, with masks (one per output channel group), of those dropouts of x, without
+// storing a dropped-out copy. On the direct path the masks ride along as bit planes and x is read
+// through them in all three passes; otherwise (one mask) the forward masks into a temporary and the
+// backward masks the input gradient and re-masks x for the weight gradient. A caller's profile tag
+// names the layer (heads whose weights were concatenated for this call), else the weight does.
+Tensor conv2d_masked(const char* op, const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o,
+                     const std::vector<DropoutMask>& masks) {
   const kernels::ConvGeom g = conv2d_geometry(x, weight, bias, o);
-  auto planes = std::make_shared<const DropoutPlanes>(masks, x.numel());  // G x numel / 8 bytes
-  Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
-  // A caller's tag names the layer (heads whose weights were concatenated for this call).
+  const int64_t n = x.numel();
+  std::shared_ptr<const DropoutPlanes> planes;  // G x numel / 8 bytes
+  std::optional<DropoutMask> copy_mask;
+  if (!masks.empty() && kernels::supports_input_dropout(g)) planes = std::make_shared<const DropoutPlanes>(masks, n);
+  else if (!masks.empty()) copy_mask = masks.front();
+  GRASP_CHECK(masks.size() <= 1 || planes, op, ": several mask groups need the direct path");
   const void* layer = kernels::conv_profile_tag() ? kernels::conv_profile_tag() : weight.data();
+  Tensor y = Tensor::empty({g.N, g.C_out, g.H_out(), g.W_out()});
   {
+    Tensor xd;  // [N, C_in, H, W] dropped-out copy, freed after the forward
+    if (copy_mask) {
+      xd = Tensor::empty(x.shape());
+      copy_mask->apply(x.data(), xd.data(), n);
+    }
     const kernels::ConvProfileTag tag(layer);
-    const kernels::InputDropout d = planes->view();
-    kernels::conv2d_forward(g, x.data(), weight.data(), bias.defined() ? bias.data() : nullptr, y.data(), &d);
+    const kernels::InputDropout d = planes ? planes->view() : kernels::InputDropout{};
+    kernels::conv2d_forward(g, copy_mask ? xd.data() : x.data(), weight.data(), bias.defined() ? bias.data() : nullptr,
+                            y.data(), planes ? &d : nullptr);
   }
   if (tracing())
-    note_op(op, y, {x, weight, bias}, {{"stride", int64_t{o.stride}}, {"padding", int64_t{o.padding}}, {"dropout", int64_t{1}}});
+    note_op(op, y, {x, weight, bias},
+            {{"stride", int64_t{o.stride}}, {"padding", int64_t{o.padding}}, {"dropout", int64_t{!masks.empty()}}});
   if (!needs_grad({x, weight, bias})) return y;
   const bool gx = x.requires_grad(), gw = weight.requires_grad(), gb = bias.defined() && bias.requires_grad();
   return record(op, y, {x, weight, bias}, {x.detach(), weight.detach()},
-                [g, gx, gw, gb, planes, layer](Node& node, const Tensor& gy) -> std::vector<Tensor> {
+                [g, gx, gw, gb, planes, copy_mask, n, layer](Node& node, const Tensor& gy) -> std::vector<Tensor> {
                   const Tensor& xs = node.saved[0];
                   const Tensor& ws = node.saved[1];
                   const kernels::ConvProfileTag tag(layer);
-                  const kernels::InputDropout d = planes->view();
+                  const kernels::InputDropout d = planes ? planes->view() : kernels::InputDropout{};
+                  const kernels::InputDropout* through = planes ? &d : nullptr;
                   Tensor dx, dw, db;
                   if (gx) {
                     dx = Tensor::empty(xs.shape());
-                    kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data(), &d);
+                    kernels::conv2d_backward_input(g, gy.data(), ws.data(), dx.data(), through);
+                    if (copy_mask) copy_mask->apply(dx.data(), dx.data(), n);  // same mask and scale
                   }
                   if (gw || gb) {
+                    Tensor xd = xs;
+                    if (copy_mask) {
+                      xd = Tensor::empty(xs.shape());
+                      copy_mask->apply(xs.data(), xd.data(), n);
+                    }
                     Tensor w_grad = Tensor::empty(ws.shape());
                     Tensor b_grad = Tensor::empty({g.C_out});
-                    kernels::conv2d_backward_weight(g, xs.data(), gy.data(), w_grad.data(), b_grad.data(), &d);
+                    kernels::conv2d_backward_weight(g, xd.data(), gy.data(), w_grad.data(), b_grad.data(), through);
                     if (gw) dw = w_grad;
                     if (gb) db = b_grad;
                   }
@@ -180,7 +151,7 @@ Tensor conv2d_direct_dropout(const char* op, const Tensor& x, const Tensor& weig
 }  // namespace
 
 Tensor conv2d(const Tensor& x, const Tensor& weight, const Tensor& bias, Conv2dOptions o) {
-  return conv2d_masked("conv2d", x, weight, bias, o, std::nullopt);
+  return conv2d_masked("conv2d", x, weight, bias, o, {});
 }
 
 Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& gen, const Tensor& weight,
@@ -192,14 +163,13 @@ Tensor dropout_conv2d(const Tensor& x, float p, bool training, std::mt19937_64& 
   if (!training || p == 0.f) return conv2d(x, weight, bias, o);
   std::vector<DropoutMask> masks;
   for (int i = 0; i < mask_groups; ++i) masks.push_back(DropoutMask::draw(p, gen, x));  // group order
-  if (kernels::supports_input_dropout(g)) return conv2d_direct_dropout("dropout_conv2d", x, weight, bias, o, masks);
-  if (mask_groups == 1) return conv2d_masked("dropout_conv2d", x, weight, bias, o, masks[0]);
+  if (mask_groups == 1 || kernels::supports_input_dropout(g)) return conv2d_masked("dropout_conv2d", x, weight, bias, o, masks);
   // Other algorithms: one dropped-out convolution per group, concatenated along the channels.
   const int64_t per = g.C_out / mask_groups;
   std::vector<Tensor> ys;
   for (int i = 0; i < mask_groups; ++i)
     ys.push_back(conv2d_masked("dropout_conv2d", x, slice(weight, 0, i * per, (i + 1) * per),
-                               bias.defined() ? slice(bias, 0, i * per, (i + 1) * per) : Tensor(), o, masks[i]));
+                               bias.defined() ? slice(bias, 0, i * per, (i + 1) * per) : Tensor(), o, {masks[i]}));
   return concat(ys, 1);
 }
 
