@@ -6,7 +6,6 @@
 
 #include "autograd/grad_mode.h"
 #include "autograd/node.h"
-#include "autograd/ops.h"
 #include "autograd/profile.h"
 #include "common/check.h"
 

@@ -21,6 +21,12 @@ inline uint64_t mix64(uint64_t z) {
   return z ^ (z >> 31);
 }
 
+constexpr uint64_t kGolden = 0x9e3779b97f4a7c15ULL;
+
+// Element i of a mask whose element 0 hashes from s is kept (threshold t): the one definition
+// apply and write_bits share.
+inline bool kept(uint64_t s, uint64_t t, uint64_t i) { return (mix64(s + i * kGolden) >> 32) < t; }
+
 }  // namespace
 
 DropoutMask DropoutMask::draw(float p, std::mt19937_64& gen, const Tensor& x) {
@@ -34,25 +40,19 @@ DropoutMask DropoutMask::draw(float p, std::mt19937_64& gen, const Tensor& x) {
 }
 
 void DropoutMask::apply(const float* x, float* y, int64_t n) const {
-  const uint64_t s = seed + first * 0x9e3779b97f4a7c15ULL, t = keep_threshold;
+  const uint64_t s = seed + first * kGolden, t = keep_threshold;
   const float k = scale;
 #pragma omp parallel for if (n > kParallelMin) schedule(static)
-  for (int64_t i = 0; i < n; ++i) {
-    const uint64_t h = mix64(s + static_cast<uint64_t>(i) * 0x9e3779b97f4a7c15ULL);
-    y[i] = (h >> 32) < t ? x[i] * k : 0.f;
-  }
+  for (int64_t i = 0; i < n; ++i) y[i] = kept(s, t, static_cast<uint64_t>(i)) ? x[i] * k : 0.f;
 }
 
 void DropoutMask::write_bits(uint8_t* plane, int64_t n) const {
-  const uint64_t s = seed + first * 0x9e3779b97f4a7c15ULL, t = keep_threshold;
+  const uint64_t s = seed + first * kGolden, t = keep_threshold;
   const int64_t bytes = (n + 7) / 8;
 #pragma omp parallel for if (n > kParallelMin) schedule(static)
   for (int64_t b = 0; b < bytes; ++b) {
     unsigned bits = 0;
-    for (int j = 0; j < 8; ++j) {  // GCC turns this into one 8-lane vector of 64-bit hashes
-      const uint64_t h = mix64(s + static_cast<uint64_t>(b * 8 + j) * 0x9e3779b97f4a7c15ULL);
-      bits |= unsigned((h >> 32) < t) << j;
-    }
+    for (int j = 0; j < 8; ++j) bits |= unsigned(kept(s, t, static_cast<uint64_t>(b * 8 + j))) << j;
     const int64_t valid = std::min<int64_t>(8, n - b * 8);
     plane[b] = static_cast<uint8_t>(bits & ((1u << valid) - 1u));
   }

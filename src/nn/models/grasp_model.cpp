@@ -51,25 +51,19 @@ GraspOutput EncoderDecoderNet::forward(const Tensor& x) {
   // Each head: its own dropout, then a 2x2 conv. In training the four run as one 4-channel
   // dropout_conv2d with a mask per channel (the same values and generator draws as four heads):
   // h is read through the masks' bits, never copied, and once instead of four times.
+  // The four convs are alike by construction (2x2, stride 1, with bias); their dropouts must agree.
   Dropout* drops[] = {dropout_pos.get(), dropout_cos.get(), dropout_sin.get(), dropout_wid.get()};
   Conv2d* convs[] = {pos_output.get(), cos_output.get(), sin_output.get(), width_output.get()};
   const bool fused = std::all_of(std::begin(drops), std::end(drops), [&](const Dropout* d) {
     return d->is_training() && d->p > 0.f && d->p == drops[0]->p;
-  }) && std::all_of(std::begin(convs), std::end(convs), [&](const Conv2d* c) {
-    return c->config.stride == convs[0]->config.stride && c->config.padding == convs[0]->config.padding &&
-           c->bias.defined() == convs[0]->bias.defined();
   });
   Tensor heads[4];
   if (fused) {
     std::vector<Tensor> ws, bs;
-    for (Conv2d* c : convs) {
-      ws.push_back(c->weight);
-      if (c->bias.defined()) bs.push_back(c->bias);
-    }
+    for (Conv2d* c : convs) ws.push_back(c->weight), bs.push_back(c->bias);
     const kernels::ConvProfileTag tag(pos_output->weight.data());  // `grasp bench --layers`: the heads' row
-    const Tensor y = ag::dropout_conv2d(h, drops[0]->p, true, generator(), ag::concat(ws, 0),
-                                        bs.empty() ? Tensor() : ag::concat(bs, 0),
-                                        {convs[0]->config.stride, convs[0]->config.padding}, 4);  // [N, 4, H, W]
+    const Tensor y = ag::dropout_conv2d(h, drops[0]->p, true, generator(), ag::concat(ws, 0), ag::concat(bs, 0),
+                                        {pos_output->config.stride, pos_output->config.padding}, 4);  // [N, 4, H, W]
     for (int i = 0; i < 4; ++i) heads[i] = ag::slice(y, 1, i, i + 1);
   } else {
     for (int i = 0; i < 4; ++i) heads[i] = (*convs[i])((*drops[i])(h));
