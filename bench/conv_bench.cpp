@@ -231,6 +231,10 @@ int main(int argc, char** argv) {
     reg_bf16("train/b8/gemm_bf16", 8, true, ConvAlgo::Gemm);
     reg_bf16("fwd/b1/bf16", 1, false, ConvAlgo::Auto);
     reg_bf16("fwd/b1/gemm_bf16", 1, false, ConvAlgo::Gemm);
+    if (kn::fft_supports(l.g) && l.g.kH >= 3) {  // stride-1 layers FFT can run: FFT in bf16, for Auto's margin
+      reg_bf16("train/b8/fft_bf16", 8, true, ConvAlgo::Fft);
+      reg_bf16("fwd/b1/fft_bf16", 1, false, ConvAlgo::Fft);
+    }
     reg("fwd/b8", 8, false, ConvAlgo::Auto);
     reg("train/b8", 8, true, ConvAlgo::Auto);
     reg("fwd/b1", 1, false, ConvAlgo::Auto);

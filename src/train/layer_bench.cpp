@@ -32,7 +32,7 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 const char* algo_name(const kernels::ConvCall& c) {
   switch (c.algo) {
-    case kernels::ConvAlgo::Fft: return "fft";
+    case kernels::ConvAlgo::Fft: return c.bf16 ? "fft bf16" : "fft";
     case kernels::ConvAlgo::Direct: return "direct";
     default: return c.bf16 ? "gemm bf16" : "gemm";
   }

@@ -149,6 +149,111 @@ TEST_F(ConvBf16, AutoPassesWithinBf16BoundOfReference) {
   }
 }
 
+// ||got - ref|| / ||ref|| over all elements (the error's energy against the result's).
+double relative_l2(const std::vector<float>& got, const std::vector<float>& ref) {
+  double e = 0, r = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    if (!std::isfinite(got[i])) return INFINITY;
+    e += (double(got[i]) - ref[i]) * (double(got[i]) - ref[i]);
+    r += double(ref[i]) * ref[i];
+  }
+  return std::sqrt(e / std::max(r, 1e-300));
+}
+
+struct PassL2 {
+  double forward = 0, input_grad = 0, weight_grad = 0;
+};
+
+// Relative L2 errors of the three passes of the FFT path (with opt) or the GEMM path against the
+// reference, in the current precision, on non-negative inputs (like the ReLU'd activations the
+// 9x9 layers see) and signed weights and gradients.
+PassL2 l2_errors(const ConvGeom& g, unsigned seed, bool use_fft, const fft::Options& opt = {}) {
+  std::mt19937 rng(seed);
+  const size_t nx = size_t(g.N) * g.C_in * g.H * g.W, ny = size_t(g.N) * g.C_out * g.H_out() * g.W_out();
+  const size_t nw = size_t(g.C_out) * g.C_in * g.kH * g.kW;
+  const auto x = abs_of(random_values(nx, rng)), w = random_values(nw, rng), gy = random_values(ny, rng);
+  PassL2 e;
+  std::vector<float> y(ny), ry(ny);
+  if (use_fft) fft::conv2d_forward(g, x.data(), w.data(), nullptr, y.data(), opt);
+  else gemm::conv2d_forward(g, x.data(), w.data(), nullptr, y.data());
+  reference::conv2d_forward(g, x.data(), w.data(), nullptr, ry.data());
+  e.forward = relative_l2(y, ry);
+  std::vector<float> gx(nx), rgx(nx);
+  if (use_fft) fft::conv2d_backward_input(g, gy.data(), w.data(), gx.data(), opt);
+  else gemm::conv2d_backward_input(g, gy.data(), w.data(), gx.data());
+  reference::conv2d_backward_input(g, gy.data(), w.data(), rgx.data());
+  e.input_grad = relative_l2(gx, rgx);
+  std::vector<float> gw(nw), rgw(nw), gb(g.C_out), rgb(g.C_out);
+  if (use_fft) fft::conv2d_backward_weight(g, x.data(), gy.data(), gw.data(), gb.data(), opt);
+  else gemm::conv2d_backward_weight(g, x.data(), gy.data(), gw.data(), gb.data());
+  reference::conv2d_backward_weight(g, x.data(), gy.data(), rgw.data(), rgb.data());
+  e.weight_grad = relative_l2(gw, rgw);
+  return e;
+}
+
+// The FFT path in bf16 rounds the spectra instead of the operands; by Parseval the error's energy
+// is the same. Measured on the same data: within 2x of the bf16 GEMM's relative L2 error (both
+// ~2e-3 here), not below a fifth of it (it really rounded: fp32 FFT is ~1e-7), fp32 FFT unchanged.
+// Channel counts 1-7 cover the ragged 4 x 3 and 3 x 3 register tiles of the pair products; forced
+// small tiles and one lane vector per chunk cover overlapping tiles and the accumulation over chunks.
+TEST_F(ConvBf16, FftPassesAsAccurateAsTheBf16Gemm) {
+  SKIP_WITHOUT_BF16();
+  struct Case {
+    ConvGeom g;
+    fft::Options opt;
+  };
+  const std::vector<Case> cases = {
+      {geom(2, 7, 40, 37, 5, 9, 1, 4), {}},           // a 9x9 layer, the tile the cost model picks
+      {geom(3, 6, 33, 35, 7, 9, 1, 4), {16, 32, 1}},  // many tiles, one vector per chunk
+      {geom(2, 5, 23, 29, 6, 5, 1, 2), {8, 16, 2}},   // a 5x5 like inception's
+      {geom(4, 1, 30, 26, 3, 3, 1, 1), {}},           // one input channel
+      {geom(2, 3, 19, 21, 1, 9, 1, 4), {16, 16, 1}},  // one output channel
+      {geom(1, 4, 64, 64, 2, 9, 1, 4), {32, 32, 0}},  // conv1's channels and tile
+  };
+  unsigned seed = 300;
+  for (const Case& c : cases) {
+    const ConvGeom& g = c.g;
+    SCOPED_TRACE(::testing::Message() << "N" << g.N << " Cin" << g.C_in << " " << g.H << "x" << g.W << " Cout"
+                                      << g.C_out << " k" << g.kH << " tile " << c.opt.tile_h << "x" << c.opt.tile_w);
+    set_conv_precision(ConvPrecision::fp32);
+    const PassL2 f = l2_errors(g, seed, true, c.opt);
+    set_conv_precision(ConvPrecision::bf16);
+    const PassL2 h = l2_errors(g, seed, true, c.opt), m = l2_errors(g, seed, false);
+    ++seed;
+    for (const auto& [name, fp32, bf16, gemm] : {std::tuple{"forward", f.forward, h.forward, m.forward},
+                                                 std::tuple{"input grad", f.input_grad, h.input_grad, m.input_grad},
+                                                 std::tuple{"weight grad", f.weight_grad, h.weight_grad, m.weight_grad}}) {
+      EXPECT_LE(bf16, 2.0 * gemm) << name << ": fft bf16 " << bf16 << ", gemm bf16 " << gemm;
+      EXPECT_GE(bf16, 0.2 * gemm) << name << ": fft bf16 " << bf16 << " as accurate as fp32, the spectra were not rounded";
+      EXPECT_LE(fp32, 1e-5) << name << " (fp32 FFT)";
+    }
+  }
+}
+
+// Bin 0 (a tile's sum) stays float32 under bf16: a plane that is constant over every tile has no
+// other bin, so the forward is float32-exact although the rest of the spectra are rounded. Tiles
+// of 32 (24 valid outputs) cover the 56 x 56 unpadded input exactly: no tile reaches past it.
+TEST_F(ConvBf16, FftKeepsTheTileSumsInFloat32) {
+  SKIP_WITHOUT_BF16();
+  const ConvGeom g = geom(2, 3, 56, 56, 5, 9, 1, 0);
+  std::mt19937 rng(11);
+  const size_t nx = size_t(g.N) * g.C_in * g.H * g.W, ny = size_t(g.N) * g.C_out * g.H_out() * g.W_out();
+  const auto w = random_values(size_t(g.C_out) * g.C_in * g.kH * g.kW, rng);
+  std::vector<float> x(nx);
+  for (size_t i = 0; i < nx; ++i) x[i] = 0.3f + 0.17f * float(i / (size_t(g.H) * g.W));  // constant per plane
+  std::vector<float> y(ny), ry(ny);
+  reference::conv2d_forward(g, x.data(), w.data(), nullptr, ry.data());
+  set_conv_precision(ConvPrecision::bf16);
+  fft::conv2d_forward(g, x.data(), w.data(), nullptr, y.data(), {32, 32, 0});
+  EXPECT_LT(relative_l2(y, ry), 1e-6) << "bin 0 was rounded to bf16";
+  // A plane that is not constant has other bins: rounded, within bf16's reach of the reference.
+  for (size_t i = 0; i < nx; i += 7) x[i] += 0.5f;
+  reference::conv2d_forward(g, x.data(), w.data(), nullptr, ry.data());
+  fft::conv2d_forward(g, x.data(), w.data(), nullptr, y.data(), {32, 32, 0});
+  EXPECT_GT(relative_l2(y, ry), 1e-5);
+  EXPECT_LT(relative_l2(y, ry), 1e-2);
+}
+
 // fp32 after bf16 is the fp32 of before, bit for bit (the switch leaves no state behind).
 TEST_F(ConvBf16, SwitchingBackRestoresFp32BitIdentically) {
   SKIP_WITHOUT_BF16();

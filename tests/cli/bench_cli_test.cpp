@@ -158,7 +158,7 @@ TEST(BenchCli, LayersInBf16NameThePrecisionAndTheBf16Gemms) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("precision bf16"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| conv2 | forward | gemm bf16 |"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("| conv6 | forward | fft |"), std::string::npos) << "FFT stays float32\n" << r.out;
+  EXPECT_NE(r.out.find("| conv6 | forward | fft bf16 |"), std::string::npos) << "FFT products in bf16\n" << r.out;
 }
 
 TEST(BenchCli, LayersProfileEveryConvolutionPassOfTheTrainingStep) {

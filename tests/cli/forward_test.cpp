@@ -40,8 +40,9 @@ TEST(CliForward, GINNetAuthorsWithArchOnly) {
   forward_matches("ginnet_authors_epoch06.safetensors", "ginnet_authors_forward.safetensors", "--arch ginnet");
 }
 
-// --precision bf16: the bf16 convolution GEMMs keep the maps within a bf16-sized distance of
-// PyTorch's float32 forward (measured 0.8-2.8e-3 on pcd0101), and outside float32's 1e-4 (bf16 ran).
+// --precision bf16: the bf16 convolution GEMMs and FFT channel products keep the maps within a
+// bf16-sized distance of PyTorch's float32 forward (measured on pcd0101: 2.2-8.4e-3 at most, 1-2e-4
+// on average; with the GEMMs alone in bf16 0.8-2.8e-3), and outside float32's 1e-4 (bf16 ran).
 TEST(CliForward, GINNetInBf16StaysNearPyTorch) {
   if (!kernels::cpu_has_bf16()) GTEST_SKIP() << "this CPU has no AVX512_BF16: --precision bf16 cannot run here";
   double worst = 0;

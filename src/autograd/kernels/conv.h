@@ -65,10 +65,12 @@ ConvAlgo choose_conv_algo(const ConvGeom& g);
 // Forces the algorithm used by the three kernels above (Auto restores the cost model). Global,
 // meant for benchmarks and experiments; not thread-safe against concurrent kernel calls.
 void set_conv_algo(ConvAlgo algo);
-// Arithmetic of the convolution GEMMs. fp32: float32 throughout (the default). bf16: the im2col
-// GEMMs of all three passes (conv and transposed conv share them) round their operands to bfloat16
-// and multiply with float32 accumulation (bgemm.h); FFT and direct layers stay float32 where that
-// is faster (choose_conv_algo). Inputs, outputs, weights and gradients stay float32 in memory.
+// Arithmetic of the convolutions. fp32: float32 throughout (the default). bf16: the im2col GEMMs
+// of all three passes (conv and transposed conv share them) round their operands to bfloat16 and
+// multiply with float32 accumulation (bgemm.h); the FFT path does the same to its per-bin channel
+// products (spectra of the tiles and kernels rounded, transforms in float32: by Parseval the
+// rounding error's energy is that of rounding the operands themselves); direct layers stay
+// float32. Inputs, outputs, weights and gradients stay float32 in memory.
 enum class ConvPrecision { fp32, bf16 };
 // Process-wide, like set_conv_algo. bf16 on a CPU without AVX512_BF16 (cpu_has_bf16) throws
 // grasp::Error with one line naming the instruction set; fp32 always succeeds.
@@ -107,7 +109,7 @@ struct ConvCall {
   double seconds = 0, flops = 0;
   const void* tag = nullptr;
   bool transposed = false;  // the tag is a transposed convolution's
-  bool bf16 = false;        // ran its GEMMs in bfloat16 (ConvPrecision::bf16)
+  bool bf16 = false;        // ran its GEMMs or FFT channel products in bfloat16 (ConvPrecision::bf16)
 };
 void start_conv_profile();               // clears the record and starts it
 std::vector<ConvCall> stop_conv_profile();  // stops it; the calls in order

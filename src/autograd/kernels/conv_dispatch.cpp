@@ -21,15 +21,19 @@ void count(const ConvGeom& g) { g_flops.fetch_add(g.flops(), std::memory_order_r
 // layers run 1.5-7x faster with FFT; 1x1 and 2x2 never win).
 constexpr int kFftMinKernel = 3;
 constexpr double kFftMargin = 0.9;
-// Under ConvPrecision::bf16 the im2col GEMM is faster (`conv_bench --benchmark_filter=TileGemm`, one
-// thread at conv tile shapes: bgemm 304-361 GFLOP/s, sgemm 186-209), so FFT (which stays float32)
-// must win by more. Measured, `conv_bench --benchmark_filter='(conv1|convT6|incep_3x3|incep_5x5|head).*(train/b8|fwd/b1)'`
-// (2 threads, load average 6; the cost model's FFT / fp32-GEMM estimate in brackets): batch 8
-// training passes, 9x9 conv1 FFT 55 ms against bf16 GEMM 99 [0.40], 9x9 conv6 218 against 1230
-// [0.13], 5x5 8 -> 16 at 56 px 2.5 against 5.0 [0.68]: FFT stays; 3x3 32 -> 68 at 56 px FFT 16.6
-// against bf16 GEMM 15.6 (median of 3) [0.80]: bf16 GEMM. Batch 1 forward (inference), conv1 FFT
-// 2.4-3.4 ms against 5.2 [0.52], conv6 11-17 against 51 [0.17]: FFT stays. Calibrated on GI-NNet's
-// layers; other models' (e.g. GR-ConvNet's 3x3 128 -> 128 at 56 px, [0.60]) were not measured.
+// Under ConvPrecision::bf16 both paths are faster: the im2col GEMM about 1.7x (`conv_bench
+// --benchmark_filter=TileGemm`, one thread at conv tile shapes: bgemm 304-361 GFLOP/s, sgemm
+// 186-209), the FFT path less (its channel products ~2x, its float32 transforms not at all), so the
+// model's fp32 estimates need another margin. Measured with bf16 FFT products, `conv_bench --benchmark_filter=
+// '(conv1_|convT6|incep_3x3|incep_5x5).*(b8/bf16|gemm_bf16|fft_bf16)' --benchmark_repetitions=3`
+// (2 threads; the model's FFT / fp32-GEMM estimate in brackets): batch 8 training passes, 9x9
+// conv1 FFT 23.8 ms against bf16 GEMM 43.5 [0.40], 9x9 conv6 76 against 589 [0.14], 5x5 8 -> 16 at
+// 56 px 1.03 against 2.39 [0.68], 3x3 32 -> 68 at 56 px 5.95-6.39 against 6.51-6.88 (medians of 5,
+// twice) [0.80]. Batch 1 forward (inference): 3x3 32 -> 68 FFT 0.324 against 0.269 [1.31]; conv1
+// 1.05 against 2.56 [0.52], conv6 3.7 against 24.8 [0.18]. A margin of 0.85 (the 3x3 on FFT at batch
+// 8) left the whole bf16 step unchanged (`grasp bench --only ginnet_train_bf16`, three alternating
+// pairs: 489 / 498 / 512 ms against 0.75's 493 / 497 / 511) and cost 16 MiB of peak memory: 0.75.
+// Calibrated on GI-NNet's layers; other models' (e.g. GR-ConvNet's 3x3 128 -> 128 at 56 px, [0.60]) were not measured.
 constexpr double kFftMarginBf16 = 0.75;
 // Auto uses the direct path up to this many output channels (measured: 2x2 32 -> 1 heads 2-4x
 // faster than GEMM, 1x1 128 -> 8 about 2x slower). In bf16 too (direct stays float32): the 2x2
@@ -99,7 +103,7 @@ void dispatch(ConvPass pass, const ConvGeom& g, ConvAlgo algo, F&& run) {
   c.geom = g;
   c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   c.flops = executed_flops(algo, g);
-  c.bf16 = algo == ConvAlgo::Gemm && conv_precision() == ConvPrecision::bf16;
+  c.bf16 = algo != ConvAlgo::Direct && conv_precision() == ConvPrecision::bf16;
   note_conv_call(c);
 }
 }  // namespace

@@ -21,6 +21,7 @@ using detail::kBlockFloats;
 using detail::kLanes;
 using detail::LaneFft;
 using detail::LaneSpectrum;
+using detail::PairSpectrum;
 using detail::load_range;
 using detail::splat;
 using detail::store;
@@ -127,18 +128,30 @@ struct Columns {
   }
 };
 
-// Spectra [bin][channel][vector] of one chunk: `vectors` lane vectors of tiles per channel.
+// Spectra [bin][channel][vector] of one chunk: `vectors` lane vectors of tiles per channel, as
+// float32 blocks or (pairs, the bf16 products' operands) bfloat16 pair blocks of half the size,
+// with bin 0 also kept in float32 (dc_bin: [channel][vector] blocks).
 struct ChunkSpectra {
-  int channels, vectors;
-  ScratchBuffer data;
-  ChunkSpectra(int bins, int channels_, int vectors_)
-      : channels(channels_), vectors(vectors_), data(size_t(bins) * channels_ * vectors_ * kBlockFloats) {}
-  ptrdiff_t bin_stride() const { return ptrdiff_t(channels) * vectors * kBlockFloats; }
+  int channels, vectors, block;  // block: floats per lane vector
+  ScratchBuffer data, dc;
+  ChunkSpectra(int bins, int channels_, int vectors_, bool pairs = false)
+      : channels(channels_),
+        vectors(vectors_),
+        block(pairs ? kLanes : kBlockFloats),
+        data(size_t(bins) * channels_ * vectors_ * block),
+        dc(pairs ? size_t(channels_) * vectors_ * kBlockFloats : 0) {}
+  ptrdiff_t bin_stride() const { return ptrdiff_t(channels) * vectors * block; }
   float* bin(int b) const { return data.get() + b * bin_stride(); }
+  const uint32_t* pair_bin(int b) const { return reinterpret_cast<const uint32_t*>(bin(b)); }
   LaneSpectrum group(int c, int v) const {
-    float* re = data.get() + (ptrdiff_t(c) * vectors + v) * kBlockFloats;
+    float* re = data.get() + (ptrdiff_t(c) * vectors + v) * block;
     return {re, re + kLanes, bin_stride()};
   }
+  PairSpectrum pairs(int c, int v) const {
+    return {reinterpret_cast<uint32_t*>(data.get() + (ptrdiff_t(c) * vectors + v) * block), bin_stride(),
+            dc.get() + (ptrdiff_t(c) * vectors + v) * kBlockFloats};
+  }
+  const float* dc_bin() const { return dc.get(); }
 };
 
 // Weight-shaped spectra [bin][co * C_in + ci] as planar real / imaginary scalars (entries padded to 32).
@@ -154,9 +167,10 @@ struct WeightSpectra {
 ConstLaneSpectrum as_const(const LaneSpectrum& s) { return {s.re, s.im, s.stride}; }
 
 // Forward transforms of lane groups 2j and 2j + 1 (group B may not exist: count odd) into spectra.
-// window_of(q, lane) gives the tile of lane `lane` of group q.
-template <typename WindowOf, typename DestOf>
-void transform_pairs(const LaneFft& f, float* work, int groups, float scale, WindowOf window_of, DestOf dest_of) {
+// window_of(q, lane) gives the tile of lane `lane` of group q; split(work, q, has_b) stores the
+// half spectra of groups q and (has_b) q + 1.
+template <typename WindowOf, typename Split>
+void transform_pairs(const LaneFft& f, float* work, int groups, WindowOf window_of, Split split) {
   const int pairs = (groups + 1) / 2;
 #pragma omp for schedule(static)
   for (int j = 0; j < pairs; ++j) {
@@ -168,7 +182,7 @@ void transform_pairs(const LaneFft& f, float* work, int groups, float scale, Win
       load_lanes(f, work, part, w);
     }
     f.forward(work);
-    f.split(work, dest_of(2 * j), 2 * j + 1 < groups ? dest_of(2 * j + 1) : LaneSpectrum{}, scale);
+    split(work, 2 * j, 2 * j + 1 < groups);
   }
 }
 
@@ -178,12 +192,18 @@ template <typename WindowOfColumn>
 void transform_chunk(const LaneFft& f, float* work, const Columns& cols, int v0, int nv, int channels,
                      const ChunkSpectra& S, WindowOfColumn window) {
   transform_pairs(
-      f, work, channels * nv, 1.0f,
+      f, work, channels * nv,
       [&](int q, int lane) {
         const long col = long(v0 + q % nv) * kLanes + lane;
         return col < cols.count() ? window(q / nv, col) : Window{};
       },
-      [&](int q) { return S.group(q / nv, q % nv); });
+      [&](const float* w, int q, bool has_b) {
+        if (S.block == kLanes)
+          detail::split_bf16(f, w, S.pairs(q / nv, q % nv), has_b ? S.pairs((q + 1) / nv, (q + 1) % nv) : PairSpectrum{},
+                             1.0f);
+        else
+          f.split(w, S.group(q / nv, q % nv), has_b ? S.group((q + 1) / nv, (q + 1) % nv) : LaneSpectrum{}, 1.0f);
+      });
 }
 
 // Inverse transforms of lane-group pairs; sink(q, part) reads group q's tiles out of the work buffer.
@@ -204,12 +224,12 @@ void inverse_pairs(const LaneFft& f, float* work, int groups, SourceOf source_of
 void weight_spectra(const ConvGeom& g, const LaneFft& f, float* work, const float* w, float scale, WeightSpectra& W) {
   const int kk = g.kH * g.kW;
   transform_pairs(
-      f, work, W.groups(), scale,
+      f, work, W.groups(),
       [&](int q, int lane) {
         const int e = q * kLanes + lane;
         return e < W.entries ? Window{w + size_t(e) * kk, g.kH, g.kW, 0, 0, g.kH, g.kW} : Window{};
       },
-      [&](int q) { return W.group(q); });
+      [&](const float* wk, int q, bool has_b) { f.split(wk, W.group(q), has_b ? W.group(q + 1) : LaneSpectrum{}, scale); });
 }
 
 // y = correlation of x with w (+ bias): the conv forward pass, also used (with flipped weights) for
@@ -221,20 +241,41 @@ void correlate(const ConvGeom& g, const float* x, const float* w, const float* b
   const int bins = f.bins(), total = cols.vectors();
   const int chunk = detail::chunk_vectors(t, g.C_in + g.C_out, total, opt);
   const int Ho = g.H_out(), Wo = g.W_out();
+  const bool bf16 = conv_precision() == ConvPrecision::bf16;  // X and W rounded, products on vdpbf16ps
   WeightSpectra W(bins, g.C_out * g.C_in);
-  ChunkSpectra X(bins, g.C_in, chunk), Y(bins, g.C_out, chunk);
+  ScratchBuffer w_re(bf16 ? size_t(bins) * W.padded : 0), w_im(bf16 ? size_t(bins) * W.padded : 0);
+  auto* const wp_re = reinterpret_cast<uint32_t*>(w_re.get());
+  auto* const wp_im = reinterpret_cast<uint32_t*>(w_im.get());
+  ChunkSpectra X(bins, g.C_in, chunk, bf16), Y(bins, g.C_out, chunk);
 #pragma omp parallel
   {
     ScratchBuffer work(f.work_floats());
     weight_spectra(g, f, work.get(), w, 1.0f / (float(t.Th) * t.Tw), W);
+    if (bf16) {
+#pragma omp for schedule(static)
+      for (int b = 0; b < bins; ++b)
+        detail::conj_weight_pairs(W.re.get() + b * W.padded, W.im.get() + b * W.padded, W.padded,
+                                  wp_re + b * W.padded, wp_im + b * W.padded);
+    }
     for (int v0 = 0; v0 < total; v0 += chunk) {
       const int nv = std::min(chunk, total - v0);
       transform_chunk(f, work.get(), cols, v0, nv, g.C_in, X,
                       [&](int c, long col) { return cols.input(x, g.C_in, c, col); });
 #pragma omp for schedule(static)
-      for (int b = 0; b < bins; ++b)  // Y[co][v] = sum_ci conj(W[co][ci]) X[ci][v]
-        detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get() + b * W.padded, W.im.get() + b * W.padded,
-                                  g.C_in, 1, X.bin(b), X.vectors, 1, Y.bin(b), Y.vectors, 1);
+      for (int b = 0; b < bins; ++b) {  // Y[co][v] = sum_ci conj(W[co][ci]) X[ci][v]
+        // Bin 0 stays float32 in bf16 too: the tiles' sums and the kernels' sums are the coherent
+        // part of the spectra (rounding them moves every output of a tile alike: measured on the
+        // authors' conv1 and a real Cornell image, it doubled the error against the bf16 GEMM's).
+        if (bf16 && b == 0)
+          detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get(), W.im.get(), g.C_in, 1, X.dc_bin(),
+                                    X.vectors, 1, Y.bin(0), Y.vectors, 1);
+        else if (bf16)
+          detail::scalar_pair_gemm(g.C_out, nv, g.C_in, wp_re + b * W.padded, wp_im + b * W.padded, g.C_in, 1,
+                                   X.pair_bin(b), X.vectors, 1, Y.bin(b), Y.vectors, 1);
+        else
+          detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get() + b * W.padded, W.im.get() + b * W.padded,
+                                    g.C_in, 1, X.bin(b), X.vectors, 1, Y.bin(b), Y.vectors, 1);
+      }
       inverse_pairs(
           f, work.get(), g.C_out * nv, [&](int q) { return as_const(Y.group(q / nv, q % nv)); },
           [&](int q, int part) {
@@ -291,8 +332,9 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
   const float scale = 1.0f / (float(t.Th) * t.Tw);
   const size_t HWo = size_t(g.H_out()) * g.W_out();
   const int kk = g.kH * g.kW;
+  const bool bf16 = conv_precision() == ConvPrecision::bf16;  // X and G rounded, products on vdpbf16ps
   WeightSpectra GW(bins, g.C_out * g.C_in);
-  ChunkSpectra X(bins, g.C_in, chunk), G(bins, g.C_out, chunk);
+  ChunkSpectra X(bins, g.C_in, chunk, bf16), G(bins, g.C_out, chunk, bf16);
 #pragma omp parallel
   {
     ScratchBuffer work(f.work_floats());
@@ -306,9 +348,18 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
       transform_chunk(f, work.get(), cols, v0, nv, g.C_out, G,
                       [&](int c, long col) { return cols.output(gy, c, col); });
 #pragma omp for schedule(static)
-      for (int b = 0; b < bins; ++b)  // GW[co][ci] += sum over tiles of conj(G[co]) X[ci]
-        detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.bin(b), G.vectors, 1, X.bin(b), X.vectors, 1,
-                                  GW.re.get() + b * GW.padded, GW.im.get() + b * GW.padded, g.C_in, 1, v0 > 0);
+      for (int b = 0; b < bins; ++b) {  // GW[co][ci] += sum over tiles of conj(G[co]) X[ci]
+        float *o_re = GW.re.get() + b * GW.padded, *o_im = GW.im.get() + b * GW.padded;
+        if (bf16 && b == 0)  // bin 0 in float32, as in correlate
+          detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.dc_bin(), G.vectors, 1, X.dc_bin(), X.vectors, 1, o_re,
+                                    o_im, g.C_in, 1, v0 > 0);
+        else if (bf16)
+          detail::reduce_pair_gemm(g.C_out, g.C_in, nv, G.pair_bin(b), G.vectors, 1, X.pair_bin(b), X.vectors, 1, o_re,
+                                   o_im, g.C_in, 1, v0 > 0);
+        else
+          detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.bin(b), G.vectors, 1, X.bin(b), X.vectors, 1, o_re, o_im,
+                                    g.C_in, 1, v0 > 0);
+      }
     }
     inverse_pairs(
         f, work.get(), GW.groups(), [&](int q) { return as_const(GW.group(q)); },

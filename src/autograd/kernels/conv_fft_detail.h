@@ -1,6 +1,7 @@
 // Internals of the FFT convolution path: tile geometry, cost model and the per-bin channel products.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 
 #include "autograd/kernels/conv.h"
 #include "autograd/kernels/lane_fft.h"
@@ -37,5 +38,18 @@ void scalar_block_gemm(int M, int N, int K, bool conj_s, const float* s_re, cons
 void reduce_block_gemm(int M, int N, int K, const float* A, ptrdiff_t a_i, ptrdiff_t a_k, const float* B,
                        ptrdiff_t b_j, ptrdiff_t b_k, float* o_re, float* o_im, ptrdiff_t o_i, ptrdiff_t o_j,
                        bool accumulate);
+
+// The bf16 forms (ConvPrecision::bf16, cpu_has_bf16()): the spectra operands are bfloat16 pair blocks
+// (PairSpectrum: kLanes dwords per block, strides in blocks), products on vdpbf16ps with float32
+// accumulation, results float32 as above. scalar_pair_gemm is scalar_block_gemm with conj_s, S given
+// as the two dword pairs of conj_weight_pairs.
+void scalar_pair_gemm(int M, int N, int K, const uint32_t* s_re, const uint32_t* s_im, ptrdiff_t s_i, ptrdiff_t s_k,
+                      const uint32_t* B, ptrdiff_t b_k, ptrdiff_t b_j, float* O, ptrdiff_t o_i, ptrdiff_t o_j);
+void reduce_pair_gemm(int M, int N, int K, const uint32_t* A, ptrdiff_t a_i, ptrdiff_t a_k, const uint32_t* B,
+                      ptrdiff_t b_j, ptrdiff_t b_k, float* o_re, float* o_im, ptrdiff_t o_i, ptrdiff_t o_j,
+                      bool accumulate);
+// For n scalars s = re + i im (n a multiple of kLanes): to_re = bf16 pairs (re, im) and to_im =
+// (-im, re), so that a pair block b dotted with them gives re and im of conj(s) * b.
+void conj_weight_pairs(const float* re, const float* im, size_t n, uint32_t* to_re, uint32_t* to_im);
 
 }  // namespace grasp::kernels::fft::detail

@@ -126,15 +126,11 @@ void LaneFft::inverse(float* work) const {
 }
 
 void LaneFft::split(const float* work, LaneSpectrum a, LaneSpectrum b, float scale) const {
-  const ptrdiff_t rf = row_floats();
   const int hw = Tw_ / 2 + 1;
   const vec h = splat(0.5f * scale);
   for (int u = 0; u < Th_; ++u) {
-    const float* row_p = work + pos_h_[u] * rf;
-    const float* row_n = work + pos_h_[(Th_ - u) & (Th_ - 1)] * rf;
     for (int v = 0; v < hw; ++v) {
-      const float* p = row_p + ptrdiff_t(pos_w_[v]) * kBlockFloats;
-      const float* q = row_n + ptrdiff_t(pos_w_[(Tw_ - v) & (Tw_ - 1)]) * kBlockFloats;
+      const auto [p, q] = split_sources(work, u, v);
       const vec pr = load(p), pi = load(p + kLanes), nr = load(q), ni = load(q + kLanes);
       const ptrdiff_t bin = ptrdiff_t(u) * hw + v;
       // A = (Z[k] + conj Z[-k]) / 2, B = (Z[k] - conj Z[-k]) / 2i.
