@@ -2,6 +2,10 @@
 // values, each chunk's lane sum added in double (a plain `double s += x` loop is one dependent
 // add per value: about 4 cycles each, 10x slower than the memory it reads).
 #pragma once
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include <cmath>
 #include <cstdint>
 #include <utility>
@@ -60,6 +64,29 @@ inline std::pair<double, double> sum_and_centred_dot(const float* g, const float
                                                      ReluAfter r) {
   double sg = 0.0, sgx = 0.0;
   int64_t k0 = 0;
+#if defined(__AVX512F__)
+  // The loop below in registers (GCC kept its two 16-lane accumulators on the stack: a store and a
+  // reload per vector on the loop-carried chain); the same operations per lane, the same bits.
+  const __m512 vmu = _mm512_set1_ps(mu), vis = _mm512_set1_ps(is), vsc = _mm512_set1_ps(r.scale),
+               vsh = _mm512_set1_ps(r.shift), zero = _mm512_setzero_ps();
+  for (; k0 + kChunk <= n; k0 += kChunk) {
+    __m512 va = zero, vb = zero;
+    for (int64_t k = k0; k < k0 + kChunk; k += kLanes) {
+      __m512 gk = _mm512_loadu_ps(g + k);
+      const __m512 xk = _mm512_loadu_ps(x + k);
+      if constexpr (masked) gk = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(_mm512_fmadd_ps(xk, vsc, vsh), zero, _CMP_GT_OQ), gk);
+      va = _mm512_add_ps(va, gk);
+      vb = _mm512_fmadd_ps(gk, _mm512_mul_ps(_mm512_sub_ps(xk, vmu), vis), vb);
+    }
+    alignas(64) float a[kLanes], b[kLanes];
+    _mm512_store_ps(a, va);
+    _mm512_store_ps(b, vb);
+    float sa = 0.f, sb = 0.f;
+    for (int64_t j = 0; j < kLanes; ++j) sa += a[j], sb += b[j];
+    sg += sa;
+    sgx += sb;
+  }
+#endif
   for (; k0 + kChunk <= n; k0 += kChunk) {
     float a[kLanes] = {}, b[kLanes] = {};
     for (int64_t k = k0; k < k0 + kChunk; k += kLanes)
