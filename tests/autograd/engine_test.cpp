@@ -236,6 +236,7 @@ TEST(Engine, MaxPool2dMatchesNaiveLoopsWithTiesNanAndInfinity) {
     std::vector<float> v(n * ch * h * w);
     for (auto& e : v) e = static_cast<float>(level(gen));
     v[7] = std::numeric_limits<float>::quiet_NaN();
+    v[8] = v[7 + w] = v[9 + w] = std::numeric_limits<float>::quiet_NaN();  // windows with NaNs in two rows: the last one
     v[40] = -std::numeric_limits<float>::infinity();
     for (int64_t i = 0; i < w; ++i) v[(n * ch - 1) * h * w + i] = -std::numeric_limits<float>::infinity();
     Tensor x = Tensor::from_vector({n, ch, h, w}, v).set_requires_grad(true);

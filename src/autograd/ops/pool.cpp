@@ -75,31 +75,59 @@ void pool_plane(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std:
 // pool_plane for kernel 3, stride 1, padding 1 (the inception pool branch), 16 output columns a
 // vector straight from the plane: taps that fall on the padding are masked out of the loads and of
 // the compare (the first *valid* element is taken, exactly as pool_plane does); the maxima and
-// their offsets (as bytes) are stored with the row's tail masked.
-void pool_plane_3x3s1p1(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>&) {
+// their offsets (as bytes) are stored with the row's tail masked. The same maxima and offsets as
+// pool_plane, bit for bit (PoolOps tests compare the two on ties, NaNs and edges).
+void pool_plane_3x3s1p1(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>& buf) {
+  // Separable: a window's maximum is the maximum over its three rows of each row's maximum over
+  // three columns, and taking a row only when its maximum is strictly larger (or NaN) keeps the
+  // first maximum in raster order (or the last NaN), as the tap-by-tap loop does. The rows' maxima
+  // and their column taps kx ([h][chunks] vectors, 28 KB at 56 px) are computed once, not thrice.
   const int64_t w = g.w, h = g.h, chunks = (w + 15) / 16;
+  buf.resize(static_cast<size_t>(2 * h * chunks * 16));
+  float* row_max = buf.data();
+  int32_t* row_kx = reinterpret_cast<int32_t*>(buf.data() + h * chunks * 16);
+  const __m512 minus_inf = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
+  for (int64_t c = 0; c < chunks; ++c) {
+    const int64_t ox0 = c * 16, valid = std::min<int64_t>(16, w - ox0);
+    // Lanes whose tap kx (input column ox - 1 + kx) lies inside the plane.
+    const __mmask16 cols = __mmask16((1u << valid) - 1u);
+    const __mmask16 ok[3] = {__mmask16(cols & (c == 0 ? 0xFFFEu : 0xFFFFu)), cols,
+                             __mmask16((1u << std::clamp<int64_t>(w - 1 - ox0, 0, 16)) - 1u)};
+    for (int64_t iy = 0; iy < h; ++iy) {
+      const float* r = xp + iy * w + ox0 - 1;  // tap kx of column ox0 + j reads r[j + kx]
+      __m512 best = minus_inf;
+      __m512i where = _mm512_setzero_si512();
+      __mmask16 have = 0;  // columns that took a valid tap already
+      for (int kx = 0; kx < 3; ++kx) {
+        const __m512 v = ok[kx] == 0xFFFF ? _mm512_loadu_ps(r + kx) : _mm512_maskz_loadu_ps(ok[kx], r + kx);
+        const __mmask16 take = ok[kx] & (_mm512_cmp_ps_mask(v, best, _CMP_GT_OQ) |
+                                         _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q) | __mmask16(~have));
+        best = _mm512_mask_mov_ps(best, take, v);
+        where = _mm512_mask_mov_epi32(where, take, _mm512_set1_epi32(kx));
+        have |= take;
+      }
+      _mm512_storeu_ps(row_max + (iy * chunks + c) * 16, best);
+      _mm512_storeu_si512(row_kx + (iy * chunks + c) * 16, where);
+    }
+  }
   for (int64_t oy = 0; oy < g.ho; ++oy) {
     for (int64_t c = 0; c < chunks; ++c) {
       const int64_t ox0 = c * 16, valid = std::min<int64_t>(16, w - ox0);
-      // Lanes whose tap kx (input column ox - 1 + kx) lies inside the plane.
       const __mmask16 cols = __mmask16((1u << valid) - 1u);
-      const __mmask16 ok[3] = {__mmask16(cols & (c == 0 ? 0xFFFEu : 0xFFFFu)), cols,
-                               __mmask16((1u << std::clamp<int64_t>(w - 1 - ox0, 0, 16)) - 1u)};
-      __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
-      __m512i where = _mm512_set1_epi32(0);
-      __mmask16 have = 0;  // columns that took a valid tap already
+      __m512 best = minus_inf;
+      __m512i where = _mm512_setzero_si512();
+      bool have = false;  // every valid column of a row holds a valid tap (kx = 1 at least)
       for (int64_t ky = 0; ky < 3; ++ky) {
         const int64_t iy = oy - 1 + ky;
         if (iy < 0 || iy >= h) continue;
-        const float* r = xp + iy * w + ox0 - 1;  // tap kx of column ox0 + j reads r[j + kx]
-        for (int kx = 0; kx < 3; ++kx) {
-          const __m512 v = ok[kx] == 0xFFFF ? _mm512_loadu_ps(r + kx) : _mm512_maskz_loadu_ps(ok[kx], r + kx);
-          const __mmask16 take = ok[kx] & (_mm512_cmp_ps_mask(v, best, _CMP_GT_OQ) |
-                                           _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q) | __mmask16(~have));
-          best = _mm512_mask_mov_ps(best, take, v);
-          where = _mm512_mask_mov_epi32(where, take, _mm512_set1_epi32(int(ky * 3 + kx)));
-          have |= take;
-        }
+        const __m512 v = _mm512_loadu_ps(row_max + (iy * chunks + c) * 16);
+        const __m512i kx = _mm512_loadu_si512(row_kx + (iy * chunks + c) * 16);
+        const __mmask16 take = have ? __mmask16(_mm512_cmp_ps_mask(v, best, _CMP_GT_OQ) |
+                                                _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q))
+                                    : __mmask16(0xFFFF);
+        best = _mm512_mask_mov_ps(best, take, v);
+        where = _mm512_mask_mov_epi32(where, take, _mm512_add_epi32(kx, _mm512_set1_epi32(int(ky * 3))));
+        have = true;
       }
       if (valid == 16) _mm512_storeu_ps(yp + oy * g.wo + ox0, best);
       else _mm512_mask_storeu_ps(yp + oy * g.wo + ox0, cols, best);
