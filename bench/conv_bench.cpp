@@ -95,8 +95,8 @@ struct LayerBuffers {
   // Layer backward (weight grad, and input grad when the layer needs it); returns its FLOPs.
   double backward(const Layer& l) {
     if (l.transposed) {
-      kn::conv2d_forward(g, gx.data(), w.data(), nullptr, gy.data());  // grad of the ConvT input
-      kn::conv2d_backward_weight(g, gx.data(), y.data(), gw.data(), nullptr);
+      // grad of the ConvT input and of its weight, in one call as the model's backward does
+      kn::conv2d_forward_and_backward_weight(g, gx.data(), w.data(), gy.data(), y.data(), gw.data(), nullptr);
       return 2 * g.flops();
     }
     kn::conv2d_backward_weight(g, x.data(), gy.data(), gw.data(), gb.data());

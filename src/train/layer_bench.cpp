@@ -32,7 +32,9 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 const char* algo_name(const kernels::ConvCall& c) {
   switch (c.algo) {
-    case kernels::ConvAlgo::Fft: return c.bf16 ? "fft bf16" : "fft";
+    case kernels::ConvAlgo::Fft:
+      if (c.shared_input) return c.bf16 ? "fft bf16, shared tiles" : "fft, shared tiles";
+      return c.bf16 ? "fft bf16" : "fft";
     case kernels::ConvAlgo::Direct: return "direct";
     default: return c.bf16 ? "gemm bf16" : "gemm";
   }
@@ -163,6 +165,13 @@ std::string format_layer_table(const LayerBenchResult& r) {
     if (p.layer.find('+') != std::string::npos) {
       s += "\n" + p.layer + ": one convolution for " + p.layer.substr(0, p.layer.find('+')) + " and " +
            p.layer.substr(p.layer.find('+') + 1) + " more layers of its shape, their weights concatenated (the heads).\n";
+      break;
+    }
+  for (const auto& p : r.convs)
+    if (p.algo.find("shared tiles") != std::string::npos) {
+      s += "\nshared tiles: " + p.layer +
+           "'s weight gradient ran in one pass with its input gradient (a transposed convolution's backward): the "
+           "output gradient's tiles, which both read, were transformed once, in the input-gradient row's time.\n";
       break;
     }
   s += "\n| not a convolution | forward ms | backward ms | calls |\n|---|---:|---:|---:|\n";

@@ -254,6 +254,51 @@ TEST(ConvKernelsFft, MatchesReferenceOnGinnet9x9Geometries) {
   expect_matches_reference(conv6, ConvAlgo::Fft, kFftTol, 92);
 }
 
+// A transposed convolution's backward in one pass: the correlation y = x * w and the weight gradient
+// against gy from the same transforms of x, each matching the reference; with the tile and chunk
+// options (many chunks: the weight gradient accumulates across them) and through the dispatcher
+// (FFT for a 9x9, the two separate kernels for a 3x3 on GEMM).
+TEST(ConvKernelsFft, ForwardAndWeightGradientInOnePassMatchReference) {
+  struct Case {
+    ConvGeom g;
+    fft::Options opt;
+  };
+  const std::vector<Case> cases = {{transposed_geom(2, 3, 4, 40, 9, 1, 4, 0), {}},
+                                   {geom(3, 5, 29, 23, 6, 5, 1, 2), {16, 16, 1}},
+                                   {geom(1, 2, 30, 31, 3, 9, 1, 3), {16, 32, 2}}};
+  ASSERT_EQ(choose_conv_algo(cases[0].g), ConvAlgo::Fft) << "the dispatched call below runs the one-pass FFT";
+  unsigned seed = 700;
+  for (const auto& [g, opt] : cases) {
+    SCOPED_TRACE(describe(g));
+    std::mt19937 rng(seed++);
+    const size_t nx = size_t(g.N) * g.C_in * g.H * g.W, ny = size_t(g.N) * g.C_out * g.H_out() * g.W_out();
+    const size_t nw = size_t(g.C_out) * g.C_in * g.kH * g.kW;
+    const auto x = random_values(nx, rng), w = random_values(nw, rng), gy = random_values(ny, rng);
+    std::vector<float> y(ny), gw(nw), gb(g.C_out), ry(ny), rgw(nw), rgb(g.C_out);
+    fft::conv2d_forward_and_backward_weight(g, x.data(), w.data(), y.data(), gy.data(), gw.data(), gb.data(), opt);
+    reference::conv2d_forward(g, x.data(), w.data(), nullptr, ry.data());
+    reference::conv2d_backward_weight(g, x.data(), gy.data(), rgw.data(), rgb.data());
+    EXPECT_LE(relative_error(y, ry), kFftTol) << "forward";
+    EXPECT_LE(relative_error(gw, rgw), kFftTol) << "weight grad";
+    EXPECT_LE(relative_error(gb, rgb), kFftTol) << "bias grad";
+    std::vector<float> dy(ny), dgw(nw), dgb(g.C_out);
+    conv2d_forward_and_backward_weight(g, x.data(), w.data(), dy.data(), gy.data(), dgw.data(), dgb.data());
+    EXPECT_LE(relative_error(dy, ry), kFftTol) << "dispatched forward";
+    EXPECT_LE(relative_error(dgw, rgw), kFftTol) << "dispatched weight grad";
+  }
+  const ConvGeom small = geom(2, 3, 9, 9, 4, 3, 1, 1);  // Auto: GEMM, the two kernels
+  ASSERT_NE(choose_conv_algo(small), ConvAlgo::Fft);
+  std::mt19937 rng(9);
+  const auto x = random_values(size_t(2) * 3 * 81, rng), w = random_values(4 * 3 * 9, rng);
+  const auto gy = random_values(size_t(2) * 4 * 81, rng);
+  std::vector<float> y(2 * 4 * 81), gw(4 * 3 * 9), ry(y.size()), rgw(gw.size()), rgb(4);
+  conv2d_forward_and_backward_weight(small, x.data(), w.data(), y.data(), gy.data(), gw.data(), nullptr);
+  reference::conv2d_forward(small, x.data(), w.data(), nullptr, ry.data());
+  reference::conv2d_backward_weight(small, x.data(), gy.data(), rgw.data(), rgb.data());
+  EXPECT_LE(relative_error(y, ry), kTol);
+  EXPECT_LE(relative_error(gw, rgw), kTol);
+}
+
 TEST(ConvKernelsFft, AutoUsesFftForStrideOneLayersWithKernelsOf3AndMore) {
   ConvGeom conv1 = geom(8, 4, 224, 224, 32, 9, 1, 4), conv6 = transposed_geom(8, 32, 32, 225, 9, 1, 4, 0);
   EXPECT_EQ(choose_conv_algo(conv1), ConvAlgo::Fft);

@@ -159,6 +159,10 @@ TEST(BenchCli, LayersInBf16NameThePrecisionAndTheBf16Gemms) {
   EXPECT_NE(r.out.find("precision bf16"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| conv2 | forward | gemm bf16 |"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| conv6 | forward | fft bf16 |"), std::string::npos) << "FFT products in bf16\n" << r.out;
+  // conv6 is transposed: its input and weight gradients ran in one pass over the output gradient's tiles
+  EXPECT_NE(r.out.find("| conv6 | weight grad | fft bf16, shared tiles |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("shared tiles: conv6's weight gradient ran in one pass with its input gradient"),
+            std::string::npos) << r.out;
 }
 
 TEST(BenchCli, LayersProfileEveryConvolutionPassOfTheTrainingStep) {
@@ -171,7 +175,7 @@ TEST(BenchCli, LayersProfileEveryConvolutionPassOfTheTrainingStep) {
   std::istringstream lines(r.out);
   for (std::string line; std::getline(lines, line);) {
     std::smatch m;
-    static const std::regex row(R"(^\| ([a-z0-9_.+]+) \| (forward|input grad|weight grad) \| (gemm|fft|direct) \| [0-9]+x.* \| ([0-9.]+) \| ([0-9.]+) \| )");
+    static const std::regex row(R"(^\| ([a-z0-9_.+]+) \| (forward|input grad|weight grad) \| (gemm|fft|direct)(, shared tiles)? \| [0-9]+x.* \| ([0-9.]+) \| ([0-9.]+) \| )");
     if (!std::regex_search(line, m, row)) continue;
     ++rows;
     layers.insert(m[1]);

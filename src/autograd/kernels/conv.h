@@ -53,6 +53,12 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
                             const InputDropout* dropout = nullptr);
 
+// conv2d_forward(g, x, w, nullptr, y) and conv2d_backward_weight(g, x, gy, gw, gbias) together: a
+// transposed convolution's backward (its input and weight gradients), whose two passes read the
+// same x. On the FFT path x's tiles are transformed once for both; otherwise the two kernels run.
+void conv2d_forward_and_backward_weight(const ConvGeom& g, const float* x, const float* w, float* y, const float* gy,
+                                        float* gw, float* gbias);
+
 // Algorithm behind the three kernels above. Auto picks per geometry (choose_conv_algo); the
 // explicit namespaces below run one algorithm regardless (tests and benchmarks use them).
 enum class ConvAlgo { Auto, Gemm, Fft, Direct };
@@ -110,6 +116,7 @@ struct ConvCall {
   const void* tag = nullptr;
   bool transposed = false;  // the tag is a transposed convolution's
   bool bf16 = false;        // ran its GEMMs or FFT channel products in bfloat16 (ConvPrecision::bf16)
+  bool shared_input = false;  // a weight gradient that reused x's transforms of the forward it ran with
 };
 void start_conv_profile();               // clears the record and starts it
 std::vector<ConvCall> stop_conv_profile();  // stops it; the calls in order
@@ -130,7 +137,7 @@ class ConvProfileTag {
 };
 // FLOPs `algo` executes for one call on g: GEMM and direct the direct count (im2col keeps the
 // padding zeros); FFT its real transforms (2.5 n log2 n each) and per-bin channel products.
-double executed_flops(ConvAlgo algo, const ConvGeom& g);
+double executed_flops(ConvAlgo algo, const ConvGeom& g, bool shared_input = false);  // shared_input: x's transforms not run
 
 // im2col / col2im + SGEMM (sgemm.h; bgemm.h under ConvPrecision::bf16), parallel over (image, output-row tile) with OpenMP.
 namespace gemm {
@@ -174,6 +181,12 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const flo
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx, const Options& opt = {});
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
                             const Options& opt = {});
+// conv2d_forward (no bias) and conv2d_backward_weight in one pass over x's tiles, transformed once
+// for both; the seconds of each part (x's transforms counted with the forward) are added to
+// *seconds_forward / *seconds_weight when given.
+void conv2d_forward_and_backward_weight(const ConvGeom& g, const float* x, const float* w, float* y, const float* gy,
+                                        float* gw, float* gbias, const Options& opt = {},
+                                        double* seconds_forward = nullptr, double* seconds_weight = nullptr);
 }  // namespace fft
 
 // Slow, obviously-correct loops used as the test oracle for the three kernels above.

@@ -164,4 +164,29 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
   });
 }
 
+void conv2d_forward_and_backward_weight(const ConvGeom& g, const float* x, const float* w, float* y, const float* gy,
+                                        float* gw, float* gbias) {
+  if (choose_conv_algo(g) != ConvAlgo::Fft) {
+    conv2d_forward(g, x, w, nullptr, y);
+    conv2d_backward_weight(g, x, gy, gw, gbias);
+    return;
+  }
+  count(g);
+  count(g);
+  if (!conv_profiling()) return fft::conv2d_forward_and_backward_weight(g, x, w, y, gy, gw, gbias);
+  double seconds[2] = {0, 0};
+  fft::conv2d_forward_and_backward_weight(g, x, w, y, gy, gw, gbias, {}, &seconds[0], &seconds[1]);
+  for (int part = 0; part < 2; ++part) {  // two calls, as the separate kernels would have noted
+    ConvCall c;
+    c.pass = part == 0 ? ConvPass::forward : ConvPass::weight_grad;
+    c.algo = ConvAlgo::Fft;
+    c.geom = g;
+    c.seconds = seconds[part];
+    c.shared_input = part == 1;
+    c.flops = executed_flops(ConvAlgo::Fft, g, c.shared_input);
+    c.bf16 = conv_precision() == ConvPrecision::bf16;
+    note_conv_call(c);
+  }
+}
+
 }  // namespace grasp::kernels

@@ -2,6 +2,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -232,67 +233,161 @@ void weight_spectra(const ConvGeom& g, const LaneFft& f, float* work, const floa
       [&](const float* wk, int q, bool has_b) { f.split(wk, W.group(q), has_b ? W.group(q + 1) : LaneSpectrum{}, scale); });
 }
 
-// y = correlation of x with w (+ bias): the conv forward pass, also used (with flipped weights) for
-// the input gradient. Output tiles are disjoint, so every stage is a plain parallel loop.
-void correlate(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y, const Options& opt) {
+// The two passes that read the spectra of x's input tiles: the correlation y = x * w (+ bias), the
+// conv forward (with flipped weights also the input gradient), and the weight gradient gw (+ gbias)
+// against gy. One call may run both (a transposed convolution's backward): x's tiles are
+// transformed once per chunk for the two.
+struct CorrelateJob {
+  const float* w;
+  const float* bias;
+  float* y;
+};
+struct WeightGradJob {
+  const float* gy;
+  float* gw;
+  float* gbias;
+};
+
+// Wall seconds since t0, added to *into (when profiling: into non-null), read on thread 0 after a
+// barrier, so it is the time of the stage all threads just finished.
+struct StageClock {
+  double* into;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  void lap() {
+    if (!into) return;
+#pragma omp barrier
+#pragma omp master
+    {
+      const auto now = std::chrono::steady_clock::now();
+      *into += std::chrono::duration<double>(now - t0).count();
+      t0 = now;
+    }
+  }
+};
+
+void tile_pass(const ConvGeom& g, const float* x, const CorrelateJob* fwd, const WeightGradJob* wg, const Options& opt,
+               double* seconds_fwd = nullptr, double* seconds_wg = nullptr) {
   const Tiling t = detail::pick_tiling(g, opt);
   const LaneFft& f = lane_fft(t.Th, t.Tw);
   const Columns cols{g, t};
   const int bins = f.bins(), total = cols.vectors();
-  const int chunk = detail::chunk_vectors(t, g.C_in + g.C_out, total, opt);
+  const int chunk = detail::chunk_vectors(t, g.C_in + (fwd ? g.C_out : 0) + (wg ? g.C_out : 0), total, opt);
   const int Ho = g.H_out(), Wo = g.W_out();
-  const bool bf16 = conv_precision() == ConvPrecision::bf16;  // X and W rounded, products on vdpbf16ps
-  WeightSpectra W(bins, g.C_out * g.C_in);
-  ScratchBuffer w_re(bf16 ? size_t(bins) * W.padded : 0), w_im(bf16 ? size_t(bins) * W.padded : 0);
+  const float scale = 1.0f / (float(t.Th) * t.Tw);
+  const bool bf16 = conv_precision() == ConvPrecision::bf16;  // X, W and G rounded, products on vdpbf16ps
+  const int fb = fwd ? bins : 0, wb = wg ? bins : 0;
+  WeightSpectra W(fb, g.C_out * g.C_in), GW(wb, g.C_out * g.C_in);
+  ScratchBuffer w_re(bf16 ? size_t(fb) * W.padded : 0), w_im(bf16 ? size_t(fb) * W.padded : 0);
   auto* const wp_re = reinterpret_cast<uint32_t*>(w_re.get());
   auto* const wp_im = reinterpret_cast<uint32_t*>(w_im.get());
-  ChunkSpectra X(bins, g.C_in, chunk, bf16), Y(bins, g.C_out, chunk);
+  ChunkSpectra X(bins, g.C_in, chunk, bf16), Y(fb, g.C_out, chunk), G(wb, g.C_out, chunk, bf16);
 #pragma omp parallel
   {
     ScratchBuffer work(f.work_floats());
-    weight_spectra(g, f, work.get(), w, 1.0f / (float(t.Th) * t.Tw), W);
-    if (bf16) {
+    StageClock clock_fwd{seconds_fwd}, clock_wg{seconds_wg};
+    if (fwd) {
+      weight_spectra(g, f, work.get(), fwd->w, scale, W);
+      if (bf16) {
 #pragma omp for schedule(static)
-      for (int b = 0; b < bins; ++b)
-        detail::conj_weight_pairs(W.re.get() + b * W.padded, W.im.get() + b * W.padded, W.padded,
-                                  wp_re + b * W.padded, wp_im + b * W.padded);
+        for (int b = 0; b < bins; ++b)
+          detail::conj_weight_pairs(W.re.get() + b * W.padded, W.im.get() + b * W.padded, W.padded,
+                                    wp_re + b * W.padded, wp_im + b * W.padded);
+      }
     }
+    clock_fwd.lap();
+    if (wg) {
+#pragma omp for schedule(static)
+      for (int b = 0; b < bins; ++b)  // padding entries: zero tiles through the inverse transforms
+        for (int e = GW.entries; e < GW.padded; ++e) GW.re[size_t(b) * GW.padded + e] = GW.im[size_t(b) * GW.padded + e] = 0.0f;
+    }
+    clock_wg.t0 = std::chrono::steady_clock::now();
     for (int v0 = 0; v0 < total; v0 += chunk) {
       const int nv = std::min(chunk, total - v0);
+      clock_fwd.t0 = std::chrono::steady_clock::now();
       transform_chunk(f, work.get(), cols, v0, nv, g.C_in, X,
                       [&](int c, long col) { return cols.input(x, g.C_in, c, col); });
+      if (fwd) {
 #pragma omp for schedule(static)
-      for (int b = 0; b < bins; ++b) {  // Y[co][v] = sum_ci conj(W[co][ci]) X[ci][v]
-        // Bin 0 stays float32 in bf16 too: the tiles' sums and the kernels' sums are the coherent
-        // part of the spectra (rounding them moves every output of a tile alike: measured on the
-        // authors' conv1 and a real Cornell image, it doubled the error against the bf16 GEMM's).
-        if (bf16 && b == 0)
-          detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get(), W.im.get(), g.C_in, 1, X.dc_bin(),
-                                    X.vectors, 1, Y.bin(0), Y.vectors, 1);
-        else if (bf16)
-          detail::scalar_pair_gemm(g.C_out, nv, g.C_in, wp_re + b * W.padded, wp_im + b * W.padded, g.C_in, 1,
-                                   X.pair_bin(b), X.vectors, 1, Y.bin(b), Y.vectors, 1);
-        else
-          detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get() + b * W.padded, W.im.get() + b * W.padded,
-                                    g.C_in, 1, X.bin(b), X.vectors, 1, Y.bin(b), Y.vectors, 1);
+        for (int b = 0; b < bins; ++b) {  // Y[co][v] = sum_ci conj(W[co][ci]) X[ci][v]
+          // Bin 0 stays float32 in bf16 too: the tiles' sums and the kernels' sums are the coherent
+          // part of the spectra (rounding them moves every output of a tile alike: measured on the
+          // authors' conv1 and a real Cornell image, it doubled the error against the bf16 GEMM's).
+          if (bf16 && b == 0)
+            detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get(), W.im.get(), g.C_in, 1, X.dc_bin(),
+                                      X.vectors, 1, Y.bin(0), Y.vectors, 1);
+          else if (bf16)
+            detail::scalar_pair_gemm(g.C_out, nv, g.C_in, wp_re + b * W.padded, wp_im + b * W.padded, g.C_in, 1,
+                                     X.pair_bin(b), X.vectors, 1, Y.bin(b), Y.vectors, 1);
+          else
+            detail::scalar_block_gemm(g.C_out, nv, g.C_in, true, W.re.get() + b * W.padded,
+                                      W.im.get() + b * W.padded, g.C_in, 1, X.bin(b), X.vectors, 1, Y.bin(b),
+                                      Y.vectors, 1);
+        }
+        inverse_pairs(
+            f, work.get(), g.C_out * nv, [&](int q) { return as_const(Y.group(q / nv, q % nv)); },
+            [&](int q, int part) {
+              const int co = q / nv;
+              float* dst[kLanes];
+              int nr[kLanes], nc[kLanes];
+              for (int lane = 0; lane < kLanes; ++lane) {
+                const long col = long(v0 + q % nv) * kLanes + lane;
+                dst[lane] = nullptr, nr[lane] = nc[lane] = 0;
+                if (col >= cols.count()) continue;
+                const int n = int(col / t.tiles()), tile = int(col % t.tiles());
+                const int r0 = (tile / t.tiles_w) * t.Vh, c0 = (tile % t.tiles_w) * t.Vw;
+                nr[lane] = std::min(t.Vh, Ho - r0), nc[lane] = std::min(t.Vw, Wo - c0);
+                dst[lane] = fwd->y + (size_t(n) * g.C_out + co) * Ho * Wo + size_t(r0) * Wo + c0;
+              }
+              crop_lanes(f, work.get(), part, dst, nr, nc, Wo, fwd->bias ? fwd->bias[co] : 0.0f);
+            });
       }
+      clock_fwd.lap();  // x's transforms count with the correlation (which always needs them)
+      if (wg) {
+        clock_wg.t0 = std::chrono::steady_clock::now();
+        transform_chunk(f, work.get(), cols, v0, nv, g.C_out, G,
+                        [&](int c, long col) { return cols.output(wg->gy, c, col); });
+#pragma omp for schedule(static)
+        for (int b = 0; b < bins; ++b) {  // GW[co][ci] += sum over tiles of conj(G[co]) X[ci]
+          float *o_re = GW.re.get() + b * GW.padded, *o_im = GW.im.get() + b * GW.padded;
+          if (bf16 && b == 0)  // bin 0 in float32, as for Y
+            detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.dc_bin(), G.vectors, 1, X.dc_bin(), X.vectors, 1, o_re,
+                                      o_im, g.C_in, 1, v0 > 0);
+          else if (bf16)
+            detail::reduce_pair_gemm(g.C_out, g.C_in, nv, G.pair_bin(b), G.vectors, 1, X.pair_bin(b), X.vectors, 1,
+                                     o_re, o_im, g.C_in, 1, v0 > 0);
+          else
+            detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.bin(b), G.vectors, 1, X.bin(b), X.vectors, 1, o_re, o_im,
+                                      g.C_in, 1, v0 > 0);
+        }
+        clock_wg.lap();
+      }
+    }
+    if (!wg) continue_past_weight_grad:;
+    if (wg) {
+      clock_wg.t0 = std::chrono::steady_clock::now();
+      const int kk = g.kH * g.kW;
       inverse_pairs(
-          f, work.get(), g.C_out * nv, [&](int q) { return as_const(Y.group(q / nv, q % nv)); },
+          f, work.get(), GW.groups(), [&](int q) { return as_const(GW.group(q)); },
           [&](int q, int part) {
-            const int co = q / nv;
-            float* dst[kLanes];
-            int nr[kLanes], nc[kLanes];
             for (int lane = 0; lane < kLanes; ++lane) {
-              const long col = long(v0 + q % nv) * kLanes + lane;
-              dst[lane] = nullptr, nr[lane] = nc[lane] = 0;
-              if (col >= cols.count()) continue;
-              const int n = int(col / t.tiles()), tile = int(col % t.tiles());
-              const int r0 = (tile / t.tiles_w) * t.Vh, c0 = (tile % t.tiles_w) * t.Vw;
-              nr[lane] = std::min(t.Vh, Ho - r0), nc[lane] = std::min(t.Vw, Wo - c0);
-              dst[lane] = y + (size_t(n) * g.C_out + co) * Ho * Wo + size_t(r0) * Wo + c0;
+              const int e = q * kLanes + lane;
+              if (e >= GW.entries) break;
+              const float* src = work.get() + LaneFft::offset(f.row_floats(), 0, 0, part, lane);
+              for (int kh = 0; kh < g.kH; ++kh)
+                for (int kw = 0; kw < g.kW; ++kw)
+                  wg->gw[size_t(e) * kk + kh * g.kW + kw] = src[kh * f.row_floats() + kw * kBlockFloats] * scale;
             }
-            crop_lanes(f, work.get(), part, dst, nr, nc, Wo, bias ? bias[co] : 0.0f);
           });
+      if (wg->gbias) {
+        const size_t HWo = size_t(Ho) * Wo;
+#pragma omp for schedule(static)
+        for (int co = 0; co < g.C_out; ++co) {
+          double sum = 0.0;
+          for (int n = 0; n < g.N; ++n) sum += chunked_sum(wg->gy + (size_t(n) * g.C_out + co) * HWo, int64_t(HWo));
+          wg->gbias[co] = float(sum);
+        }
+      }
+      clock_wg.lap();
     }
   }
 }
@@ -301,7 +396,8 @@ void correlate(const ConvGeom& g, const float* x, const float* w, const float* b
 
 void conv2d_forward(const ConvGeom& g, const float* x, const float* w, const float* bias, float* y,
                     const Options& opt) {
-  correlate(g, x, w, bias, y, opt);
+  const CorrelateJob fwd{w, bias, y};
+  tile_pass(g, x, &fwd, nullptr, opt);
 }
 
 void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, float* gx, const Options& opt) {
@@ -319,69 +415,22 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
       float* dst = wt.get() + (size_t(ci) * g.C_out + co) * kk;
       for (int i = 0; i < kk; ++i) dst[i] = src[kk - 1 - i];
     }
-  correlate(gt, gy, wt.get(), nullptr, gx, opt);
+  const CorrelateJob fwd{wt.get(), nullptr, gx};
+  tile_pass(gt, gy, &fwd, nullptr, opt);
 }
 
 void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, float* gw, float* gbias,
                             const Options& opt) {
-  const Tiling t = detail::pick_tiling(g, opt);
-  const LaneFft& f = lane_fft(t.Th, t.Tw);
-  const Columns cols{g, t};
-  const int bins = f.bins(), total = cols.vectors();
-  const int chunk = detail::chunk_vectors(t, g.C_in + g.C_out, total, opt);
-  const float scale = 1.0f / (float(t.Th) * t.Tw);
-  const size_t HWo = size_t(g.H_out()) * g.W_out();
-  const int kk = g.kH * g.kW;
-  const bool bf16 = conv_precision() == ConvPrecision::bf16;  // X and G rounded, products on vdpbf16ps
-  WeightSpectra GW(bins, g.C_out * g.C_in);
-  ChunkSpectra X(bins, g.C_in, chunk, bf16), G(bins, g.C_out, chunk, bf16);
-#pragma omp parallel
-  {
-    ScratchBuffer work(f.work_floats());
-#pragma omp for schedule(static)
-    for (int b = 0; b < bins; ++b)  // padding entries: zero tiles through the inverse transforms
-      for (int e = GW.entries; e < GW.padded; ++e) GW.re[size_t(b) * GW.padded + e] = GW.im[size_t(b) * GW.padded + e] = 0.0f;
-    for (int v0 = 0; v0 < total; v0 += chunk) {
-      const int nv = std::min(chunk, total - v0);
-      transform_chunk(f, work.get(), cols, v0, nv, g.C_in, X,
-                      [&](int c, long col) { return cols.input(x, g.C_in, c, col); });
-      transform_chunk(f, work.get(), cols, v0, nv, g.C_out, G,
-                      [&](int c, long col) { return cols.output(gy, c, col); });
-#pragma omp for schedule(static)
-      for (int b = 0; b < bins; ++b) {  // GW[co][ci] += sum over tiles of conj(G[co]) X[ci]
-        float *o_re = GW.re.get() + b * GW.padded, *o_im = GW.im.get() + b * GW.padded;
-        if (bf16 && b == 0)  // bin 0 in float32, as in correlate
-          detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.dc_bin(), G.vectors, 1, X.dc_bin(), X.vectors, 1, o_re,
-                                    o_im, g.C_in, 1, v0 > 0);
-        else if (bf16)
-          detail::reduce_pair_gemm(g.C_out, g.C_in, nv, G.pair_bin(b), G.vectors, 1, X.pair_bin(b), X.vectors, 1, o_re,
-                                   o_im, g.C_in, 1, v0 > 0);
-        else
-          detail::reduce_block_gemm(g.C_out, g.C_in, nv, G.bin(b), G.vectors, 1, X.bin(b), X.vectors, 1, o_re, o_im,
-                                    g.C_in, 1, v0 > 0);
-      }
-    }
-    inverse_pairs(
-        f, work.get(), GW.groups(), [&](int q) { return as_const(GW.group(q)); },
-        [&](int q, int part) {
-          for (int lane = 0; lane < kLanes; ++lane) {
-            const int e = q * kLanes + lane;
-            if (e >= GW.entries) break;
-            const float* src = work.get() + LaneFft::offset(f.row_floats(), 0, 0, part, lane);
-            for (int kh = 0; kh < g.kH; ++kh)
-              for (int kw = 0; kw < g.kW; ++kw)
-                gw[size_t(e) * kk + kh * g.kW + kw] = src[kh * f.row_floats() + kw * kBlockFloats] * scale;
-          }
-        });
-    if (gbias) {
-#pragma omp for schedule(static)
-      for (int co = 0; co < g.C_out; ++co) {
-        double sum = 0.0;
-        for (int n = 0; n < g.N; ++n) sum += chunked_sum(gy + (size_t(n) * g.C_out + co) * HWo, int64_t(HWo));
-        gbias[co] = float(sum);
-      }
-    }
-  }
+  const WeightGradJob wg{gy, gw, gbias};
+  tile_pass(g, x, nullptr, &wg, opt);
+}
+
+void conv2d_forward_and_backward_weight(const ConvGeom& g, const float* x, const float* w, float* y, const float* gy,
+                                        float* gw, float* gbias, const Options& opt, double* seconds_forward,
+                                        double* seconds_weight) {
+  const CorrelateJob fwd{w, nullptr, y};
+  const WeightGradJob wg{gy, gw, gbias};
+  tile_pass(g, x, &fwd, &wg, opt, seconds_forward, seconds_weight);
 }
 
 }  // namespace grasp::kernels::fft

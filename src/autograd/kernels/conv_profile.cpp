@@ -49,7 +49,7 @@ ConvProfileTag::~ConvProfileTag() {
   t_transposed = previous_transposed_;
 }
 
-double executed_flops(ConvAlgo algo, const ConvGeom& g) {
+double executed_flops(ConvAlgo algo, const ConvGeom& g, bool shared_input) {
   if (algo != ConvAlgo::Fft) return g.flops();  // GEMM (im2col keeps the padding zeros) and direct
   // Real 2-D transforms of n samples (about 2.5 n log2 n FLOPs each) of every input and output tile
   // and of every weight plane, and one complex multiply-add (8 FLOPs) per bin, channel pair and tile.
@@ -57,7 +57,7 @@ double executed_flops(ConvAlgo algo, const ConvGeom& g) {
   const double n = double(t.Th) * t.Tw;
   const double lanes = fft::detail::kLanes;
   const double cols = std::ceil(double(g.N) * t.tiles() / lanes) * lanes;
-  const double transforms = cols * (g.C_in + g.C_out) + double(g.C_in) * g.C_out;
+  const double transforms = cols * ((shared_input ? 0 : g.C_in) + g.C_out) + double(g.C_in) * g.C_out;
   return transforms * 2.5 * n * std::log2(std::max(n, 2.0)) + 8.0 * t.bins() * g.C_in * g.C_out * cols;
 }
 

@@ -213,14 +213,15 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& weight, const Tensor& bia
                   const Tensor& ws = node.saved[1];
                   const kernels::ConvProfileTag tag(ws.data(), true);
                   Tensor dx, dw, db;
-                  if (gx) {
-                    dx = Tensor::empty(xs.shape());
+                  if (gx) dx = Tensor::empty(xs.shape());
+                  if (gw) dw = Tensor::empty(ws.shape());
+                  if (gx && gw)  // both read gy as the conv's input (FFT: its tiles transformed once)
+                    kernels::conv2d_forward_and_backward_weight(g, gy.data(), ws.data(), dx.data(), xs.data(),
+                                                                dw.data(), nullptr);
+                  else if (gx)
                     kernels::conv2d_forward(g, gy.data(), ws.data(), nullptr, dx.data());
-                  }
-                  if (gw) {
-                    dw = Tensor::empty(ws.shape());
+                  else if (gw)
                     kernels::conv2d_backward_weight(g, gy.data(), xs.data(), dw.data(), nullptr);
-                  }
                   if (gb) db = channel_sum(gy);
                   return {dx, dw, db};
                 });
