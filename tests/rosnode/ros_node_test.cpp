@@ -194,8 +194,10 @@ TEST(RosNode, RealCornellPairGivesTheJointTargetsOfGraspPlan) {
   const auto sent = SteadyClock::now();
   in.send(image_message(rgb, "rgb8", stamp), image_message(depth, "32FC1", stamp));
   ASSERT_TRUE(out.status.wait_for(1, kFrameS)) << "no status within " << kFrameS << " s:\n" << node.log();
-  ASSERT_TRUE(out.grasp.wait_for(1, kQuietS) && out.pregrasp.wait_for(1, kQuietS) && out.pose.wait_for(1, kQuietS) &&
-              out.command.wait_for(1, kQuietS))
+  // Published before the status, on their own connections: expected, so waited for up to a frame's
+  // budget (a loaded machine may deliver them after it), not the short "nothing else" watch.
+  ASSERT_TRUE(out.grasp.wait_for(1, kFrameS) && out.pregrasp.wait_for(1, kFrameS) && out.pose.wait_for(1, kFrameS) &&
+              out.command.wait_for(1, kFrameS))
       << out.status.messages()[0].data << "\n" << node.log();
   const double took_s = std::chrono::duration<double>(out.grasp.arrival(0) - sent).count();
   EXPECT_LT(took_s, kFrameS);
@@ -222,7 +224,7 @@ TEST(RosNode, RealCornellPairGivesTheJointTargetsOfGraspPlan) {
   const ros::Time stamp2(1700000001, 0);
   in.send(image_message(bgr, "bgr8", stamp2), image_message(depth, "32FC1", stamp2));
   ASSERT_TRUE(out.grasp.wait_for(2, kFrameS)) << node.log();
-  ASSERT_TRUE(out.pregrasp.wait_for(2, kQuietS));
+  ASSERT_TRUE(out.pregrasp.wait_for(2, kFrameS));
   expect_joint_target(out.grasp.messages()[1], ref.plan["targets"]["grasp"], stamp2, "grasp (bgr8)");
   expect_joint_target(out.pregrasp.messages()[1], ref.plan["targets"]["pregrasp"], stamp2, "pregrasp (bgr8)");
 
@@ -374,7 +376,7 @@ TEST(RosNode, OnTriggerPlansOncePerCall) {
     ASSERT_TRUE(call(srv)) << node.log();
     EXPECT_TRUE(srv.response.success) << srv.response.message;
     EXPECT_EQ(srv.response.message.rfind("ok: ", 0), 0u) << srv.response.message;
-    ASSERT_TRUE(out.grasp.wait_for(k, kFrameS) && out.pregrasp.wait_for(k, kQuietS) && out.command.wait_for(k, kQuietS))
+    ASSERT_TRUE(out.grasp.wait_for(k, kFrameS) && out.pregrasp.wait_for(k, kFrameS) && out.command.wait_for(k, kFrameS))
         << node.log();
     const sensor_msgs::JointState g = out.grasp.messages()[k - 1];
     expect_joint_target(g, ref.plan["targets"]["grasp"], g.header.stamp, "grasp");
