@@ -171,7 +171,7 @@ void conv2d_forward_and_backward_weight(const ConvGeom& g, const float* x, const
     conv2d_backward_weight(g, x, gy, gw, gbias);
     return;
   }
-  count(g);
+  count(g);  // the FLOPs of both passes, as the two kernels would count them
   count(g);
   if (!conv_profiling()) return fft::conv2d_forward_and_backward_weight(g, x, w, y, gy, gw, gbias);
   double seconds[2] = {0, 0};

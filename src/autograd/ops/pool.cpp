@@ -177,7 +177,7 @@ Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
     note_op("max_pool2d", y, {x}, {{"kernel", int64_t{kernel}}, {"stride", int64_t{stride}}, {"padding", int64_t{padding}}});
   if (!grad) return y;
   return record("max_pool2d", y, {x}, {}, [g, argmax](Node&, const Tensor& gy) -> std::vector<Tensor> {
-    Tensor gx = Tensor::zeros({g.n, g.c, g.h, g.w});
+    Tensor gx = Tensor::empty({g.n, g.c, g.h, g.w});  // zeroed plane by plane below, while in cache
     const float* pg = gy.data();
     float* pgx = gx.data();
     // Plane offset of window offset k from the window's top-left corner (no division per element).
@@ -189,6 +189,7 @@ Tensor max_pool2d(const Tensor& x, int kernel, int stride, int padding) {
       const uint8_t* ap = reinterpret_cast<const uint8_t*>(argmax->get()) + plane * g.ho * g.wo;
       const float* gp = pg + plane * g.ho * g.wo;
       float* gxp = pgx + plane * g.h * g.w;
+      std::fill(gxp, gxp + g.h * g.w, 0.f);
       for (int64_t oy = 0; oy < g.ho; ++oy) {
         // Plane index of the top-left corner of window (oy, 0) (negative in the padding); window ox
         // starts ox * stride further, and its maximum lies off[k] from there.
