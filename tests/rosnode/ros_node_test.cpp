@@ -215,8 +215,8 @@ TEST(RosNode, RealCornellPairGivesTheJointTargetsOfGraspPlan) {
   ASSERT_EQ(cmd.command.size(), cmd.names.size());
   for (size_t i = 0; i < cmd.names.size(); ++i)
     EXPECT_NEAR(cmd.command[i], ref.plan["targets"]["grasp"]["joints"][cmd.names[i]].get<double>(), 1e-9) << cmd.names[i];
-  // The node logs the frame's latency.
-  EXPECT_NE(node.log().find("latency "), std::string::npos) << node.log();
+  // The node logs the frame's latency (after publishing the status: waited for, not raced).
+  EXPECT_TRUE(node.wait_for_log("latency ", kFrameS)) << node.log();
 
   // bgr8 colour: the same pixels, so the same targets.
   cv::Mat bgr;

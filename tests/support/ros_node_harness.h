@@ -110,6 +110,15 @@ class NodeProcess {
   int stop(double timeout_s = 20) { return proc_->stop(SIGINT, timeout_s); }
   bool stop_timed_out() const { return proc_->timed_out(); }
   std::string log() const { return slurp(out_) + slurp(err_); }
+  // True once the log holds `needle` (polled: the node writes it after publishing what the test saw).
+  bool wait_for_log(const std::string& needle, double timeout_s) const {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (log().find(needle) == std::string::npos) {
+      if (std::chrono::steady_clock::now() >= until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return true;
+  }
 
  private:
   std::filesystem::path out_, err_;
