@@ -91,20 +91,26 @@ ConvAlgo choose_conv_algo(const ConvGeom& g) {
 }
 
 namespace {
+// Records one pass in the profile (shared_input: a weight gradient that reused x's transforms).
+void note_pass(ConvPass pass, const ConvGeom& g, ConvAlgo algo, double seconds, bool shared_input = false) {
+  ConvCall c;
+  c.pass = pass;
+  c.algo = algo;
+  c.geom = g;
+  c.seconds = seconds;
+  c.shared_input = shared_input;
+  c.flops = executed_flops(algo, g, shared_input);
+  c.bf16 = algo != ConvAlgo::Direct && conv_precision() == ConvPrecision::bf16;
+  note_conv_call(c);
+}
+
 // Runs one kernel call, timed into the profile when it is on.
 template <typename F>
 void dispatch(ConvPass pass, const ConvGeom& g, ConvAlgo algo, F&& run) {
   if (!conv_profiling()) return run();
   const auto t0 = std::chrono::steady_clock::now();
   run();
-  ConvCall c;
-  c.pass = pass;
-  c.algo = algo;
-  c.geom = g;
-  c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  c.flops = executed_flops(algo, g);
-  c.bf16 = algo != ConvAlgo::Direct && conv_precision() == ConvPrecision::bf16;
-  note_conv_call(c);
+  note_pass(pass, g, algo, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
 }
 }  // namespace
 
@@ -174,19 +180,10 @@ void conv2d_forward_and_backward_weight(const ConvGeom& g, const float* x, const
   count(g);  // the FLOPs of both passes, as the two kernels would count them
   count(g);
   if (!conv_profiling()) return fft::conv2d_forward_and_backward_weight(g, x, w, y, gy, gw, gbias);
-  double seconds[2] = {0, 0};
-  fft::conv2d_forward_and_backward_weight(g, x, w, y, gy, gw, gbias, {}, &seconds[0], &seconds[1]);
-  for (int part = 0; part < 2; ++part) {  // two calls, as the separate kernels would have noted
-    ConvCall c;
-    c.pass = part == 0 ? ConvPass::forward : ConvPass::weight_grad;
-    c.algo = ConvAlgo::Fft;
-    c.geom = g;
-    c.seconds = seconds[part];
-    c.shared_input = part == 1;
-    c.flops = executed_flops(ConvAlgo::Fft, g, c.shared_input);
-    c.bf16 = conv_precision() == ConvPrecision::bf16;
-    note_conv_call(c);
-  }
+  double seconds_forward = 0, seconds_weight = 0;
+  fft::conv2d_forward_and_backward_weight(g, x, w, y, gy, gw, gbias, {}, &seconds_forward, &seconds_weight);
+  note_pass(ConvPass::forward, g, ConvAlgo::Fft, seconds_forward);  // as the two kernels would have noted
+  note_pass(ConvPass::weight_grad, g, ConvAlgo::Fft, seconds_weight, /*shared_input=*/true);
 }
 
 }  // namespace grasp::kernels

@@ -141,6 +141,7 @@ struct ChunkSpectra {
         block(pairs ? kLanes : kBlockFloats),
         data(size_t(bins) * channels_ * vectors_ * block),
         dc(pairs ? size_t(channels_) * vectors_ * kBlockFloats : 0) {}
+  bool in_pairs() const { return block == kLanes; }
   ptrdiff_t bin_stride() const { return ptrdiff_t(channels) * vectors * block; }
   float* bin(int b) const { return data.get() + b * bin_stride(); }
   const uint32_t* pair_bin(int b) const { return reinterpret_cast<const uint32_t*>(bin(b)); }
@@ -199,7 +200,7 @@ void transform_chunk(const LaneFft& f, float* work, const Columns& cols, int v0,
         return col < cols.count() ? window(q / nv, col) : Window{};
       },
       [&](const float* w, int q, bool has_b) {
-        if (S.block == kLanes)
+        if (S.in_pairs())
           detail::split_bf16(f, w, S.pairs(q / nv, q % nv), has_b ? S.pairs((q + 1) / nv, (q + 1) % nv) : PairSpectrum{},
                              1.0f);
         else
@@ -248,20 +249,20 @@ struct WeightGradJob {
   float* gbias;
 };
 
-// Wall seconds since t0, added to *into (when profiling: into non-null), read on thread 0 after a
-// barrier, so it is the time of the stage all threads just finished.
+// Wall seconds of a stage, added to *into when profiling (into non-null; otherwise no clock is read):
+// start() before it, lap() after it, read on thread 0 after a barrier, so it is the time of the
+// stage all threads just finished.
 struct StageClock {
   double* into;
-  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point t0{};
+  void start() {
+    if (into) t0 = std::chrono::steady_clock::now();
+  }
   void lap() {
     if (!into) return;
 #pragma omp barrier
 #pragma omp master
-    {
-      const auto now = std::chrono::steady_clock::now();
-      *into += std::chrono::duration<double>(now - t0).count();
-      t0 = now;
-    }
+    *into += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 };
 
@@ -285,6 +286,7 @@ void tile_pass(const ConvGeom& g, const float* x, const CorrelateJob* fwd, const
   {
     ScratchBuffer work(f.work_floats());
     StageClock clock_fwd{seconds_fwd}, clock_wg{seconds_wg};
+    clock_fwd.start();
     if (fwd) {
       weight_spectra(g, f, work.get(), fwd->w, scale, W);
       if (bf16) {
@@ -294,16 +296,14 @@ void tile_pass(const ConvGeom& g, const float* x, const CorrelateJob* fwd, const
                                     wp_re + b * W.padded, wp_im + b * W.padded);
       }
     }
-    clock_fwd.lap();
     if (wg) {
 #pragma omp for schedule(static)
       for (int b = 0; b < bins; ++b)  // padding entries: zero tiles through the inverse transforms
         for (int e = GW.entries; e < GW.padded; ++e) GW.re[size_t(b) * GW.padded + e] = GW.im[size_t(b) * GW.padded + e] = 0.0f;
     }
-    clock_wg.t0 = std::chrono::steady_clock::now();
     for (int v0 = 0; v0 < total; v0 += chunk) {
       const int nv = std::min(chunk, total - v0);
-      clock_fwd.t0 = std::chrono::steady_clock::now();
+      if (v0 > 0) clock_fwd.start();  // the first chunk's x transforms join the weight spectra's stage
       transform_chunk(f, work.get(), cols, v0, nv, g.C_in, X,
                       [&](int c, long col) { return cols.input(x, g.C_in, c, col); });
       if (fwd) {
@@ -343,7 +343,7 @@ void tile_pass(const ConvGeom& g, const float* x, const CorrelateJob* fwd, const
       }
       clock_fwd.lap();  // x's transforms count with the correlation (which always needs them)
       if (wg) {
-        clock_wg.t0 = std::chrono::steady_clock::now();
+        clock_wg.start();
         transform_chunk(f, work.get(), cols, v0, nv, g.C_out, G,
                         [&](int c, long col) { return cols.output(wg->gy, c, col); });
 #pragma omp for schedule(static)
@@ -364,7 +364,7 @@ void tile_pass(const ConvGeom& g, const float* x, const CorrelateJob* fwd, const
     }
     if (!wg) continue_past_weight_grad:;
     if (wg) {
-      clock_wg.t0 = std::chrono::steady_clock::now();
+      clock_wg.start();
       const int kk = g.kH * g.kW;
       inverse_pairs(
           f, work.get(), GW.groups(), [&](int q) { return as_const(GW.group(q)); },

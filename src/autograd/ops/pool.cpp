@@ -76,7 +76,7 @@ void pool_plane(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std:
 // vector straight from the plane: taps that fall on the padding are masked out of the loads and of
 // the compare (the first *valid* element is taken, exactly as pool_plane does); the maxima and
 // their offsets (as bytes) are stored with the row's tail masked. The same maxima and offsets as
-// pool_plane, bit for bit (PoolOps tests compare the two on ties, NaNs and edges).
+// pool_plane (Engine.MaxPool2dMatchesNaiveLoopsWithTiesNanAndInfinity checks both against plain loops).
 void pool_plane_3x3s1p1(const float* xp, const PoolGeom& g, float* yp, uint8_t* ap, std::vector<float>& buf) {
   // Separable: a window's maximum is the maximum over its three rows of each row's maximum over
   // three columns, and taking a row only when its maximum is strictly larger (or NaN) keeps the
