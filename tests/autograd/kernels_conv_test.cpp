@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -285,6 +286,23 @@ TEST(ConvKernelsFft, ForwardAndWeightGradientInOnePassMatchReference) {
     conv2d_forward_and_backward_weight(g, x.data(), w.data(), dy.data(), gy.data(), dgw.data(), dgb.data());
     EXPECT_LE(relative_error(dy, ry), kFftTol) << "dispatched forward";
     EXPECT_LE(relative_error(dgw, rgw), kFftTol) << "dispatched weight grad";
+  }
+  // The per-part seconds (the layer table's two rows): both counted, together within the call's wall time.
+  {
+    const ConvGeom& g = cases[0].g;
+    std::mt19937 rng(1);
+    const auto x = random_values(size_t(g.N) * g.C_in * g.H * g.W, rng);
+    const auto w = random_values(size_t(g.C_out) * g.C_in * g.kH * g.kW, rng);
+    const auto gy = random_values(size_t(g.N) * g.C_out * g.H_out() * g.W_out(), rng);
+    std::vector<float> y(gy.size()), gw(w.size());
+    double forward_s = 0, weight_s = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    fft::conv2d_forward_and_backward_weight(g, x.data(), w.data(), y.data(), gy.data(), gw.data(), nullptr, {},
+                                            &forward_s, &weight_s);
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_GT(forward_s, 0.0);
+    EXPECT_GT(weight_s, 0.0);
+    EXPECT_LE(forward_s + weight_s, wall_s);
   }
   const ConvGeom small = geom(2, 3, 9, 9, 4, 3, 1, 1);  // Auto: GEMM, the two kernels
   ASSERT_NE(choose_conv_algo(small), ConvAlgo::Fft);
