@@ -1,153 +1,219 @@
 #!/usr/bin/env bash
-# The split-ratio sweep: RGI-NNet against GI-NNet RGB and RGB-D at several labelled fractions.
+# The split-ratio sweep: RGI-NNet against GI-NNet RGB and RGB-D at several labelled fractions, over
+# K folds and S label draws, so that every image is tested once per (method, fraction, seed).
 #
-#   scripts/sweep_splits.sh CONFIG OUT [--fractions 0.1,0.3,0.5,0.7,0.9] [--seeds N]
-#       [--methods rginnet,ginnet_rgb,ginnet_rgbd] [--jobs J] [--sshloginfile FILE] [--slurm]
-#       [--vqvae-config FILE] [-- grasp train options]
+#   scripts/sweep_splits.sh CONFIG OUT [--folds 5] [--seeds 1] [--fractions 0.1,0.3,0.5,0.7,0.9]
+#       [--methods rginnet,ginnet_rgb,ginnet_rgbd] [--protocol honest|paper] [--jobs J]
+#       [--sshloginfile FILE] [--slurm] [--vqvae-config FILE] [-- grasp train options]
 #
-# CONFIG is a grasp config (configs/rginnet_cornell.yaml): its data.root and data.split (the fixed
-# test split), schedule and loss serve every cell. First the VQ-VAE (--vqvae-config, default
-# configs/vqvae_cornell.yaml) is pretrained once on the unlabelled training side of that split
-# (OUT/vqvae). Then every (fraction F, method, seed S) cell trains in OUT/cells/fF_METHOD_sS with
-# data.labels=train:F:S (the same labelled images for every method, nested across fractions) and
-# train.seed=S, the same number of optimizer steps at every fraction (the config's epochs x
-# steps_per_epoch) and no model selection (the last epoch), and is evaluated once on the test split.
-# Resumable: a cell with test_eval.json is skipped, one with checkpoints/last.safetensors resumed.
-# Cells are independent processes, one thread each, one at a time by default. --jobs J hands them
-# to GNU parallel, J at a time on this machine; --sshloginfile FILE (GNU parallel's host list: one
-# ssh login a line, ':' is this machine) runs J at a time on each host. Every host must have GNU
-# parallel and see this repository, the data and OUT at the same absolute paths (relative paths are
-# taken from the repository root); OUT/parallel_joblog.tsv records where each cell ran. --slurm
-# trains nothing: it prints a Slurm job-array script (task i trains cell i) and how to submit it.
-# Every route trains a cell with the same command, the one-cell entry point of this script:
-#   scripts/sweep_splits.sh CONFIG OUT --vqvae-config FILE --cell NAME [-- grasp train options]
-# (NAME: vqvae, or fF_METHOD_sS). Then `grasp sweep-report OUT` writes OUT/sweep.{md,csv,png}.
-# GRASP (default build/grasp) picks the binary; VQ_THREADS (default J) the VQ-VAE's threads.
+# CONFIG is a grasp config (configs/rginnet_cornell.yaml): its data, schedule and loss serve every
+# cell. Fold k of K tests the images of data.split=fold:k/K:SPLIT_SEED (SPLIT_SEED=1) and trains on
+# the rest. Cell kK_fF_METHOD_sS trains in OUT/cells/ with data.labels=train:F:S (seed S's draw of
+# the fold's training images: nested across fractions, the same images for every method), the
+# config's epochs x steps_per_epoch at every fraction (the comparison is about labels, not compute)
+# and no model selection (the last epoch), then is evaluated once on the fold's test images.
+# --protocol honest (default): each fold's VQ-VAE (--vqvae-config, default configs/vqvae_cornell.yaml)
+# pretrains on that fold's training side only (OUT/vqvae/kK). --protocol paper: what the original
+# scripts did, to measure how much it adds: one VQ-VAE on every image, test images included
+# (OUT/vqvae/all), and each cell's epoch selected on its test images. An OUT holds one protocol
+# (OUT/sweep_protocol.txt); the report of a paper-protocol OUT says so in its first line.
+# An RGI-NNet cell trains its fold's VQ-VAE first when no cell has (under a lock, once).
+# Resumable: a run with test_eval.json is skipped, one with checkpoints/last.safetensors resumed, and
+# a run folder made by another configuration is an error. Prints the plan (cells, hours) first and
+# a progress line with the time left after each cell.
+# Cells are processes of one thread each, one at a time by default. --jobs J hands them to GNU
+# parallel, J at a time on this machine; --sshloginfile FILE (one ssh login a line, ':' is this
+# machine) J at a time on each host, which must see this repository, the data and OUT at the same
+# absolute paths; OUT/parallel_joblog.tsv records where each ran. --slurm trains nothing: it prints
+# a Slurm job-array script (task i trains cell i). Every route trains a cell with the one-cell
+# entry point of this script (NAME: kK_fF_METHOD_sS, or vqvae_kK / vqvae_all):
+#   scripts/sweep_splits.sh CONFIG OUT [same options] --cell NAME [-- grasp train options]
+# Then `grasp sweep-report OUT` writes OUT/sweep.{md,csv,png}. GRASP (default build/grasp) picks the
+# binary; VQ_THREADS (default 1) the VQ-VAE's threads; GRID_MINUTES_GUESS the first ETA's minutes a cell.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/lib/grid.sh
+GRID_TAG=sweep_splits
 usage() { awk 'NR > 1 && !/^#/ { exit } NR > 1 { sub(/^# ?/, ""); print }' "$0"; exit 2; }
 [[ $# -lt 2 ]] && usage
 GRASP=${GRASP:-build/grasp}
+SPLIT_SEED=${SPLIT_SEED:-1}
 config=$1 out=$2
 shift 2
-fractions=0.1,0.3,0.5,0.7,0.9 seeds=1 methods=rginnet,ginnet_rgb,ginnet_rgbd jobs=1 vq_config=configs/vqvae_cornell.yaml
-hosts= slurm=0 cell=
+fractions=0.1,0.3,0.5,0.7,0.9 folds=5 seeds=1 methods=rginnet,ginnet_rgb,ginnet_rgbd jobs=1 protocol=honest
+vq_config=configs/vqvae_cornell.yaml hosts= slurm=0 cell=
 while [[ $# -gt 0 && $1 != -- ]]; do
+  [[ $1 == --slurm ]] && { slurm=1; shift; continue; }
+  [[ $# -ge 2 ]] || { echo "sweep_splits: $1 expects a value" >&2; usage; }
   case $1 in
-    --fractions) fractions=$2; shift 2 ;;
-    --seeds) seeds=$2; shift 2 ;;
-    --methods) methods=$2; shift 2 ;;
-    --jobs) jobs=$2; shift 2 ;;
-    --vqvae-config) vq_config=$2; shift 2 ;;
-    --sshloginfile) hosts=$2; shift 2 ;;
-    --slurm) slurm=1; shift ;;
-    --cell) cell=$2; shift 2 ;;
+    --fractions) fractions=$2 ;;
+    --folds) folds=$2 ;;
+    --seeds) seeds=$2 ;;
+    --methods) methods=$2 ;;
+    --protocol) protocol=$2 ;;
+    --jobs) jobs=$2 ;;
+    --vqvae-config) vq_config=$2 ;;
+    --sshloginfile) hosts=$2 ;;
+    --cell) cell=$2 ;;
     *) echo "sweep_splits: unknown option '$1'" >&2; usage ;;
   esac
+  shift 2
 done
 [[ $# -gt 0 && $1 == -- ]] && shift
 extra=("$@")
-[[ -x $GRASP ]] || { echo "sweep_splits: $GRASP not found (run scripts/setup.sh or set GRASP)" >&2; exit 1; }
-[[ -f $config ]] || { echo "sweep_splits: config $config not found" >&2; exit 1; }
-[[ -f $vq_config ]] || { echo "sweep_splits: VQ-VAE config $vq_config not found" >&2; exit 1; }
-[[ $seeds =~ ^[1-9][0-9]*$ ]] || { echo "sweep_splits: --seeds expects a positive count, got '$seeds'" >&2; exit 1; }
-[[ $jobs =~ ^[1-9][0-9]*$ ]] || { echo "sweep_splits: --jobs expects a positive count, got '$jobs'" >&2; exit 1; }
-[[ -z $hosts || -f $hosts ]] || { echo "sweep_splits: sshloginfile $hosts not found" >&2; exit 1; }
-((slurm)) && [[ -n $hosts ]] && { echo "sweep_splits: --slurm and --sshloginfile exclude each other" >&2; exit 1; }
+[[ -x $GRASP ]] || grid_die "$GRASP not found (run scripts/setup.sh or set GRASP)"
+[[ -f $config ]] || grid_die "config $config not found"
+[[ -f $vq_config ]] || grid_die "VQ-VAE config $vq_config not found"
+grid_check_counts seeds="$seeds" jobs="$jobs" folds="$folds"
+[[ $protocol == honest || $protocol == paper ]] || grid_die "--protocol expects honest or paper, got '$protocol'"
+[[ -z $hosts || -f $hosts ]] || grid_die "sshloginfile $hosts not found"
+((slurm)) && [[ -n $hosts ]] && grid_die "--slurm and --sshloginfile exclude each other"
 IFS=, read -r -a fraction_list <<< "$fractions"
 IFS=, read -r -a method_list <<< "$methods"
 for m in "${method_list[@]}"; do
-  case $m in rginnet|ginnet_rgb|ginnet_rgbd) ;; *) echo "sweep_splits: unknown method '$m' (known: rginnet, ginnet_rgb, ginnet_rgbd)" >&2; exit 1 ;; esac
+  case $m in rginnet|ginnet_rgb|ginnet_rgbd) ;; *) grid_die "unknown method '$m' (known: rginnet, ginnet_rgb, ginnet_rgbd)" ;; esac
 done
-# The resolved grasp config (--set options applied) names the data and the test split (checked
-# once up front; a one-cell run needs it for the VQ-VAE only).
-if [[ -z $cell || $cell == vqvae ]]; then
-  resolved=$("$GRASP" train "$config" --print-config "${extra[@]}" --set model.vqvae_checkpoint=set-per-cell)
-  value() { awk -v s="$1" -v k="$2" '/^[^ ]/ { sec = $1 } sec == s":" && $1 == k":" { print $2; exit }' <<< "$resolved"; }
-  root=$(value data root) split=$(value data split) dataset=$(value data dataset)
-fi
-mkdir -p "$out/cells"
-vq=$out/vqvae
+for f in "${fraction_list[@]}"; do
+  awk -v f="$f" 'BEGIN { exit !(f ~ /^[0-9.]+$/ && f > 0 && f <= 1) }' ||
+    grid_die "--fractions expects labelled fractions in (0, 1], got '$f'"
+done
 
-# One run directory: train (or resume, or skip), with its log beside it.
-run_cell() {
-  local dir=$1; shift
-  if [[ -f $dir/test_eval.json ]]; then echo "sweep_splits: $(basename "$dir") already done"; return 0; fi
-  mkdir -p "$dir"
-  if [[ -f $dir/checkpoints/last.safetensors ]]; then
-    echo "sweep_splits: resuming $(basename "$dir")"
-    "$GRASP" train --resume "$dir" --quiet >> "$dir/stdout.log" 2>&1
+# The resolved grasp config (--set options applied) names the data.
+resolved=$("$GRASP" train "$config" --print-config "${extra[@]}" --set model.vqvae_checkpoint=set-per-cell)
+value() { awk -v s="$1" -v k="$2" '/^[^ ]/ { sec = $1 } sec == s":" && $1 == k":" { print $2; exit }' <<< "$resolved"; }
+root=$(value data root) dataset=$(value data dataset)
+fold_split() { echo "fold:$1/$folds:$SPLIT_SEED"; }
+
+# One OUT, one protocol and one fold count: the report never pools runs of two protocols. Checked (and
+# written by the first run) before anything trains.
+stamp="protocol $protocol, $folds folds (split seed $SPLIT_SEED)"
+check_stamp() {
+  if [[ -f $out/sweep_protocol.txt ]]; then
+    [[ $(< "$out/sweep_protocol.txt") == "$stamp" ]] ||
+      grid_die "$out holds a sweep with $(< "$out/sweep_protocol.txt"), not $stamp: use another OUT for it"
   else
-    echo "sweep_splits: $(basename "$dir")"
-    "$GRASP" train "$@" --out "$dir" --quiet > "$dir/stdout.log" 2>&1
-  fi || { echo "sweep_splits: $(basename "$dir") failed (see $dir/stdout.log)" >&2; return 1; }
+    mkdir -p "$out/cells" && echo "$stamp" > "$out/sweep_protocol.txt"
+  fi
 }
 
-# One cell by its name: the VQ-VAE (once for this test split; its unlabelled images are the training
-# side) or fF_METHOD_sS. Every route (serial, --jobs, --sshloginfile, --slurm) comes down to this.
-train_named() {
-  local name=$1 f m s
-  local -a arch
-  if [[ $name == vqvae ]]; then
-    run_cell "$vq" "$vq_config" --set "data.root=$root" --set "data.split=$split" --set "data.dataset=$dataset" \
-      --set train.threads="${VQ_THREADS:-$jobs}"
-    return
+vq_name() { if [[ $protocol == paper ]]; then echo vqvae_all; else echo "vqvae_k$1"; fi; }
+vq_dir() { local n; n=$(vq_name "$1"); echo "$out/vqvae/${n#vqvae_}"; }
+
+# The grasp train options of one VQ-VAE (vqvae_kK: fold K's training side; vqvae_all: every image, the
+# paper's), in the array vq_args.
+set_vq_args() {
+  local name=$1 split
+  local -a leak=()
+  if [[ $name == vqvae_all ]]; then
+    [[ $protocol == paper ]] || grid_die "vqvae_all is the paper protocol's VQ-VAE; this OUT is $protocol"
+    split=$(fold_split 1)
+    leak=(--set data.unlabelled_include_test=true)
+  else
+    [[ $protocol == honest ]] || grid_die "$name is the honest protocol's VQ-VAE; this OUT is $protocol (vqvae_all)"
+    split=$(fold_split "${name#vqvae_k}")
   fi
-  [[ $name =~ ^f([^_]+)_(rginnet|ginnet_rgb|ginnet_rgbd)_s([1-9][0-9]*)$ ]] ||
-    { echo "sweep_splits: unknown cell '$name' (vqvae or fF_METHOD_sS, e.g. f0.1_rginnet_s1)" >&2; return 1; }
-  f=${BASH_REMATCH[1]} m=${BASH_REMATCH[2]} s=${BASH_REMATCH[3]}
+  vq_args=("$vq_config" --set "data.root=$root" --set "data.split=$split" --set "data.dataset=$dataset"
+    --set train.threads="${VQ_THREADS:-1}" "${leak[@]}")
+}
+train_vq() {
+  set_vq_args "$1"
+  grid_run "$out/vqvae/${1#vqvae_}" "${vq_args[@]}"
+}
+
+# The grasp train options of cell NAME (kK_fF_METHOD_sS) in the array cell_args, its fold in cell_fold.
+set_cell_args() {
+  local name=$1 k f m s
+  local -a arch select=()
+  [[ $name =~ ^k([1-9][0-9]*)_f([^_]+)_(rginnet|ginnet_rgb|ginnet_rgbd)_s([1-9][0-9]*)$ ]] ||
+    grid_die "unknown cell '$name' (kK_fF_METHOD_sS, e.g. k1_f0.1_rginnet_s1, or vqvae_kK, vqvae_all)"
+  k=${BASH_REMATCH[1]} f=${BASH_REMATCH[2]} m=${BASH_REMATCH[3]} s=${BASH_REMATCH[4]}
+  ((k <= folds)) || grid_die "cell '$name': fold $k is not within 1..$folds"
   case $m in
-    rginnet) arch=(--set model.arch=rginnet --set model.input_channels=3 --set "model.vqvae_checkpoint=$vq/checkpoints/best.safetensors") ;;
+    rginnet) arch=(--set model.arch=rginnet --set model.input_channels=3
+                   --set "model.vqvae_checkpoint=$(vq_dir "$k")/checkpoints/best.safetensors") ;;
     ginnet_rgb) arch=(--set model.arch=ginnet --set model.input_channels=3) ;;
     ginnet_rgbd) arch=(--set model.arch=ginnet --set model.input_channels=4) ;;
   esac
-  run_cell "$out/cells/$name" "$config" "${extra[@]}" "${arch[@]}" --set "data.labels=train:$f:$s" \
+  [[ $protocol == paper ]] && select=(--set train.select_on=test)
+  cell_fold=$k
+  cell_args=("$config" "${extra[@]}" "${arch[@]}" --set "data.split=$(fold_split "$k")" --set "data.labels=train:$f:$s"
     --set "train.seed=$s" --set data.val_fraction=0 --set train.early_stopping_patience=0 --set train.threads=1
+    "${select[@]}")
 }
 
+# One cell by its name; every route (serial, --jobs, --sshloginfile, --slurm) comes down to this.
+train_named() {
+  local name=$1 vq
+  if [[ $name =~ ^vqvae_(k[1-9][0-9]*|all)$ ]]; then train_vq "$name"; return; fi
+  set_cell_args "$name"
+  if [[ $name == *_rginnet_* ]]; then
+    # The first RGI-NNet cell of a fold trains its VQ-VAE; the others wait for it (flock).
+    vq=$(vq_dir "$cell_fold")
+    if [[ -f $vq/test_eval.json ]]; then
+      set_vq_args "$(vq_name "$cell_fold")"
+      grid_check_config "$vq" "${vq_args[@]}"
+    else
+      mkdir -p "$out/vqvae"
+      (flock 9 && train_vq "$(vq_name "$cell_fold")") 9> "$out/vqvae/.lock_$(vq_name "$cell_fold")" || return 1
+    fi
+  fi
+  grid_run "$out/cells/$name" "${cell_args[@]}"
+}
+
+GRID_PLAN=$out/plan.txt
 # The one-cell entry point (what GNU parallel and the Slurm tasks run).
 if [[ -n $cell ]]; then
+  check_stamp
   train_named "$cell"
   exit
 fi
 
-need_vq=0
-for m in "${method_list[@]}"; do [[ $m == rginnet ]] && need_vq=1; done
+# Up front, before anything trains: the fold count and every (fold, fraction) leave labelled images.
+info=$("$GRASP" data-info --data "$root" --dataset "$dataset" 2> /dev/null) || grid_die "cannot read the data at $root (data.root)"
+images=$(awk '$1 == "images:" { print $2 }' <<< "$info")
+((folds >= 2 && folds <= images)) ||
+  grid_die "--folds expects 2 to $images (the images of $root: each one tested once), got $folds"
+for k in $(seq 1 "$folds"); do
+  train=$(awk -v n="$images" -v k="$k" -v K="$folds" 'BEGIN { print n - (int(k * n / K) - int((k - 1) * n / K)) }')
+  for f in "${fraction_list[@]}"; do
+    awk -v f="$f" -v t="$train" 'BEGIN { exit !(int(f * t) >= 1) }' ||
+      grid_die "fraction $f leaves no labelled image in fold $k/$folds (floor($f x $train training images) = 0)"
+  done
+done
+
+check_stamp
+
+# The cells in the order of --fractions, then seeds, folds and methods: the first results are whole rows.
 cells=()
 for f in "${fraction_list[@]}"; do
   for s in $(seq 1 "$seeds"); do
-    for m in "${method_list[@]}"; do cells+=("f${f}_${m}_s$s"); done
+    for k in $(seq 1 "$folds"); do
+      for m in "${method_list[@]}"; do cells+=("k${k}_f${f}_${m}_s$s"); done
+    done
   done
 done
 # The one-cell command as a shell line, run from the repository's absolute path (the same on every
 # host): "$cell_cmd NAME$extra_q". env: also for hosts whose login shell is not a Bourne shell.
 printf -v cd_repo 'cd %q && env' "$PWD"
-printf -v one_cell 'GRASP=%q bash scripts/sweep_splits.sh %q %q --vqvae-config %q --cell' "$GRASP" "$config" "$out" "$vq_config"
+printf -v one_cell 'GRASP=%q SPLIT_SEED=%q bash scripts/sweep_splits.sh %q %q --folds %q --protocol %q --vqvae-config %q --cell' \
+  "$GRASP" "$SPLIT_SEED" "$config" "$out" "$folds" "$protocol" "$vq_config"
 cell_cmd="$cd_repo $one_cell"
 extra_q=
 ((${#extra[@]})) && extra_q=" --$(printf ' %q' "${extra[@]}")"
 
 if ((slurm)); then
   # A job-array script on stdout; nothing is trained or submitted.
-  squote() { printf "'%s'" "${1//\'/\'\\\'\'}"; }
-  vq_threads=${VQ_THREADS:-$jobs}
   abs_out=$(cd "$out" && pwd)
   report_cmd=$(printf 'cd %q && %q sweep-report %q' "$PWD" "$GRASP" "$out")
   cat << EOF
 #!/usr/bin/env bash
 # Slurm job array: the ${#cells[@]} cells of scripts/sweep_splits.sh $config $out (printed by --slurm).
 # Task i trains cell i with the one-cell command every route runs (resumable: a finished cell is
-# skipped, so resubmitting the array trains only what is left). Every node must see $PWD,
+# skipped, so resubmitting the array trains only what is left; the first RGI-NNet task of a fold
+# trains its VQ-VAE, the others wait on a file lock). Every node must see $PWD,
 # the data and $abs_out at these paths. Save this script as FILE, then submit from a login node:
-EOF
-  dep=
-  if ((need_vq)); then
-    echo "#   vq=\$(sbatch --parsable --job-name=sweep_vqvae --cpus-per-task=$vq_threads --output=$abs_out/slurm_vqvae_%j.out --wrap $(squote "$cd_repo VQ_THREADS=$vq_threads $one_cell vqvae$extra_q"))"
-    dep=" --dependency=afterok:\$vq"
-  fi
-  cat << EOF
-#   cells=\$(sbatch --parsable$dep FILE)
-#   sbatch --dependency=afterok:\$cells --job-name=sweep_report --output=$abs_out/slurm_report_%j.out --wrap $(squote "$report_cmd")
+#   cells=\$(sbatch --parsable FILE)
+#   sbatch --dependency=afterok:\$cells --job-name=sweep_report --output=$abs_out/slurm_report_%j.out --wrap $(grid_squote "$report_cmd")
 # (the last one writes $out/sweep.{md,csv,png} once every cell has finished).
 #SBATCH --job-name=sweep_splits
 #SBATCH --array=0-$((${#cells[@]} - 1))
@@ -160,20 +226,22 @@ EOF
   exit 0
 fi
 
-# 1. The VQ-VAE, here and before any cell (every RGI-NNet cell reads it).
+# Every run folder already there must be this configuration's (checked before anything trains).
+dirs=()
+for c in "${cells[@]}"; do
+  dirs+=("$out/cells/$c")
+  [[ -f $out/cells/$c/config.yaml ]] || continue
+  set_cell_args "$c"
+  grid_check_config "$out/cells/$c" "${cell_args[@]}"
+done
+for d in "$out"/vqvae/*/; do
+  [[ -f $d/config.yaml ]] || continue
+  n=$(basename "$d")
+  set_vq_args "vqvae_$n"
+  grid_check_config "${d%/}" "${vq_args[@]}"
+done
+grid_plan "$GRID_PLAN" "$jobs" "${dirs[@]}"
 failed=0
-if ((need_vq)); then train_named vqvae || exit 1; fi
-
-# 2. The cells: one after the other, or through GNU parallel (J at a time, here or on each host).
-if [[ $jobs == 1 && -z $hosts ]]; then
-  for c in "${cells[@]}"; do train_named "$c" || failed=1; done
-else
-  command -v parallel > /dev/null ||
-    { echo "sweep_splits: --jobs/--sshloginfile need GNU parallel (apt-get install parallel, or scripts/setup.sh)" >&2; exit 1; }
-  popts=(--will-cite --halt never --line-buffer --jobs "$jobs" --joblog "$out/parallel_joblog.tsv")
-  [[ -n $hosts ]] && popts+=(--sshloginfile "$hosts")
-  parallel "${popts[@]}" "$cell_cmd {}$extra_q" ::: "${cells[@]}" || failed=1
-fi
-
+grid_dispatch "$jobs" "$hosts" "$out/parallel_joblog.tsv" "$cell_cmd {}$extra_q" "${cells[@]}" || failed=1
 "$GRASP" sweep-report "$out"
 exit $failed

@@ -1,4 +1,4 @@
-// `grasp sweep-report OUT`: sweep.{md,csv,png} from the finished cells of scripts/sweep_splits.sh.
+// `grasp sweep-report OUT|OUT/cells [--out DIR]`: sweep.{md,csv,png} and verdict.md from the finished cells.
 #include <cstdio>
 
 #include "cli/command.h"
@@ -8,16 +8,19 @@
 namespace {
 
 const bool registered = grasp::cli::register_command(
-    {"sweep-report", "Table, CSV and plot of a split-ratio sweep (scripts/sweep_splits.sh OUT)",
+    {"sweep-report", "Tables, paired tests, verdict and plot of a split-ratio sweep (scripts/sweep_splits.sh OUT)",
      [](CLI::App& sub) {
+       auto in = std::make_shared<std::string>();
        auto out = std::make_shared<std::string>();
-       sub.add_option("out", *out, "The sweep folder (with cells/)")->required();
-       return [out] {
-         GRASP_CHECK(std::filesystem::is_directory(*out), "sweep-report: expected a sweep folder, got '", *out, "'");
-         const auto cells = grasp::eval::read_sweep_cells(*out);
-         GRASP_CHECK(!cells.empty(), "sweep-report: no finished cell under ", *out, "/cells (a cell is finished when it ",
-                     "has test_eval.json)");
-         std::fputs(grasp::eval::write_sweep_report(*out, cells).c_str(), stdout);
+       sub.add_option("sweep", *in, "The sweep folder (the OUT of scripts/sweep_splits.sh) or its cells/ folder")->required();
+       sub.add_option("--out", *out, "Where to write the report (default: the sweep folder)");
+       return [in, out] {
+         const auto sweep = grasp::eval::read_sweep(*in);
+         GRASP_CHECK(!sweep.cells.empty(), "sweep-report: no finished cell under ", (sweep.out / "cells").string(),
+                     " (a cell is finished when its folder has test_eval.json)");
+         const auto written = grasp::eval::write_sweep_report(sweep, out->empty() ? sweep.out : std::filesystem::path(*out));
+         std::fputs(grasp::eval::sweep_markdown(sweep).c_str(), stdout);
+         for (const auto& p : written) std::fprintf(stderr, "sweep-report: wrote %s\n", p.string().c_str());
          return 0;
        };
      }});

@@ -1,4 +1,4 @@
-// The split-ratio sweep's record: one row per (fraction, method, seed) cell, mean +- std over seeds, a plot.
+// The split-ratio sweep's record: cells over folds and label draws, pooled accuracy with intervals, paired tests.
 #pragma once
 #include <filesystem>
 #include <string>
@@ -6,8 +6,10 @@
 
 namespace grasp::eval {
 
+// One finished cell of scripts/sweep_splits.sh: OUT/cells/kK_fF_METHOD_sS.
 struct SweepCell {
-  std::string name;      // fF_METHOD_sS
+  std::string name;      // kK_fF_METHOD_sS
+  int fold = 0;          // 1-based
   double fraction = 0;
   std::string method;    // rginnet | ginnet_rgb | ginnet_rgbd
   int seed = 0;
@@ -15,15 +17,32 @@ struct SweepCell {
   int correct = 0, images = 0;
   int best_epoch = 0;    // 1-based (the last epoch when no validation selects)
   double minutes = 0;    // training minutes (metrics.csv seconds, validation excluded)
+  std::vector<std::pair<double, double>> wall;  // (start, end) of each training session, seconds (wall.txt)
+  std::vector<std::pair<std::string, bool>> per_image;  // test image id -> hit (test_eval.json)
 };
 
-// Every finished cell under OUT/cells (a folder with test_eval.json), sorted by fraction, method, seed.
-// Throws naming the file for a cell folder whose files are malformed.
-std::vector<SweepCell> read_sweep_cells(const std::filesystem::path& out);
+// A sweep folder: its protocol (OUT/sweep_protocol.txt: "protocol honest|paper, ...") and finished cells.
+struct Sweep {
+  std::filesystem::path out;
+  std::string protocol = "honest";  // honest | paper
+  std::string stamp;                // the whole line of sweep_protocol.txt ("" for an older sweep)
+  std::vector<SweepCell> cells;     // sorted by fraction, method, seed, fold
+  double vqvae_minutes = 0;         // the VQ-VAE pretrainings' training minutes (OUT/vqvae/*/metrics.csv)
+  std::vector<std::pair<double, double>> vqvae_wall;  // their training sessions' (start, end), where recorded
+};
 
-// OUT/sweep.csv, OUT/sweep.md (cells, mean +- sample std over seeds per fraction and method, the
-// paper's numbers apart) and OUT/sweep.png (accuracy against labelled fraction, a line per method
-// with error bars, the paper's RGI-NNet and Mahajan et al. dashed and labelled). Returns sweep.md.
-std::string write_sweep_report(const std::filesystem::path& out, const std::vector<SweepCell>& cells);
+// Reads OUT (the folder given to scripts/sweep_splits.sh) or OUT/cells. Throws naming the folder and
+// the rule when a folder under cells/ is not named kK_fF_METHOD_sS, and naming the file when a
+// finished cell's files are malformed; unfinished cells (no test_eval.json) are left out.
+Sweep read_sweep(const std::filesystem::path& out_or_cells);
+
+// Writes DIR/sweep.csv (a row per cell), DIR/sweep.md (the cells; per method and fraction the pooled
+// accuracy with its Wilson interval and the mean +- sample std over runs; the paired comparisons with
+// McNemar's exact test, a bootstrap interval and Holm's correction; the verdict; the compute; the
+// paper's numbers apart), DIR/verdict.md and DIR/sweep.png. Returns the paths written.
+std::vector<std::filesystem::path> write_sweep_report(const Sweep& sweep, const std::filesystem::path& dir);
+
+// The report's text alone (what sweep.md holds).
+std::string sweep_markdown(const Sweep& sweep);
 
 }  // namespace grasp::eval

@@ -40,8 +40,11 @@ const char* kCell =
     "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 1, threads: 1}\n"
     "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
 
-const std::vector<std::string> kCells = {"f0.5_rginnet_s1", "f0.5_ginnet_rgb_s1", "f0.5_ginnet_rgbd_s1",
-                                         "f1_rginnet_s1",   "f1_ginnet_rgb_s1",   "f1_ginnet_rgbd_s1"};
+// In the script's order: fractions, then folds, then methods.
+const std::vector<std::string> kCells = {"k1_f0.5_rginnet_s1", "k1_f0.5_ginnet_rgb_s1", "k1_f0.5_ginnet_rgbd_s1",
+                                         "k2_f0.5_rginnet_s1", "k2_f0.5_ginnet_rgb_s1", "k2_f0.5_ginnet_rgbd_s1",
+                                         "k1_f1_rginnet_s1",   "k1_f1_ginnet_rgb_s1",   "k1_f1_ginnet_rgbd_s1",
+                                         "k2_f1_rginnet_s1",   "k2_f1_ginnet_rgb_s1",   "k2_f1_ginnet_rgbd_s1"};
 
 std::string with_data(std::string text, const std::string& data) {
   for (size_t at; (at = text.find("DATA")) != std::string::npos;) text.replace(at, 4, data);
@@ -113,7 +116,7 @@ void expect_same_sweep(const fs::path& serial, const fs::path& other) {
               drop_last_fields(slurp(serial / "cells" / cell / "metrics.csv"), 2));
     EXPECT_FALSE(slurp(other / "cells" / cell / "test_eval.json").empty());
   }
-  expect_trained_once(other / "vqvae");
+  for (const char* k : {"k1", "k2"}) expect_trained_once(other / "vqvae" / k);
 }
 
 // Synthetic scenes and the two sweep configs.
@@ -128,10 +131,10 @@ struct SweepSpace {
     std::ofstream(vq_cfg) << with_data(kVqvae, data.string());
     std::ofstream(cell_cfg) << with_data(kCell, data.string());
   }
-  // scripts/sweep_splits.sh CELL_CONFIG OUT --fractions 0.5,1 --vqvae-config VQ OPTIONS
+  // scripts/sweep_splits.sh CELL_CONFIG OUT --folds 2 --fractions 0.5,1 --vqvae-config VQ OPTIONS
   CliRun sweep(const fs::path& out, const std::string& options, const std::string& env = "") const {
     return run_script(s, "sweep_splits.sh",
-                      cell_cfg.string() + " " + out.string() + " --fractions 0.5,1 --vqvae-config " + vq_cfg.string() +
+                      cell_cfg.string() + " " + out.string() + " --folds 2 --fractions 0.5,1 --vqvae-config " + vq_cfg.string() +
                           " " + options,
                       env);
   }
@@ -153,7 +156,8 @@ TEST(ParallelSweeps, SweepThroughGnuParallelOnTwoLocalHostsRunsEveryCellOnceAndM
   const CliRun many = w.sweep(par, "--jobs 2 --sshloginfile " + hosts.string(), "VQ_THREADS=1");
   ASSERT_EQ(many.code, 0) << many.out << many.err;
   for (const auto& cell : kCells) EXPECT_EQ(count(many.out, "sweep_splits: " + cell + "\n"), 1u) << cell << many.out;
-  EXPECT_EQ(count(many.out, "sweep_splits: vqvae\n"), 1u) << many.out;  // once, before the cells
+  // Each fold's VQ-VAE once, by the first of its RGI-NNet cells (the other waits on the lock).
+  for (const char* k : {"k1", "k2"}) EXPECT_EQ(count(many.out, std::string("sweep_splits: ") + k + "\n"), 1u) << many.out;
   const auto jobs = joblog(par / "parallel_joblog.tsv");
   EXPECT_EQ(jobs.size(), kCells.size());
   for (const auto& cell : kCells) EXPECT_EQ(jobs.count(cell) ? jobs.at(cell) : std::vector<std::string>{},
@@ -164,7 +168,7 @@ TEST(ParallelSweeps, SweepThroughGnuParallelOnTwoLocalHostsRunsEveryCellOnceAndM
   const std::string csv = slurp(par / "sweep.csv");
   const CliRun again = w.sweep(par, "--jobs 2 --sshloginfile " + hosts.string(), "VQ_THREADS=1");
   ASSERT_EQ(again.code, 0) << again.out << again.err;
-  EXPECT_EQ(count(again.out, "already done"), kCells.size() + 1) << again.out;
+  EXPECT_EQ(count(again.out, "already done"), kCells.size()) << again.out;
   EXPECT_EQ(slurp(par / "sweep.csv"), csv);
 }
 
@@ -177,27 +181,24 @@ TEST(ParallelSweeps, SlurmArrayScriptTrainsTheSameCellsTaskByTask) {
   const CliRun printed = w.sweep(out, "--slurm");
   ASSERT_EQ(printed.code, 0) << printed.out << printed.err;
   EXPECT_FALSE(fs::exists(out / "vqvae")) << "--slurm trains nothing";
-  EXPECT_NE(printed.out.find("\n#SBATCH --array=0-5\n"), std::string::npos) << printed.out;
+  EXPECT_NE(printed.out.find("\n#SBATCH --array=0-11\n"), std::string::npos) << printed.out;
   std::ofstream(batch) << printed.out;
-  // The submission lines: the VQ-VAE job (--wrap '...'), the array, the report after it.
+  // The submission lines: the array, then the report after it (--wrap '...').
   std::vector<std::string> wraps;
   const std::regex wrap("--wrap '([^']*)'");
   for (std::sregex_iterator it(printed.out.begin(), printed.out.end(), wrap), end; it != end; ++it)
     wraps.push_back((*it)[1]);
-  ASSERT_EQ(wraps.size(), 2u) << printed.out;
-  EXPECT_NE(wraps[0].find("--cell vqvae"), std::string::npos) << wraps[0];
-  EXPECT_NE(wraps[1].find("sweep-report"), std::string::npos) << wraps[1];
-  EXPECT_NE(printed.out.find("--dependency=afterok:$vq"), std::string::npos) << printed.out;
+  ASSERT_EQ(wraps.size(), 1u) << printed.out;
+  EXPECT_NE(wraps[0].find("sweep-report"), std::string::npos) << wraps[0];
+  EXPECT_NE(printed.out.find("--dependency=afterok:$cells"), std::string::npos) << printed.out;
 
-  // What Slurm would do: the VQ-VAE job, then the array's tasks, then the report.
-  const CliRun vq = run_command(w.s, wraps[0]);
-  ASSERT_EQ(vq.code, 0) << vq.out << vq.err;
+  // What Slurm would do: the array's tasks (an RGI-NNet task trains its fold's VQ-VAE first), then the report.
   for (size_t i = 0; i < kCells.size(); ++i) {
     const CliRun task = run_command(w.s, "SLURM_ARRAY_TASK_ID=" + std::to_string(i) + " bash " + batch.string());
     ASSERT_EQ(task.code, 0) << i << "\n" << task.out << task.err;
-    EXPECT_EQ(task.out, "sweep_splits: " + kCells[i] + "\n") << i;
+    EXPECT_NE(task.out.find("sweep_splits: " + kCells[i] + "\n"), std::string::npos) << i << task.out;
   }
-  const CliRun report = run_command(w.s, wraps[1]);
+  const CliRun report = run_command(w.s, wraps[0]);
   ASSERT_EQ(report.code, 0) << report.out << report.err;
   expect_same_sweep(serial, out);
 }
@@ -255,9 +256,9 @@ TEST(ParallelSweeps, BadHostFileCellAndFoldFailNamingThem) {
   EXPECT_EQ(hosts.code, 1);
   EXPECT_NE(hosts.err.find("sweep_splits: sshloginfile " + (w.s.dir / "nope").string() + " not found"), std::string::npos)
       << hosts.err;
-  const CliRun cell = w.sweep(w.s.dir / "out", "--cell f0.5_bogus_s1");
+  const CliRun cell = w.sweep(w.s.dir / "out", "--cell k1_f0.5_bogus_s1");
   EXPECT_EQ(cell.code, 1);
-  EXPECT_NE(cell.err.find("sweep_splits: unknown cell 'f0.5_bogus_s1'"), std::string::npos) << cell.err;
+  EXPECT_NE(cell.err.find("sweep_splits: unknown cell 'k1_f0.5_bogus_s1'"), std::string::npos) << cell.err;
   const CliRun both = w.sweep(w.s.dir / "out", "--slurm --sshloginfile " + w.vq_cfg.string());
   EXPECT_EQ(both.code, 1);
   EXPECT_NE(both.err.find("--slurm and --sshloginfile exclude each other"), std::string::npos) << both.err;

@@ -1,5 +1,5 @@
 // The RGI-NNet workflow end to end on synthetic scenes: VQ-VAE pretraining, RGI-NNet through the
-// frozen VQ-VAE, grasp reconstruct, bad inputs, and the split-ratio sweep with its resume.
+// frozen VQ-VAE, grasp reconstruct and bad inputs (the sweep over them: tests/cli/sweep_folds_test.cpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -262,40 +262,6 @@ TEST(RginnetWorkflow, BadInputsFailWithOneLineNamingTheKeyOrFile) {
   fails_with("--set data.labels=train:0:1", "label fraction in (0, 1]");
   fails_with("--set data.labels=train:1.5:1", "in [0, 1]");
   fails_with("--set data.labels=train:0.05:1", "leaves no labelled image");
-}
-
-TEST(RginnetWorkflow, SweepRunsEveryCellThenSkipsThemAll) {
-  Workspace w("sweep");
-  const auto out = w.s.dir / "sweep";
-  const std::string script = std::string(GRASP_SOURCE_DIR) + "/scripts/sweep_splits.sh";
-  const std::string cmd = "GRASP=" + std::string(GRASP_BINARY) + " " + script + " " + w.rg_cfg.string() + " " +
-                          out.string() + " --fractions 0.5,1 --jobs 2 --vqvae-config " + w.vq_cfg.string() +
-                          " -- --set train.epochs=1";
-  const CliRun first = run_command(w.s, cmd);
-  ASSERT_EQ(first.code, 0) << first.out << first.err;
-  for (const char* f : {"sweep.md", "sweep.csv", "sweep.png", "vqvae/checkpoints/best.safetensors"})
-    EXPECT_TRUE(fs::exists(out / f)) << f;
-  const std::string csv = slurp(out / "sweep.csv");
-  EXPECT_EQ(csv.substr(0, csv.find('\n')),
-            "fraction,labelled_images,method,seed,test_correct,test_images,accuracy,best_epoch,training_minutes");
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 7) << csv;  // header + 2 fractions x 3 methods
-  for (const char* row : {"0.5,4,rginnet,1,", "0.5,4,ginnet_rgb,1,", "1,9,ginnet_rgbd,1,"})
-    EXPECT_NE(csv.find(row), std::string::npos) << row << "\n" << csv;
-  // The same labelled images for every method at a fraction.
-  const auto labelled = [&](const std::string& cell) {
-    const std::string s = slurp(out / "cells" / cell / "split.txt");
-    return s.substr(s.find("labelled "));
-  };
-  EXPECT_EQ(labelled("f0.5_rginnet_s1"), labelled("f0.5_ginnet_rgb_s1"));
-  EXPECT_EQ(labelled("f0.5_rginnet_s1"), labelled("f0.5_ginnet_rgbd_s1"));
-  EXPECT_NE(slurp(out / "sweep.md").find("RGI-NNet (paper)"), std::string::npos);
-
-  const CliRun second = run_command(w.s, cmd);
-  ASSERT_EQ(second.code, 0) << second.err;
-  int skipped = 0;
-  for (size_t at = 0; (at = second.out.find("already done", at)) != std::string::npos; ++at) ++skipped;
-  EXPECT_EQ(skipped, 7) << second.out;  // the VQ-VAE and the 6 cells
-  EXPECT_EQ(slurp(out / "sweep.csv"), csv);
 }
 
 // models/vqvae_cornell75.safetensors reproduces its recorded reconstruction of the 75 images

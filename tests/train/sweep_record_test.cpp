@@ -1,10 +1,12 @@
-// The committed RGI-NNet split-ratio sweep record (docs/results/rginnet_sweep) is what it claims:
-// the VQ-VAE pretrained on the training side of fold 1/5 only; every cell trained by the committed
-// recipe with only its method, labels and seed changed, on exactly the labelled images train:F:S
-// names, evaluated on exactly the 15 test images; sweep.csv and sweep.md recomputed from the cells.
+// The committed 5-fold split-ratio sweep (docs/results/cornell75_sweep) is what it claims: each fold's
+// VQ-VAE pretrained on that fold's training side only; every cell trained by the committed recipe with
+// only its fold, method, labels and seed changed, on exactly the labelled images train:F:S names,
+// evaluated on exactly its fold's test images (the folds' test images partition the 75); and
+// sweep.csv / sweep.md / verdict.md what `grasp sweep-report` computes from the cells.
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
@@ -26,7 +28,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kTestSplit = "fold:1/5:1";
+const char* kRecord = "docs/results/cornell75_sweep";
+constexpr int kFolds = 5;
+
+std::string fold_split(int k) { return "fold:" + std::to_string(k) + "/" + std::to_string(kFolds) + ":1"; }
 
 std::set<std::string> id_set(const std::vector<std::string>& ids, const std::vector<size_t>& indices) {
   std::set<std::string> out;
@@ -46,90 +51,123 @@ std::set<std::string> lines_of(const fs::path& file, const std::string& kind) {
   return out;
 }
 
-// The sets scripts/sweep_splits.sh gives a cell of (fraction, method, seed).
-std::vector<std::string> cell_sets(const std::string& fraction, const std::string& method, int seed) {
-  std::vector<std::string> s = {"data.root=../shared/data/cornell"};
+// The sets scripts/sweep_splits.sh gives cell (fold, fraction, method, seed) of the record.
+std::vector<std::string> cell_sets(int fold, const std::string& fraction, const std::string& method, int seed) {
+  std::vector<std::string> s;
   if (method == "rginnet")
     s.insert(s.end(), {"model.arch=rginnet", "model.input_channels=3",
-                       "model.vqvae_checkpoint=runs/rginnet_sweep/vqvae/checkpoints/best.safetensors"});
+                       std::string("model.vqvae_checkpoint=") + kRecord + "/vqvae/k" + std::to_string(fold) +
+                           "/checkpoints/best.safetensors"});
   if (method == "ginnet_rgb") s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=3"});
   if (method == "ginnet_rgbd") s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=4"});
-  s.insert(s.end(), {"data.labels=train:" + fraction + ":" + std::to_string(seed), "train.seed=" + std::to_string(seed),
-                     "data.val_fraction=0", "train.early_stopping_patience=0", "train.threads=1"});
+  s.insert(s.end(), {"data.split=" + fold_split(fold), "data.labels=train:" + fraction + ":" + std::to_string(seed),
+                     "train.seed=" + std::to_string(seed), "data.val_fraction=0", "train.early_stopping_patience=0",
+                     "train.threads=1"});
   return s;
+}
+
+// A config's YAML with train.threads dropped (the script compares recipes without it too).
+std::string recipe_yaml(const train::TrainConfig& c) {
+  train::TrainConfig x = c;
+  x.train.threads = 0;
+  return train::to_yaml(x);
 }
 
 }  // namespace
 
-TEST(SweepRecord, VqvaeSawOnlyTheTrainingSideOfTheTestSplit) {
+TEST(SweepRecord, EachFoldsVqvaeSawOnlyThatFoldsTrainingSide) {
   GRASP_SHARED_FILE(root, "data/cornell");
   const std::vector<std::string> ids = data::CornellDataset(root).ids();
-  const fs::path vq = fs::path(GRASP_SOURCE_DIR) / "docs/results/rginnet_sweep/vqvae";
-  const data::Split split = data::make_split(ids, kTestSplit);
-  const train::TrainConfig trained = train::load_config(vq / "config.yaml");
-  const train::TrainConfig recipe = train::load_config(
-      fs::path(GRASP_SOURCE_DIR) / "configs/vqvae_cornell.yaml",
-      {"data.root=../shared/data/cornell", std::string("data.split=") + kTestSplit, "data.dataset=cornell", "train.threads=2"});
-  EXPECT_EQ(train::to_yaml(trained), train::to_yaml(recipe));
-  std::set<std::string> seen = lines_of(vq / "split.txt", "train");
-  for (const auto& id : lines_of(vq / "val_ids.txt", "")) EXPECT_TRUE(seen.insert(id).second) << id;
-  EXPECT_EQ(seen, id_set(ids, split.train));
-  EXPECT_EQ(lines_of(vq / "split.txt", "test"), id_set(ids, split.test));
-  EXPECT_EQ(slurp(vq / "train.log").find("reference protocol"), std::string::npos);
+  const fs::path source = GRASP_SOURCE_DIR, record = source / kRecord;
+  EXPECT_EQ(slurp(record / "sweep_protocol.txt"), "protocol honest, 5 folds (split seed 1)\n");
+  int vqvaes = 0;
+  for (int k = 1; k <= kFolds; ++k) {
+    const fs::path vq = record / "vqvae" / ("k" + std::to_string(k));
+    if (!fs::exists(vq / "test_eval.json")) continue;
+    SCOPED_TRACE(vq.string());
+    ++vqvaes;
+    const data::Split split = data::make_split(ids, fold_split(k));
+    const train::TrainConfig trained = train::load_config(vq / "config.yaml");
+    const train::TrainConfig recipe = train::load_config(
+        source / "configs/vqvae_cornell.yaml",
+        {"data.root=../shared/data/cornell", "data.split=" + fold_split(k), "data.dataset=cornell"});
+    EXPECT_EQ(recipe_yaml(trained), recipe_yaml(recipe));
+    std::set<std::string> seen = lines_of(vq / "split.txt", "train");
+    for (const auto& id : lines_of(vq / "val_ids.txt", "")) EXPECT_TRUE(seen.insert(id).second) << id;
+    EXPECT_EQ(seen, id_set(ids, split.train));
+    EXPECT_EQ(lines_of(vq / "split.txt", "test"), id_set(ids, split.test));
+    EXPECT_EQ(slurp(vq / "train.log").find("reference protocol"), std::string::npos);
+    EXPECT_TRUE(fs::exists(vq / "checkpoints/best.safetensors")) << "every RGI-NNet cell of the fold reads it";
+  }
+  EXPECT_GE(vqvaes, 1);
 }
 
 TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsRecomputed) {
   GRASP_SHARED_FILE(root, "data/cornell");
   const std::vector<std::string> ids = data::CornellDataset(root).ids();
-  const fs::path source = GRASP_SOURCE_DIR, record = source / "docs/results/rginnet_sweep";
-  const data::Split split = data::make_split(ids, kTestSplit);
-  const std::regex name_re(R"(f([0-9.]+)_(rginnet|ginnet_rgb|ginnet_rgbd)_s([0-9]+))");
-  int cells = 0;
-  if (fs::exists(record / "cells"))
-    for (const auto& e : fs::directory_iterator(record / "cells")) {
-      SCOPED_TRACE(e.path().string());
-      const std::string name = e.path().filename().string();
-      std::smatch m;
-      ASSERT_TRUE(std::regex_match(name, m, name_re)) << name;
-      if (!fs::exists(e.path() / "test_eval.json")) continue;  // unfinished: resumable checkpoint only
-      ++cells;
-      const std::string fraction = m[1];
-      const int seed = std::stoi(m[3]);
-      const train::TrainConfig trained = train::load_config(e.path() / "config.yaml");
-      const train::TrainConfig recipe =
-          train::load_config(source / "configs/rginnet_cornell.yaml", cell_sets(fraction, m[2], seed));
-      EXPECT_EQ(train::to_yaml(trained), train::to_yaml(recipe));
-      const auto labelled = data::select_labelled(ids, split.train, "train:" + fraction + ":" + std::to_string(seed));
-      EXPECT_EQ(lines_of(e.path() / "split.txt", "labelled"), id_set(ids, labelled));
-      EXPECT_EQ(lines_of(e.path() / "split.txt", "train"), id_set(ids, labelled));
-      const nlohmann::json eval = nlohmann::json::parse(slurp(e.path() / "test_eval.json"));
-      std::set<std::string> evaluated;
-      int successes = 0;
-      for (const auto& image : eval["per_image"]) {
-        evaluated.insert(image["id"].get<std::string>());
-        successes += image["success"].get<bool>() ? 1 : 0;
-      }
-      EXPECT_EQ(evaluated, id_set(ids, split.test));
-      EXPECT_EQ(eval["correct"].get<int>(), successes);
-      EXPECT_NE(slurp(e.path() / "test_eval.md").find("last epoch (no validation images)"), std::string::npos);
-    }
-  // The issue's sweep is complete: 5 fractions x 3 methods, seed 1, every cell finished.
-  EXPECT_EQ(cells, 15) << "finished cells in " << record;
-  // sweep.csv / sweep.md: what grasp sweep-report writes from these cells, and every cell they list.
-  if (cells == 0) {
-    EXPECT_FALSE(fs::exists(record / "sweep.csv")) << "a report without finished cells";
-    return;
+  const fs::path source = GRASP_SOURCE_DIR, record = source / kRecord;
+  // The folds' test sides partition the images: each is tested exactly once per (method, fraction, seed).
+  std::set<std::string> all_test;
+  size_t test_total = 0;
+  for (int k = 1; k <= kFolds; ++k) {
+    const auto t = id_set(ids, data::make_split(ids, fold_split(k)).test);
+    test_total += t.size();
+    all_test.insert(t.begin(), t.end());
   }
+  EXPECT_EQ(test_total, ids.size());
+  EXPECT_EQ(all_test.size(), ids.size());
+
+  const std::regex name_re(R"(k([1-9])_f([0-9.]+)_(rginnet|ginnet_rgb|ginnet_rgbd)_s([0-9]+))");
+  int cells = 0;
   Scratch tmp("sweep_record");
+  ASSERT_TRUE(fs::exists(record / "cells"));
   for (const auto& e : fs::directory_iterator(record / "cells")) {
-    if (!fs::exists(e.path() / "test_eval.json")) continue;
-    const fs::path to = tmp.dir / "cells" / e.path().filename();
+    SCOPED_TRACE(e.path().string());
+    const std::string name = e.path().filename().string();
+    std::smatch m;
+    ASSERT_TRUE(std::regex_match(name, m, name_re)) << name;
+    ASSERT_TRUE(fs::exists(e.path() / "test_eval.json")) << "only finished cells are committed";
+    ++cells;
+    const int fold = std::stoi(m[1]), seed = std::stoi(m[4]);
+    const std::string fraction = m[2];
+    const data::Split split = data::make_split(ids, fold_split(fold));
+    const train::TrainConfig trained = train::load_config(e.path() / "config.yaml");
+    const train::TrainConfig recipe =
+        train::load_config(source / "configs/rginnet_cornell.yaml", cell_sets(fold, fraction, m[3], seed));
+    EXPECT_EQ(train::to_yaml(trained), train::to_yaml(recipe));
+    const auto labelled = data::select_labelled(ids, split.train, "train:" + fraction + ":" + std::to_string(seed));
+    EXPECT_EQ(lines_of(e.path() / "split.txt", "labelled"), id_set(ids, labelled));
+    EXPECT_EQ(lines_of(e.path() / "split.txt", "train"), id_set(ids, labelled));
+    const nlohmann::json eval = nlohmann::json::parse(slurp(e.path() / "test_eval.json"));
+    std::set<std::string> evaluated;
+    int successes = 0;
+    for (const auto& image : eval["per_image"]) {
+      evaluated.insert(image["id"].get<std::string>());
+      successes += image["success"].get<bool>() ? 1 : 0;
+    }
+    EXPECT_EQ(evaluated, id_set(ids, split.test));
+    EXPECT_EQ(eval["correct"].get<int>(), successes);
+    EXPECT_NE(slurp(e.path() / "test_eval.md").find("last epoch (no validation images)"), std::string::npos);
+    const fs::path to = tmp.dir / "cells" / name;
     fs::create_directories(to);
-    for (const char* f : {"test_eval.json", "metrics.csv", "split.txt", "config.yaml", "train.log"})
+    for (const char* f : {"test_eval.json", "metrics.csv", "split.txt", "config.yaml", "train.log", "wall.txt"})
       if (fs::exists(e.path() / f)) fs::copy_file(e.path() / f, to / f);
   }
-  eval::write_sweep_report(tmp.dir, eval::read_sweep_cells(tmp.dir));
-  EXPECT_EQ(slurp(record / "sweep.csv"), slurp(tmp.dir / "sweep.csv"));
+  ASSERT_GT(cells, 0);
+  // The report: what grasp sweep-report writes from exactly these cells (and the VQ-VAEs' minutes).
+  fs::copy(record / "sweep_protocol.txt", tmp.dir / "sweep_protocol.txt");
+  for (int k = 1; k <= kFolds; ++k) {
+    const fs::path vq = record / "vqvae" / ("k" + std::to_string(k));
+    if (!fs::exists(vq / "metrics.csv")) continue;
+    fs::create_directories(tmp.dir / "vqvae" / vq.filename());
+    for (const char* f : {"metrics.csv", "wall.txt"})
+      if (fs::exists(vq / f)) fs::copy_file(vq / f, tmp.dir / "vqvae" / vq.filename() / f);
+  }
+  eval::write_sweep_report(eval::read_sweep(tmp.dir), tmp.dir);
+  const std::string csv = slurp(record / "sweep.csv");
+  EXPECT_EQ(csv, slurp(tmp.dir / "sweep.csv"));
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), cells + 1) << "a row per committed cell";
   auto body = [](const std::string& md) { return md.substr(md.find('\n')); };  // the title names the folder
   EXPECT_EQ(body(slurp(record / "sweep.md")), body(slurp(tmp.dir / "sweep.md")));
+  EXPECT_EQ(slurp(record / "verdict.md"), slurp(tmp.dir / "verdict.md"));
 }

@@ -1,0 +1,247 @@
+// scripts/sweep_splits.sh over folds and label draws, in both protocols, on tiny synthetic scenes:
+// every image tested once per (method, fraction, seed), a second run trains nothing, the paper
+// protocol's rows marked and kept apart, and each bad input one line naming the fix.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "support/cli_run.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+using grasp::testing::CliRun;
+using grasp::testing::run_command;
+using grasp::testing::run_grasp;
+using grasp::testing::Scratch;
+using grasp::testing::slurp;
+
+const char* kVqvae =
+    "model: {arch: vqvae, input_channels: 3}\n"
+    "data: {root: DATA, dataset: synthetic, split: 'fold:1/4', output_size: 64, val_fraction: 0.2}\n"
+    "augment: {preset: none}\n"
+    "train: {epochs: 1, batch_size: 2, steps_per_epoch: 2, seed: 3, threads: 1}\n"
+    "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
+
+const char* kCell =
+    "model: {arch: rginnet, input_channels: 3, channel_size: 4, vqvae_checkpoint: set-per-cell}\n"
+    "data: {root: DATA, dataset: synthetic, split: 'fold:1/4', output_size: 64}\n"
+    "augment: {preset: none}\n"
+    "train: {epochs: 1, batch_size: 2, steps_per_epoch: 2, seed: 1, threads: 1}\n"
+    "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
+
+const std::vector<std::string> kMethods = {"rginnet", "ginnet_rgb", "ginnet_rgbd"};
+
+std::string with_data(std::string text, const std::string& data) {
+  for (size_t at; (at = text.find("DATA")) != std::string::npos;) text.replace(at, 4, data);
+  return text;
+}
+
+size_t count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = 0; (at = text.find(what, at)) != std::string::npos; at += what.size()) ++n;
+  return n;
+}
+
+// The lines of `text`, without the empty last one.
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+struct Space {
+  Scratch s;
+  fs::path data, vq_cfg, cell_cfg;
+  std::set<std::string> ids;
+  explicit Space(const std::string& tag) : s(tag) {
+    data = s.dir / "data";
+    EXPECT_EQ(run_grasp(s, "synth --out " + data.string() + " --n 12 --seed 5").code, 0);
+    vq_cfg = s.dir / "vqvae.yaml";
+    cell_cfg = s.dir / "cell.yaml";
+    std::ofstream(vq_cfg) << with_data(kVqvae, data.string());
+    std::ofstream(cell_cfg) << with_data(kCell, data.string());
+    const CliRun list = run_grasp(s, "data-info --data " + data.string() + " --dataset synthetic --list");
+    for (const auto& l : lines(list.out))
+      if (std::regex_match(l, std::regex(R"(\S+ [0-9]+ (train\+test|train|test|-).*)"))) ids.insert(l.substr(0, l.find(' ')));
+  }
+  CliRun sweep(const fs::path& out, const std::string& options) const {
+    return run_command(s, "GRASP=" + std::string(GRASP_BINARY) + " bash " + GRASP_SOURCE_DIR + "/scripts/sweep_splits.sh " +
+                              cell_cfg.string() + " " + out.string() + " --vqvae-config " + vq_cfg.string() + " " + options);
+  }
+};
+
+// test image id -> how many times it was tested, over the folds of (fraction, method, seed).
+std::map<std::string, int> tested(const fs::path& out, int folds, const std::string& f, const std::string& m, int seed) {
+  std::map<std::string, int> n;
+  for (int k = 1; k <= folds; ++k) {
+    const fs::path cell = out / "cells" / ("k" + std::to_string(k) + "_f" + f + "_" + m + "_s" + std::to_string(seed));
+    const auto j = nlohmann::json::parse(slurp(cell / "test_eval.json"));
+    for (const auto& img : j.at("per_image")) ++n[img.at("id").get<std::string>()];
+  }
+  return n;
+}
+
+std::string labelled_of(const fs::path& cell) {
+  std::string out;
+  for (const auto& l : lines(slurp(cell / "split.txt")))
+    if (l.rfind("labelled ", 0) == 0) out += l + "\n";
+  return out;
+}
+
+}  // namespace
+
+TEST(SweepFolds, EveryImageTestedOncePerMethodFractionAndSeedAndASecondRunTrainsNothing) {
+  const Space w("sweep_folds");
+  ASSERT_EQ(w.ids.size(), 12u);
+  const fs::path out = w.s.dir / "honest";
+  const CliRun first = w.sweep(out, "--folds 2 --seeds 2 --fractions 0.5,1 --jobs 2");
+  ASSERT_EQ(first.code, 0) << first.out << first.err;
+  // The plan first, then a progress line after each cell.
+  EXPECT_NE(first.out.find("sweep_splits: 24 planned, 0 finished, 24 to train: about "), std::string::npos) << first.out;
+  EXPECT_NE(first.out.find("sweep_splits: [24/24] "), std::string::npos) << first.out;
+  for (const std::string f : {"0.5", "1"})
+    for (const auto& m : kMethods)
+      for (int seed : {1, 2}) {
+        SCOPED_TRACE(f + " " + m + " seed " + std::to_string(seed));
+        const auto n = tested(out, 2, f, m, seed);
+        std::set<std::string> seen;
+        for (const auto& [id, times] : n) {
+          EXPECT_EQ(times, 1) << id;
+          seen.insert(id);
+        }
+        EXPECT_EQ(seen, w.ids);
+      }
+  // The same labelled images for every method of a (fold, fraction, seed); another seed draws others.
+  for (int k : {1, 2}) {
+    const std::string base = "k" + std::to_string(k) + "_f0.5_";
+    const std::string ref = labelled_of(out / "cells" / (base + "rginnet_s1"));
+    EXPECT_FALSE(ref.empty());
+    for (const auto& m : kMethods) EXPECT_EQ(labelled_of(out / "cells" / (base + m + "_s1")), ref) << m;
+    EXPECT_NE(labelled_of(out / "cells" / (base + "rginnet_s2")), ref) << "seed 2 draws its own labelled images";
+  }
+  // One VQ-VAE per fold, on that fold's training side only.
+  for (int k : {1, 2}) {
+    const std::string split = slurp(out / "vqvae" / ("k" + std::to_string(k)) / "split.txt");
+    EXPECT_NE(split.find("fold:" + std::to_string(k) + "/2:1"), std::string::npos) << split;
+  }
+  EXPECT_FALSE(fs::exists(out / "vqvae/all"));
+  const std::string csv = slurp(out / "sweep.csv");
+  EXPECT_EQ(lines(csv).front(), "protocol,fold,fraction,labelled_images,method,seed,test_correct,test_images,accuracy,"
+                                "best_epoch,training_minutes");
+  EXPECT_EQ(lines(csv).size(), 25u);
+  EXPECT_EQ(count(csv, "\nhonest,"), 24u);
+  const std::string md = slurp(out / "sweep.md");
+  EXPECT_EQ(lines(md).front().find("honest protocol"), lines(md).front().size() - 15) << lines(md).front();
+  EXPECT_NE(md.find("| 0.5 | 3.0 | RGI-NNet | 4 | "), std::string::npos) << "4 runs (2 folds x 2 seeds) pooled\n" << md;
+  EXPECT_NE(md.find("McNemar"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out / "sweep.png"));
+  EXPECT_TRUE(fs::exists(out / "verdict.md"));
+
+  // Again: nothing trains (no cell's log grows), the report is the same.
+  std::map<std::string, std::string> logs;
+  for (const auto& e : fs::directory_iterator(out / "cells")) logs[e.path().string()] = slurp(e.path() / "train.log");
+  const CliRun again = w.sweep(out, "--folds 2 --seeds 2 --fractions 0.5,1 --jobs 2");
+  ASSERT_EQ(again.code, 0) << again.out << again.err;
+  EXPECT_EQ(count(again.out, " already done\n"), 24u) << again.out;
+  EXPECT_NE(again.out.find("24 planned, 24 finished, 0 to train"), std::string::npos) << again.out;
+  for (const auto& [dir, log] : logs) EXPECT_EQ(slurp(fs::path(dir) / "train.log"), log) << dir;
+  EXPECT_EQ(slurp(out / "sweep.csv"), csv);
+}
+
+TEST(SweepFolds, PaperProtocolIsMarkedAndNeverMixedWithHonestRows) {
+  const Space w("sweep_paper");
+  const fs::path honest = w.s.dir / "honest", paper = w.s.dir / "paper";
+  const CliRun h = w.sweep(honest, "--folds 2 --fractions 1 --methods ginnet_rgb");
+  ASSERT_EQ(h.code, 0) << h.out << h.err;
+  const CliRun p = w.sweep(paper, "--folds 2 --fractions 1 --protocol paper --jobs 2");
+  ASSERT_EQ(p.code, 0) << p.out << p.err;
+  // One VQ-VAE for every fold, on every image (the test images too), labelled so.
+  EXPECT_FALSE(fs::exists(paper / "vqvae/k1"));
+  EXPECT_NE(slurp(paper / "vqvae/all/train.log").find("reference protocol"), std::string::npos);
+  for (int k : {1, 2}) {
+    const fs::path cell = paper / "cells" / ("k" + std::to_string(k) + "_f1_rginnet_s1");
+    EXPECT_NE(slurp(cell / "test_eval.md").find("selected on TEST"), std::string::npos) << cell;
+    EXPECT_NE(slurp(cell / "config.yaml").find("select_on: test"), std::string::npos) << cell;
+  }
+  const std::string md = slurp(paper / "sweep.md"), csv = slurp(paper / "sweep.csv");
+  EXPECT_EQ(md.rfind("# PAPER PROTOCOL", 0), 0u) << md.substr(0, 200);
+  EXPECT_EQ(count(csv, "\npaper,"), 6u) << csv;
+  EXPECT_EQ(count(csv, "\nhonest,"), 0u) << csv;
+  EXPECT_EQ(count(slurp(honest / "sweep.csv"), "\npaper,"), 0u);
+
+  // The paper protocol into the honest OUT (or the reverse, or another fold count): one line, no training.
+  const CliRun mixed = w.sweep(honest, "--folds 2 --fractions 1 --protocol paper");
+  EXPECT_EQ(mixed.code, 1);
+  EXPECT_EQ(mixed.err, "sweep_splits: " + honest.string() + " holds a sweep with protocol honest, 2 folds (split seed 1), "
+                       "not protocol paper, 2 folds (split seed 1): use another OUT for it\n");
+  EXPECT_FALSE(fs::exists(honest / "cells/k1_f1_rginnet_s1"));
+  const CliRun folds = w.sweep(paper, "--folds 3 --fractions 1 --protocol paper");
+  EXPECT_EQ(folds.code, 1);
+  EXPECT_NE(folds.err.find("holds a sweep with protocol paper, 2 folds"), std::string::npos) << folds.err;
+}
+
+TEST(SweepFolds, BadInputsAreOneLineEach) {
+  const Space w("sweep_bad");
+  const fs::path out = w.s.dir / "out";
+  auto one_line = [](const CliRun& r, const std::string& want) {
+    EXPECT_EQ(r.code, 1) << r.out << r.err;
+    EXPECT_EQ(count(r.err, "\n"), 1u) << r.err;
+    EXPECT_NE(r.err.find(want), std::string::npos) << r.err;
+  };
+  one_line(w.sweep(out, "--folds 1"), "sweep_splits: --folds expects 2 to 12 (the images of " + w.data.string() +
+                                          ": each one tested once), got 1");
+  one_line(w.sweep(out, "--folds 13"), "--folds expects 2 to 12");
+  one_line(w.sweep(out, "--folds 2 --fractions 0.1"),
+           "sweep_splits: fraction 0.1 leaves no labelled image in fold 1/2 (floor(0.1 x 6 training images) = 0)");
+  one_line(w.sweep(out, "--folds 2 --fractions 0"), "--fractions expects labelled fractions in (0, 1], got '0'");
+  one_line(w.sweep(out, "--protocol leaky"), "--protocol expects honest or paper, got 'leaky'");
+  one_line(w.sweep(out, "--folds 2 --cell k3_f1_ginnet_rgb_s1"), "cell 'k3_f1_ginnet_rgb_s1': fold 3 is not within 1..2");
+  EXPECT_FALSE(fs::exists(out / "cells/k1_f0.1_rginnet_s1"));
+
+  // A cell folder trained by another configuration is not skipped, resumed or overwritten.
+  const CliRun ok = w.sweep(out, "--folds 2 --fractions 1 --methods ginnet_rgb");
+  ASSERT_EQ(ok.code, 0) << ok.out << ok.err;
+  const std::string log = slurp(out / "cells/k1_f1_ginnet_rgb_s1/train.log");
+  one_line(w.sweep(out, "--folds 2 --fractions 1 --methods ginnet_rgb -- --set train.epochs=2"),
+           "sweep_splits: " + out.string() + "/cells/k1_f1_ginnet_rgb_s1 was trained with another configuration "
+           "(its config.yaml has 'epochs: 1'); use another output folder or remove " + out.string() +
+           "/cells/k1_f1_ginnet_rgb_s1");
+  EXPECT_EQ(slurp(out / "cells/k1_f1_ginnet_rgb_s1/train.log"), log);
+}
+
+TEST(SweepFolds, ReportTakesTheSweepOrItsCellsFolderAndSaysWhatItWrote) {
+  const Space w("sweep_report_forms");
+  const fs::path out = w.s.dir / "out", elsewhere = w.s.dir / "report";
+  const CliRun ok = w.sweep(out, "--folds 2 --fractions 1 --methods ginnet_rgb,ginnet_rgbd --jobs 2");
+  ASSERT_EQ(ok.code, 0) << ok.out << ok.err;
+  const CliRun a = run_grasp(w.s, "sweep-report " + (out / "cells").string() + " --out " + elsewhere.string());
+  ASSERT_EQ(a.code, 0) << a.err;
+  for (const char* f : {"sweep.md", "sweep.csv", "verdict.md", "sweep.png"}) {
+    EXPECT_TRUE(fs::exists(elsewhere / f)) << f;
+    EXPECT_NE(a.err.find("sweep-report: wrote " + (elsewhere / f).string() + "\n"), std::string::npos) << a.err;
+  }
+  EXPECT_EQ(slurp(elsewhere / "sweep.csv"), slurp(out / "sweep.csv"));
+  EXPECT_NE(slurp(elsewhere / "sweep.md").find("| 1 | 6.0 | GI-NNet RGB | 2 | "), std::string::npos)
+      << "2 runs (folds) a point\n" << slurp(elsewhere / "sweep.md");
+  // One run a point (fold 1's cells alone): no standard deviation to give.
+  const fs::path one = w.s.dir / "one";
+  fs::create_directories(one / "cells");
+  for (const char* c : {"k1_f1_ginnet_rgb_s1", "k1_f1_ginnet_rgbd_s1"}) fs::copy(out / "cells" / c, one / "cells" / c);
+  ASSERT_EQ(run_grasp(w.s, "sweep-report " + one.string()).code, 0);
+  EXPECT_NE(slurp(one / "sweep.md").find("+- n/a |"), std::string::npos) << slurp(one / "sweep.md");
+  // A folder under cells/ that is not a cell: the naming rule, not a missing file.
+  fs::create_directories(out / "cells/f0.5_rginnet_s1");
+  const CliRun bad = run_grasp(w.s, "sweep-report " + out.string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("a cell folder is named kK_fF_METHOD_sS"), std::string::npos) << bad.err;
+}
