@@ -16,10 +16,13 @@
 # each fold ran. --slurm trains nothing: it prints a Slurm job-array script (task i trains fold
 # FIRST_FOLD+i) and how to submit it. Every route trains a fold with the same command,
 #   scripts/cross_validate.sh CONFIG OUT_DIR FOLDS --fold K [-- --set key=value ...]
-# Writes OUT_DIR/cv_summary.md (per fold: accuracy, best epoch, epochs run, and the wall minutes of
-# its training steps from metrics.csv, validation excluded). GRASP (default build/grasp) picks the binary.
+# Writes OUT_DIR/cv_summary.md with `grasp cv-report` (per fold: accuracy, the tested epoch, epochs run
+# and the wall minutes of its training steps from metrics.csv, validation excluded; the mean +- std over
+# folds and the pooled accuracy with its Wilson 95 % interval). GRASP (default build/grasp) picks the binary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/lib/grid.sh
+GRID_TAG=cross_validate
 if [[ $# -lt 2 ]]; then
   awk 'NR > 1 && !/^#/ { exit } NR > 1 { sub(/^# ?/, ""); print }' "$0"
   exit 2
@@ -87,7 +90,6 @@ extra_q=
 
 if ((slurm)); then
   # A job-array script on stdout; nothing is trained or submitted.
-  squote() { printf "'%s'" "${1//\'/\'\\\'\'}"; }
   threads=$("$GRASP" train "$config" --print-config "${extra[@]}" |
     awk '/^[^ ]/ { sec = $1 } sec == "train:" && $1 == "threads:" { print $2; exit }')
   abs_out=$(cd "$out" && pwd)
@@ -101,7 +103,7 @@ if ((slurm)); then
 # skipped, so resubmitting the array trains only what is left). Every node must see $PWD,
 # the data and $abs_out at these paths. Save this script as FILE, then submit from a login node:
 #   folds=\$(sbatch --parsable FILE)
-#   sbatch --dependency=afterok:\$folds --job-name=cv_summary --output=$abs_out/slurm_summary_%j.out --wrap $(squote "$summary_cmd$extra_q")
+#   sbatch --dependency=afterok:\$folds --job-name=cv_summary --output=$abs_out/slurm_summary_%j.out --wrap $(grid_squote "$summary_cmd$extra_q")
 # (the last one skips every finished fold and writes $out/cv_summary.md).
 EOF
   if [[ ${threads:-0} == 0 ]]; then
@@ -120,45 +122,14 @@ EOF
   exit 0
 fi
 
+failed=0
 if [[ $jobs == 1 && -z $hosts ]]; then
-  for k in $(seq "$first" "$last"); do run_fold "$k"; done
-  failed=0
+  for k in $(seq "$first" "$last"); do run_fold "$k"; done  # serially: stops at the first failing fold
 else
-  command -v parallel > /dev/null ||
-    { echo "cross_validate: --jobs/--sshloginfile need GNU parallel (apt-get install parallel, or scripts/setup.sh)" >&2; exit 1; }
-  popts=(--will-cite --halt never --line-buffer --tagstring 'fold {}:' --jobs "$jobs" --joblog "$out/parallel_joblog.tsv")
-  [[ -n $hosts ]] && popts+=(--sshloginfile "$hosts")
-  failed=0
-  parallel "${popts[@]}" "$fold_cmd {}$extra_q" ::: $(seq "$first" "$last") || failed=1
+  GRID_TAGSTRING='fold {}:' grid_dispatch "$jobs" "$hosts" "$out/parallel_joblog.tsv" "$fold_cmd {}$extra_q" \
+    $(seq "$first" "$last") || failed=1
 fi
 
-# Summary over the folds that finished (top-level "images"/"correct" of each test_eval.json).
-{
-  echo "# Cross-validation of $config ($folds folds, split seed $SPLIT_SEED)"
-  echo
-  # What was passed to `grasp train` beyond the fold's split (e.g. train.select_on=test).
-  if [[ ${#extra[@]} -gt 0 ]]; then echo "grasp train options: ${extra[*]}"; echo; fi
-  echo "| fold | test images | correct | accuracy | best epoch | epochs run | training min |"
-  echo "|---:|---:|---:|---:|---:|---:|---:|"
-  for k in $(seq 1 "$folds"); do
-    run=$out/fold$k j=$out/fold$k/test_eval.json
-    [[ -f $j ]] || continue
-    n=$(grep -m1 '^  "images"' "$j" | tr -dc 0-9)
-    c=$(grep -m1 '^  "correct"' "$j" | tr -dc 0-9)
-    best=$(grep -E '^epoch [0-9]+: .* best$' "$run/train.log" | tail -n 1 | sed -E 's/^epoch ([0-9]+):.*/\1/')
-    # metrics.csv: the last row's epoch, and the sum of the per-epoch seconds (the last column)
-    read -r epochs minutes < <(awk -F, 'NR > 1 { e = $1; s += $NF } END { printf "%d %.1f\n", e, s / 60 }' "$run/metrics.csv")
-    awk -v k="$k" -v n="$n" -v c="$c" -v b="${best:--}" -v e="$epochs" -v m="$minutes" \
-      'BEGIN { printf "| %d | %d | %d | %.1f %% | %s | %d | %s |\n", k, n, c, 100 * c / n, b, e, m }'
-    echo "$c $n" >> "$out/.cv_counts"
-  done
-  if [[ -f $out/.cv_counts ]]; then
-    awk '{ a = 100 * $1 / $2; s += a; ss += a * a; m++; c += $1; n += $2 }
-         END { mean = s / m; sd = m > 1 ? sqrt((ss - m * mean * mean) / (m - 1)) : 0;
-               printf "\n%d of %d folds: mean %.1f %% +- %.1f %% (sample std over folds); pooled %d/%d = %.1f %%\n",
-                      m, '"$folds"', mean, sd, c, n, 100 * c / n }' "$out/.cv_counts"
-    rm -f "$out/.cv_counts"
-  fi
-} > "$out/cv_summary.md"
-cat "$out/cv_summary.md"
+# Summary over the folds that finished, from their test_eval.json and metrics.csv (grasp cv-report).
+"$GRASP" cv-report "$out" --folds "$folds" --config "$config" --split-seed "$SPLIT_SEED" --options "${extra[*]}" 2> /dev/null
 exit $failed

@@ -121,15 +121,17 @@ nlohmann::json to_json(const EvalResult& result) {
     per_image.push_back({{"id", r.id}, {"success", r.success}, {"max_iou", r.max_iou}, {"grasp", g}});
     if (!r.warnings.empty()) per_image.back()["warnings"] = r.warnings;
   }
-  return {{"checkpoint", result.checkpoint},
-          {"dataset", result.dataset},
-          {"split", result.split},
-          {"iou_threshold", result.iou_threshold},
-          {"images", result.images()},
-          {"correct", result.correct()},
-          {"accuracy", result.accuracy()},
-          {"timing", {{"mean_forward_ms", result.mean_forward_ms()}, {"mean_total_ms", result.mean_total_ms()}}},
-          {"per_image", per_image}};
+  nlohmann::json j = {{"checkpoint", result.checkpoint},
+                      {"dataset", result.dataset},
+                      {"split", result.split},
+                      {"iou_threshold", result.iou_threshold},
+                      {"images", result.images()},
+                      {"correct", result.correct()},
+                      {"accuracy", result.accuracy()},
+                      {"timing", {{"mean_forward_ms", result.mean_forward_ms()}, {"mean_total_ms", result.mean_total_ms()}}},
+                      {"per_image", per_image}};
+  if (result.epoch > 0) j["epoch"] = result.epoch;  // which epoch of a training run was tested
+  return j;
 }
 
 void write_json(const std::filesystem::path& path, const std::vector<EvalResult>& results) {

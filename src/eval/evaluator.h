@@ -70,6 +70,7 @@ struct EvalResult {
   std::string dataset;     // "cornell", "jacquard"
   std::string split;       // the --split spec
   double iou_threshold = 0.25;
+  int epoch = 0;           // the checkpoint's completed training epochs, when a run reports it (0: not given)
   std::vector<ImageResult> per_image;
 
   void add(ImageResult r) { per_image.push_back(std::move(r)); }

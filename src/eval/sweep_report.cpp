@@ -102,6 +102,7 @@ SweepCell read_cell(const fs::path& dir, const std::smatch& m) {
     c.images = j.at("images");
     c.correct = j.at("correct");
     for (const auto& img : j.at("per_image")) c.per_image.emplace_back(img.at("id").get<std::string>(), img.at("success").get<bool>());
+    c.best_epoch = j.value("epoch", 0);  // the tested checkpoint's epoch (absent before it was recorded)
   } catch (const nlohmann::json::exception& ex) {
     GRASP_FAIL(eval_file.string(), ": expected a grasp evaluation with images, correct and per_image (", ex.what(), ")");
   }
@@ -115,16 +116,13 @@ SweepCell read_cell(const fs::path& dir, const std::smatch& m) {
   }
   c.labelled = labelled > 0 ? labelled : train;
   c.minutes = minutes_of(dir / "metrics.csv");
-  std::istringstream metrics(slurp(dir / "metrics.csv"));
-  std::string line;
-  std::getline(metrics, line);
-  while (std::getline(metrics, line))
-    if (!line.empty()) c.best_epoch = std::stoi(line.substr(0, line.find(',')));
-  std::istringstream log(slurp(dir / "train.log"));
-  const std::regex best_re(R"(^epoch ([0-9]+): .* best$)");
-  std::smatch b;
-  for (std::string l; std::getline(log, l);)
-    if (std::regex_match(l, b, best_re)) c.best_epoch = std::stoi(b[1]);
+  if (c.best_epoch == 0) {  // an older cell: nothing selects in the sweep, so the last epoch was tested
+    std::istringstream metrics(slurp(dir / "metrics.csv"));
+    std::string line;
+    std::getline(metrics, line);
+    while (std::getline(metrics, line))
+      if (!line.empty()) c.best_epoch = std::stoi(line.substr(0, line.find(',')));
+  }
   c.wall = wall_of(dir);
   return c;
 }

@@ -125,11 +125,13 @@ class GraspObjective : public Objective {
                   const std::string& label, const RunFiles& files) override {
     auto model = nn::load_model(best);
     eval::ContactSheet sheet;
-    const auto r = eval::evaluate_model(*model, dataset, test, eval_options(label, cfg_.data.split),
+    auto r = eval::evaluate_model(*model, dataset, test, eval_options(label, cfg_.data.split),
                                         [&](const eval::EvalImageEvent& e) {
                                           sheet.add(e.sample.rgb, e.sample.gt, e.result.grasps, e.result.success,
                                                     e.sample.id, e.result.max_iou);
                                         });
+    const auto meta = nn::read_checkpoint_meta(read_safetensors(best));
+    if (meta) r.epoch = static_cast<int>(meta->epoch);  // the epoch the loop selected (1-based)
     TestReport rep;
     rep.images = r.images();
     rep.correct = r.correct();

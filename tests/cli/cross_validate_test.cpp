@@ -1,6 +1,8 @@
 // Runs scripts/cross_validate.sh on a tiny synthetic dataset: per-fold runs, the summary, resuming.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -65,6 +67,21 @@ TEST(CrossValidateScript, RunsFoldsSummarisesAndSkipsFinishedFolds) {
   for (int k : {1, 2, 3}) pooled += correct_of(out / ("fold" + std::to_string(k)) / "test_eval.json");
   EXPECT_NE(all.out.find("3 of 3 folds"), std::string::npos) << all.out;
   EXPECT_NE(all.out.find("pooled " + std::to_string(pooled) + "/6"), std::string::npos) << all.out;
+  // The pooled accuracy's Wilson 95 % interval, from the formula.
+  const double z = 1.959963984540054, n = 6, p = pooled / n;
+  const double centre = (p + z * z / (2 * n)) / (1 + z * z / n);
+  const double half = z / (1 + z * z / n) * std::sqrt(p * (1 - p) / n + z * z / (4 * n * n));
+  char wilson[96];
+  std::snprintf(wilson, sizeof wilson, "(Wilson 95 %% interval %.1f %% - %.1f %%)\n", 100 * (centre - half),
+                100 * (centre + half));
+  EXPECT_NE(all.out.find(wilson), std::string::npos) << wilson << "\n" << all.out;
+  // Each fold's tested epoch is the one its test_eval.json records.
+  for (int k : {1, 2, 3}) {
+    std::ifstream in(out / ("fold" + std::to_string(k)) / "test_eval.json");
+    const int epoch = nlohmann::json::parse(in).at("epoch").get<int>();
+    EXPECT_TRUE(epoch == 1 || epoch == 2) << k;
+    EXPECT_NE(all.out.find("| " + std::to_string(k) + " | 2 | "), std::string::npos);
+  }
   EXPECT_EQ(slurp(out / "cv_summary.md"), all.out.substr(all.out.find("# Cross-validation")));
 }
 

@@ -68,6 +68,7 @@ TEST(ExitCodes, EverySubcommandExitsTwoOnBadInput) {
       {"bench", "bench --only nosuch"},
       {"convert-pcd", "convert-pcd " + none},
       {"curves", "curves " + none + " --out " + (s.dir / "c.png").string()},
+      {"cv-report", "cv-report " + none + " --folds 3"},
       {"data-info", "data-info --data " + none},
       {"depth-fill-eval", "depth-fill-eval --data " + none},
       {"eval", "eval --checkpoint " + none + ".safetensors --data " + none},
