@@ -36,6 +36,23 @@ class Section {
     }
   }
 
+  // A string key whose value must be one of `names`, stored as its enum.
+  template <typename E>
+  void choose(const char* key, E& out, const std::vector<std::pair<std::string, E>>& names) {
+    std::string text;
+    for (const auto& [n, e] : names)
+      if (e == out) text = n;
+    get(key, text);
+    for (const auto& [n, e] : names)
+      if (n == text) {
+        out = e;
+        return;
+      }
+    std::string known;
+    for (const auto& [n, e] : names) known += (known.empty() ? "" : ", ") + n;
+    GRASP_FAIL(where(node_[key]), "key '", name_, ".", key, "': expected one of ", known, ", got '", text, "'");
+  }
+
   void finish() const {
     if (!node_ || !node_.IsMap()) return;
     for (const auto& kv : node_) {
@@ -101,6 +118,7 @@ void visit_keys(C& c, Visitor& v) {
   v.key("unlabelled_roots", c.data.unlabelled_roots);
   v.augment(c.augment);
   v.section("train");
+  v.choice("objective", c.train.objective, objective_names());
   v.key("epochs", c.train.epochs);
   v.key("batch_size", c.train.batch_size);
   v.key("steps_per_epoch", c.train.steps_per_epoch);
@@ -157,6 +175,8 @@ struct SectionNames {
   void augment(const data::AugmentOptions&) { section("augment"); }
   template <typename T>
   void key(const char*, const T&) {}
+  template <typename E, typename N>
+  void choice(const char*, const E&, const N&) {}
 };
 
 // Reads the keys of each section from the parsed file; a section's unused keys are errors.
@@ -171,6 +191,10 @@ struct Reader {
   template <typename T>
   void key(const char* key, T& out) {
     current->get(key, out);
+  }
+  template <typename E>
+  void choice(const char* key, E& out, const std::vector<std::pair<std::string, E>>& names) {
+    current->choose(key, out, names);
   }
   void augment(data::AugmentOptions& a) {
     close();
@@ -199,6 +223,11 @@ struct Writer {
   template <typename T>
   void key(const char* key, const T& value) {
     e << YAML::Key << key << YAML::Value << value;
+  }
+  template <typename E>
+  void choice(const char* key, const E& value, const std::vector<std::pair<std::string, E>>& names) {
+    for (const auto& [n, v] : names)
+      if (v == value) e << YAML::Key << key << YAML::Value << n;
   }
   void augment(const data::AugmentOptions& a) {
     section("augment");
@@ -229,6 +258,15 @@ void apply_override(YAML::Node root, const std::string& assignment) {
   } catch (const YAML::Exception& e) {
     GRASP_FAIL("--set '", assignment, "': expected a YAML value after '=', got a parse error: ", e.msg);
   }
+}
+
+// train.objective: auto becomes what model.arch trains; an explicit one must suit the architecture.
+void resolve_objective(TrainConfig& c) {
+  const bool vqvae = c.model.arch == "vqvae";
+  if (c.train.objective == ObjectiveKind::kAuto) c.train.objective = vqvae ? ObjectiveKind::kVqvae : ObjectiveKind::kGrasp;
+  GRASP_CHECK(vqvae == (c.train.objective == ObjectiveKind::kVqvae), c.source, ": key 'train.objective': ",
+              to_string(c.train.objective), " does not train a '", c.model.arch, "' (",
+              vqvae ? "a VQ-VAE trains with objective vqvae" : "the vqvae objective trains model.arch vqvae", ")");
 }
 
 void check(bool ok, const TrainConfig& c, const std::string& key, const std::string& expected) {
@@ -301,6 +339,18 @@ void validate(const TrainConfig& c) {
 
 }  // namespace
 
+const std::vector<std::pair<std::string, ObjectiveKind>>& objective_names() {
+  static const std::vector<std::pair<std::string, ObjectiveKind>> names = {
+      {"auto", ObjectiveKind::kAuto}, {"grasp", ObjectiveKind::kGrasp}, {"vqvae", ObjectiveKind::kVqvae}};
+  return names;
+}
+
+std::string to_string(ObjectiveKind kind) {
+  for (const auto& [n, k] : objective_names())
+    if (k == kind) return n;
+  return "?";
+}
+
 TrainConfig parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
   YAML::Node root;
   try {
@@ -327,6 +377,7 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
   Reader reader{root, source};
   visit_keys(c, reader);
   reader.close();
+  resolve_objective(c);
   validate(c);
   return c;
 }

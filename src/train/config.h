@@ -43,7 +43,15 @@ struct VQVAETrainConfig {
   double dead_code_threshold = 1e-3;
 };
 
+// What a run optimises (train.objective), resolved once where the config is read. auto (the
+// default) resolves by model.arch: vqvae trains a VQ-VAE, every other architecture the grasp loss.
+enum class ObjectiveKind { kAuto, kGrasp, kVqvae };
+// The names the config uses, in the order error messages list them ("auto" included).
+const std::vector<std::pair<std::string, ObjectiveKind>>& objective_names();
+std::string to_string(ObjectiveKind kind);
+
 struct TrainLoopConfig {
+  ObjectiveKind objective = ObjectiveKind::kAuto;  // never kAuto once a config is loaded
   int epochs = 30;
   int batch_size = 8;
   int steps_per_epoch = 0;      // 0: one pass over the training images; >0: that many batches

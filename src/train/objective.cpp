@@ -1,6 +1,7 @@
-// Defaults shared by the objectives, and the choice of objective by architecture.
+// Defaults shared by the objectives, and the registry that builds the one train.objective names.
 #include "train/objective.h"
 
+#include "common/check.h"
 #include "data/open_dataset.h"
 #include "nn/info.h"
 #include "train/grasp_objective.h"
@@ -13,7 +14,7 @@ data::DatasetSpec Objective::dataset_spec(const std::string& root) const {
   s.root = root;
   s.kind = cfg_.data.dataset;
   s.jacquard_depth = cfg_.data.jacquard_depth;
-  const bool reads_depth = cfg_.model.arch != "vqvae" && cfg_.model.input_channels != 3;  // 3 = RGB only
+  const bool reads_depth = cfg_.train.objective != ObjectiveKind::kVqvae && cfg_.model.input_channels != 3;  // 3 = RGB only
   s.min_valid_depth = reads_depth ? cfg_.data.min_valid_depth : 0.0;
   return s;
 }
@@ -35,8 +36,13 @@ std::string Objective::describe() {
 }
 
 std::unique_ptr<Objective> make_objective(const TrainConfig& cfg) {
-  if (cfg.model.arch == "vqvae") return make_vqvae_objective(cfg);
-  return make_grasp_objective(cfg);
+  // The registered objectives, by the kind the config resolved (train.objective).
+  using Factory = std::unique_ptr<Objective> (*)(const TrainConfig&);
+  static const std::vector<std::pair<ObjectiveKind, Factory>> registry = {
+      {ObjectiveKind::kGrasp, make_grasp_objective}, {ObjectiveKind::kVqvae, make_vqvae_objective}};
+  for (const auto& [kind, make] : registry)
+    if (kind == cfg.train.objective) return make(cfg);
+  GRASP_FAIL(cfg.source, ": train.objective '", to_string(cfg.train.objective), "' has no registered objective");
 }
 
 }  // namespace grasp::train

@@ -14,6 +14,7 @@
 #include "data/split.h"
 #include "nn/module.h"
 #include "train/config.h"
+#include "train/hooks.h"
 #include "train/metrics.h"
 #include "train/run_files.h"
 
@@ -68,6 +69,9 @@ class Objective {
   // The checkpoint at `best` on the test images, once at the end; writes test_eval.* and test_sheet.jpg.
   virtual TestReport test(const std::filesystem::path& best, const data::Dataset& dataset,
                           const std::vector<size_t>& test, const std::string& label, const RunFiles& files) = 0;
+  // What the objective does around the loop's steps and epochs (e.g. a teacher's EMA after each
+  // step), with state that resumes exactly; called before the caller's hooks. Default: none.
+  virtual std::vector<std::shared_ptr<TrainHook>> hooks() { return {}; }
 
  protected:
   explicit Objective(const TrainConfig& cfg) : cfg_(cfg) {}
@@ -75,7 +79,7 @@ class Objective {
   const TrainConfig& cfg_;
 };
 
-// The objective of cfg.model.arch: grasp models (ginnet, grconvnet, ggcnn, rginnet) or the VQ-VAE.
+// The objective cfg.train.objective names (grasp: ginnet, grconvnet, ggcnn, rginnet; vqvae: the VQ-VAE).
 // Builds the model (seeded before by the loop); an rginnet loads and freezes its VQ-VAE here.
 std::unique_ptr<Objective> make_objective(const TrainConfig& cfg);
 

@@ -22,6 +22,7 @@
 #include "nn/info.h"
 #include "nn/serialize.h"
 #include "train/data_parallel.h"
+#include "train/hooks.h"
 #include "train/objective.h"
 #include "train/process_group.h"
 #include "train/run_files.h"
@@ -60,6 +61,7 @@ struct LoopState {
   int nonfinite_skipped = 0;   // steps skipped for a non-finite loss or gradient in this epoch
   int nonfinite_in_a_row = 0;  // the latest steps, all skipped
   std::vector<EpochMetrics> history;
+  nlohmann::json hooks = nlohmann::json::object();  // the hooks' states (HookList::state)
 
   std::string to_json_text() const {
     nlohmann::json j = {{"epoch", epoch},
@@ -72,7 +74,8 @@ struct LoopState {
                         {"has_best", has_best},
                         {"stale_epochs", stale_epochs},
                         {"nonfinite_skipped", nonfinite_skipped},
-                        {"nonfinite_in_a_row", nonfinite_in_a_row}};
+                        {"nonfinite_in_a_row", nonfinite_in_a_row},
+                        {"hooks", hooks}};
     j["history"] = nlohmann::json::array();
     for (const auto& m : history) j["history"].push_back(to_json(m));
     return j.dump();
@@ -93,6 +96,7 @@ struct LoopState {
       s.stale_epochs = j.at("stale_epochs");
       s.nonfinite_skipped = j.value("nonfinite_skipped", 0);  // absent in checkpoints of older versions
       s.nonfinite_in_a_row = j.value("nonfinite_in_a_row", 0);
+      s.hooks = j.value("hooks", nlohmann::json::object());
       for (const auto& m : j.at("history")) s.history.push_back(epoch_metrics_from_json(m));
       return s;
     } catch (const std::exception& e) {
@@ -285,6 +289,16 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
               " batch norm), rank 0 writes ", opt.run_dir.string());
   }
 
+  // After every step: the objective's hooks (e.g. a teacher's EMA), the caller's, then the crash
+  // tests' fault point (common/fault.h: a SIGKILL at GRASP_FAULT_STEP=N:kill).
+  HookList hooks;
+  for (auto& h : objective->hooks()) hooks.add(h);
+  for (auto& h : opt.hooks) hooks.add(h);
+  if (opt.after_step)
+    hooks.add(after_step_hook("run_options.after_step", [&](const StepInfo& i) { opt.after_step(i.epoch, i.batches_done); }));
+  hooks.add(after_step_hook("fault_point", [](const StepInfo& i) { fault_point_after_step(i.step); }));
+  if (opt.resume) hooks.load_state(st.hooks);
+
   bool have_last = opt.resume;  // last.safetensors holds this run's state
   auto save = [&](const std::string& name) {
     nn::CheckpointMeta meta;
@@ -292,6 +306,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     meta.step = optimizer->steps();
     meta.epoch = st.epoch;
     meta.config_yaml = resolved;
+    st.hooks = hooks.state();
     meta.extra_json = st.to_json_text();
     files.save_checkpoint(name, model, optimizer.get(), meta);
     if (name == "last") have_last = true;
@@ -371,7 +386,8 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
         dp.reduce_gradients();
         nonfinite = nonfinite_in(params);
       }
-      if (!nonfinite.empty()) {
+      const bool applied = nonfinite.empty();
+      if (!applied) {
         // Not applied: no optimizer update (Adam's moments and step count untouched), state put back.
         ++st.nonfinite_in_a_row;
         if (!skip_nonfinite || st.nonfinite_in_a_row >= cfg.train.max_nonfinite_in_a_row)
@@ -389,8 +405,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
         st.images += static_cast<long>(batch.global_n);
       }
       ++st.batch;
-      if (opt.after_step) opt.after_step(st.epoch, st.batch);
-      fault_point_after_step(step);  // crash tests: a SIGKILL here (GRASP_FAULT_STEP=N:kill)
+      hooks.after_step({st.epoch, st.batch, step, applied});
       const double elapsed = std::chrono::duration<double>(Clock::now() - epoch_start).count();
       st.seconds = seconds_before + elapsed;
       files.progress(st.epoch, cfg.train.epochs, st.batch, batches_per_epoch, st.sums[0] / std::max<long>(st.images, 1),
@@ -435,6 +450,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     files.say("epoch ", st.epoch + 1, "/", cfg.train.epochs, ": ", epoch_text(schema, m), " ",
               str_cat(static_cast<int>(std::lround(m.images_per_s * 10)) / 10.0), " img/s", improved ? " *best*" : "");
     files.log("epoch ", st.epoch + 1, ": ", epoch_text(schema, m), improved ? " best" : "");
+    hooks.after_epoch(st.epoch);
     const bool stop_early = cfg.train.early_stopping_patience > 0 && st.stale_epochs >= cfg.train.early_stopping_patience;
     ++st.epoch;  // the checkpoint records the next epoch to run
     st.batch = 0;

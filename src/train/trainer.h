@@ -7,6 +7,7 @@
 #include <string>
 
 #include "train/config.h"
+#include "train/hooks.h"
 
 namespace grasp::train {
 
@@ -18,6 +19,8 @@ struct RunOptions {
   // Called after every training step (applied, or skipped for a non-finite value) with the 0-based
   // epoch and the batches done in it (a hook: e.g. a test raising `stop` at a known batch inside an epoch).
   std::function<void(int epoch, int batches_done)> after_step;
+  // More hooks (train/hooks.h), after the objective's own; their states resume with the run.
+  std::vector<std::shared_ptr<TrainHook>> hooks;
 };
 
 struct RunSummary {

@@ -214,3 +214,33 @@ TEST(TrainConfig, CommittedFewLabelModelsWereTrainedByTheirScriptOnTheSameLabell
     EXPECT_EQ(ids, train_ids("ginnet_rgb_cornell75_f" + f));
   }
 }
+
+// train.objective: resolved once where the config is read (auto: by model.arch), written resolved.
+TEST(TrainObjective, ResolvedOnceFromTheArchitectureOrNamedAndCheckedAgainstIt) {
+  const std::string base = "model: {arch: ARCH}\ndata: {root: somewhere}\n";
+  auto with = [&](const std::string& arch, const std::vector<std::string>& sets = {}) {
+    std::string text = base;
+    text.replace(text.find("ARCH"), 4, arch);
+    return parse_config(text, "t.yaml", sets);
+  };
+  EXPECT_EQ(with("ginnet").train.objective, ObjectiveKind::kGrasp);
+  EXPECT_EQ(with("rginnet", {"model.input_channels=3", "model.vqvae_checkpoint=x"}).train.objective, ObjectiveKind::kGrasp);
+  EXPECT_EQ(with("vqvae", {"model.input_channels=3"}).train.objective, ObjectiveKind::kVqvae);
+  EXPECT_EQ(with("ginnet", {"train.objective=grasp"}).train.objective, ObjectiveKind::kGrasp);
+  EXPECT_NE(to_yaml(with("ginnet")).find("  objective: grasp\n"), std::string::npos) << "written resolved";
+  auto error_of = [&](const std::string& arch, const std::vector<std::string>& sets) {
+    try {
+      with(arch, sets);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of("ginnet", {"train.objective=meanteacher"})
+                .find("key 'train.objective': expected one of auto, grasp, vqvae, got 'meanteacher'"),
+            std::string::npos);
+  EXPECT_NE(error_of("vqvae", {"model.input_channels=3", "train.objective=grasp"})
+                .find("key 'train.objective': grasp does not train a 'vqvae'"),
+            std::string::npos);
+  EXPECT_NE(error_of("ginnet", {"train.objective=vqvae"}).find("vqvae does not train a 'ginnet'"), std::string::npos);
+}
