@@ -101,6 +101,9 @@ void visit_keys(C& c, Visitor& v) {
   v.key("dropout_prob", c.model.dropout_prob);
   v.key("vqvae_checkpoint", c.model.vqvae_checkpoint);
   v.key("decoder_init", c.model.decoder_init);
+  v.key("init_checkpoint", c.init.checkpoint);
+  v.key("init_reinit", c.init.reinit);
+  v.key("init_freeze", c.init.freeze);
   v.section("data");
   v.key("root", c.data.root);
   v.key("dataset", c.data.dataset);
@@ -286,6 +289,10 @@ void validate(const TrainConfig& c) {
           "with model.arch: vqvae, e.g. configs/vqvae_cornell.yaml)");
   if (c.model.uses_vqvae())
     check(c.model.input_channels == 3, c, "model.input_channels", "3 for " + c.model.arch + " (the VQ-VAE reads RGB)");
+  check(c.init.checkpoint.empty() || c.train.objective == ObjectiveKind::kGrasp, c, "model.init_checkpoint",
+        "a grasp model's checkpoint (only grasp objectives start from one)");
+  check(!c.init.checkpoint.empty() || (c.init.reinit.empty() && c.init.freeze.empty()), c, "model.init_reinit",
+        "model.init_checkpoint as well (init_reinit and init_freeze name layers of that checkpoint's model)");
   const nn::VQVAEConfig& vq = c.model.vqvae;
   check(vq.num_hiddens >= 2 && vq.num_hiddens % 2 == 0, c, "vqvae.num_hiddens", "an even integer >= 2");
   check(vq.num_residual_hiddens >= 1, c, "vqvae.num_residual_hiddens", "a positive integer");

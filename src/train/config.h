@@ -102,8 +102,19 @@ struct EvalConfig {
   int top_k = 1;
 };
 
+// Where a grasp model's weights start (the model section's init_* keys): a checkpoint of the same
+// architecture and input channels (e.g. GI-NNet pretrained on `grasp synth` scenes), some layers of it
+// initialised afresh, some frozen. Names are state-dict prefixes ("conv1" covers conv1.weight and
+// conv1.bias; "inception1" every tensor below it).
+struct ModelInitConfig {
+  std::string checkpoint;               // "" = the architecture's own initialisation
+  std::vector<std::string> reinit;      // layers that keep their fresh initialisation
+  std::vector<std::string> freeze;      // layers that take no gradient (requires_grad false)
+};
+
 struct TrainConfig {
   nn::ModelConfig model;
+  ModelInitConfig init;  // YAML: model.init_checkpoint, model.init_reinit, model.init_freeze
   DataConfig data;
   data::AugmentOptions augment = data::AugmentOptions::reference();
   TrainLoopConfig train;

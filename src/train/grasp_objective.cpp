@@ -2,6 +2,7 @@
 #include "train/grasp_objective.h"
 
 #include <cmath>
+#include <map>
 
 #include "common/safetensors.h"
 #include "data/open_dataset.h"
@@ -10,6 +11,7 @@
 #include "nn/checkpoint.h"
 #include "nn/info.h"
 #include "nn/loss.h"
+#include "nn/serialize.h"
 #include "nn/models/factory.h"
 #include "nn/models/rginnet.h"
 
@@ -48,9 +50,64 @@ std::string vqvae_mismatch(const nn::VQVAEConfig& want, const nn::VQVAEConfig& g
 
 }  // namespace
 
+namespace {
+
+// The model's named tensors (state dict) under one of `prefixes`; each prefix must name some.
+std::vector<std::pair<std::string, ag::Tensor>> tensors_under(const nn::Module& model, const std::vector<std::string>& prefixes,
+                                                              const TrainConfig& cfg, const char* key) {
+  std::vector<std::pair<std::string, ag::Tensor>> out;
+  const nn::NamedTensors all = model.state_dict();
+  for (const auto& p : prefixes) {
+    size_t found = 0;
+    for (const auto& [name, t] : all)
+      if (name == p || name.rfind(p + ".", 0) == 0) out.emplace_back(name, t), ++found;
+    if (found) continue;
+    std::string top;  // the first-level names, as a hint
+    for (const auto& [name, t] : all) {
+      const std::string first = name.substr(0, name.find('.'));
+      if (top.find(" " + first + ",") == std::string::npos) top += " " + first + ",";
+    }
+    GRASP_FAIL(cfg.source, ": key 'model.", key, "': '", p, "' names no layer of this ", cfg.model.arch,
+               " (its layers:", top.substr(0, top.size() - 1), ")");
+  }
+  return out;
+}
+
+// model.init_checkpoint: the checkpoint's weights, then init_reinit's layers put back to their fresh
+// values and init_freeze's taken out of training.
+void start_from_checkpoint(nn::GraspModel& model, const TrainConfig& cfg) {
+  const std::string& path = cfg.init.checkpoint;
+  GRASP_CHECK(std::filesystem::is_regular_file(path), cfg.source, ": key 'model.init_checkpoint': ", path, " does not exist");
+  const auto meta = nn::read_checkpoint_meta(read_safetensors(path));
+  GRASP_CHECK(meta.has_value(), cfg.source, ": key 'model.init_checkpoint': ", path,
+              " is not a grasp checkpoint (no model metadata; import foreign weights with grasp import-torch)");
+  GRASP_CHECK(meta->model.arch == cfg.model.arch && meta->model.input_channels == cfg.model.input_channels, cfg.source,
+              ": key 'model.init_checkpoint': ", path, " holds a ", meta->model.arch, " of ", meta->model.input_channels,
+              " input channels, but the config trains a ", cfg.model.arch, " of ", cfg.model.input_channels);
+  std::vector<std::pair<std::string, ag::Tensor>> fresh;
+  for (const auto& [name, t] : tensors_under(model, cfg.init.reinit, cfg, "init_reinit")) fresh.emplace_back(name, t.clone());
+  nn::load_weights(model, path);
+  std::map<std::string, ag::Tensor> by_name;
+  for (const auto& [name, t] : model.state_dict()) by_name.emplace(name, t);
+  for (const auto& [name, value] : fresh) by_name.at(name).copy_(value);
+  for (auto& [name, t] : tensors_under(model, cfg.init.freeze, cfg, "init_freeze"))
+    if (t.is_leaf() && t.requires_grad()) t.set_requires_grad(false);
+}
+
+}  // namespace
+
+// An RGI-NNet's pretrained VQ-VAE (model.vqvae_checkpoint), checked against the config, frozen.
+void load_frozen_vqvae(nn::GraspModel& model, const TrainConfig& cfg);
+
 std::shared_ptr<nn::GraspModel> make_grasp_model(const TrainConfig& cfg) {
   auto model = nn::make_model(cfg.model);
-  if (cfg.model.arch != "rginnet") return model;
+  if (cfg.model.arch == "rginnet") load_frozen_vqvae(*model, cfg);
+  // Last, so that an RGI-NNet checkpoint's decoder and GI-NNet replace the fresh ones.
+  if (!cfg.init.checkpoint.empty()) start_from_checkpoint(*model, cfg);
+  return model;
+}
+
+void load_frozen_vqvae(nn::GraspModel& model, const TrainConfig& cfg) {
   const std::string& path = cfg.model.vqvae_checkpoint;
   GRASP_CHECK(!path.empty(), cfg.source, ": key 'model.vqvae_checkpoint': expected the pretrained VQ-VAE of this rginnet");
   GRASP_CHECK(std::filesystem::is_regular_file(path), cfg.source, ": key 'model.vqvae_checkpoint': ", path,
@@ -60,8 +117,7 @@ std::shared_ptr<nn::GraspModel> make_grasp_model(const TrainConfig& cfg) {
   const std::string mismatch = vqvae_mismatch(cfg.model.vqvae, found);
   GRASP_CHECK(mismatch.empty(), cfg.source, ": key 'model.vqvae_checkpoint': ", path,
               " holds a VQ-VAE that differs from the config's vqvae section: ", mismatch);
-  static_cast<nn::RGINNet&>(*model).load_pretrained_vqvae(path);
-  return model;
+  static_cast<nn::RGINNet&>(model).load_pretrained_vqvae(path);
 }
 
 namespace {
