@@ -39,7 +39,10 @@ grid_check_config() {
 # then a progress line when GRID_PLAN is set.
 grid_run() {
   local dir=$1; shift
-  local name; name=$(basename "$dir")
+  local name
+  name=$(basename "$dir")
+  # A cell (a folder of cells/) by its name; another run (a VQ-VAE) with its folder's parent: vqvae/k1.
+  [[ $(basename "$(dirname "$dir")") == cells ]] || name=$(basename "$(dirname "$dir")")/$name
   grid_check_config "$dir" "$@"
   if [[ -f $dir/test_eval.json ]]; then grid_say "$name already done"; return 0; fi
   mkdir -p "$dir"
@@ -57,7 +60,8 @@ grid_run() {
     echo "$GRID_TAG: $name failed (see $dir/stdout.log: $(tail -n 1 "$dir/stdout.log"))" >&2
     return 1
   fi
-  grid_progress "$name"
+  if grep -qxF "$dir" "${GRID_PLAN:-/dev/null}" 2> /dev/null; then grid_progress "$name"
+  else grid_say "$name finished in $(grid_minutes "$dir") min"; fi
 }
 
 # grid_plan FILE JOBS DIR...: records the planned run directories (and the jobs in parallel) for
@@ -79,7 +83,8 @@ grid_plan() {
                     (done > 0 ? "the mean of the finished ones" : "a guess: no run of this plan has finished yet") }'
 }
 
-# grid_progress NAME: "[done/planned] NAME finished in M min, C/N correct; about H h left".
+# grid_progress NAME: "[done/planned] NAME finished in M min, C/N correct; about H h left" (runs of the
+# plan only; grid_run says when another run, such as a VQ-VAE, has finished).
 grid_progress() {
   [[ -n ${GRID_PLAN:-} && -f $GRID_PLAN ]] || return 0
   awk -v name="$1" -v tag="$GRID_TAG" '
@@ -95,7 +100,8 @@ grid_progress() {
             if (line ~ /^  "images"/) { gsub(/[^0-9]/, "", line); t = line } }
           close(ev) }
       } }
-    END { left = n - done
+    END { if (t == "") exit  # not a run of the plan (a VQ-VAE pretraining): no line
+          left = n - done
           printf "%s: [%d/%d] %s finished in %.1f min, %s/%s correct; about %.1f h left\n",
                  tag, done, n, name, mine, c, t, (done > 0 ? left * mins / done / 60 / jobs : 0) }' "$GRID_PLAN"
 }

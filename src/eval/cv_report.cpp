@@ -8,23 +8,12 @@
 #include <sstream>
 
 #include "common/check.h"
+#include "common/text_file.h"
 #include "eval/stats.h"
 
 namespace grasp::eval {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  GRASP_CHECK(in.good(), p.string(), ": cannot read");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-}  // namespace
 
 std::vector<CvFold> read_cv_folds(const fs::path& out, int folds) {
   std::vector<CvFold> result;
@@ -34,14 +23,14 @@ std::vector<CvFold> read_cv_folds(const fs::path& out, int folds) {
     CvFold f;
     f.fold = k;
     try {
-      const auto j = nlohmann::json::parse(slurp(eval_file));
+      const auto j = nlohmann::json::parse(read_text_file(eval_file));
       f.images = j.at("images");
       f.correct = j.at("correct");
       f.best_epoch = j.value("epoch", 0);
     } catch (const nlohmann::json::exception& e) {
       GRASP_FAIL(eval_file.string(), ": expected a grasp evaluation with images and correct (", e.what(), ")");
     }
-    std::istringstream metrics(slurp(dir / "metrics.csv"));
+    std::istringstream metrics(read_text_file(dir / "metrics.csv"));
     std::string line;
     std::getline(metrics, line);
     while (std::getline(metrics, line)) {

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "common/check.h"
+#include "common/text_file.h"
 #include "common/safetensors.h"
 #include "eval/stats.h"
 #include "eval/visualize.h"
@@ -26,14 +27,6 @@ namespace {
 constexpr int kBootstrapResamples = 10000;
 constexpr uint64_t kBootstrapSeed = 1;
 constexpr double kAlpha = 0.05;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  GRASP_CHECK(in.good(), p.string(), ": cannot read");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 std::string fmt(const char* f, double a) {
   char b[64];
@@ -80,7 +73,7 @@ std::vector<std::pair<double, double>> wall_of(const fs::path& dir) {
 }
 
 double minutes_of(const fs::path& metrics) {
-  std::istringstream in(slurp(metrics));
+  std::istringstream in(read_text_file(metrics));
   std::string line;
   std::getline(in, line);
   double m = 0;
@@ -98,7 +91,7 @@ SweepCell read_cell(const fs::path& dir, const std::smatch& m) {
   c.seed = std::stoi(m[4]);
   const fs::path eval_file = dir / "test_eval.json";
   try {
-    const auto j = nlohmann::json::parse(slurp(eval_file));
+    const auto j = nlohmann::json::parse(read_text_file(eval_file));
     c.images = j.at("images");
     c.correct = j.at("correct");
     for (const auto& img : j.at("per_image")) c.per_image.emplace_back(img.at("id").get<std::string>(), img.at("success").get<bool>());
@@ -108,7 +101,7 @@ SweepCell read_cell(const fs::path& dir, const std::smatch& m) {
   }
   GRASP_CHECK(static_cast<int>(c.per_image.size()) == c.images, eval_file.string(), ": ", c.images, " images but ",
               c.per_image.size(), " per-image results");
-  std::istringstream split(slurp(dir / "split.txt"));
+  std::istringstream split(read_text_file(dir / "split.txt"));
   int train = 0, labelled = 0;
   for (std::string line; std::getline(split, line);) {
     train += line.rfind("train ", 0) == 0;
@@ -117,7 +110,7 @@ SweepCell read_cell(const fs::path& dir, const std::smatch& m) {
   c.labelled = labelled > 0 ? labelled : train;
   c.minutes = minutes_of(dir / "metrics.csv");
   if (c.best_epoch == 0) {  // an older cell: nothing selects in the sweep, so the last epoch was tested
-    std::istringstream metrics(slurp(dir / "metrics.csv"));
+    std::istringstream metrics(read_text_file(dir / "metrics.csv"));
     std::string line;
     std::getline(metrics, line);
     while (std::getline(metrics, line))
@@ -419,7 +412,7 @@ Sweep read_sweep(const fs::path& given) {
   GRASP_CHECK(fs::is_directory(dir), "sweep-report: ", given.string(), " has no cells/ folder (expected the OUT of ",
               "scripts/sweep_splits.sh, or its cells/ folder)");
   if (fs::exists(s.out / "sweep_protocol.txt")) {
-    std::istringstream in(slurp(s.out / "sweep_protocol.txt"));
+    std::istringstream in(read_text_file(s.out / "sweep_protocol.txt"));
     std::getline(in, s.stamp);
     std::smatch m;
     GRASP_CHECK(std::regex_search(s.stamp, m, std::regex("^protocol (honest|paper)")), (s.out / "sweep_protocol.txt").string(),

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "support/cli_run.h"
+#include "support/tiny_sweep.h"
 
 namespace {
 
@@ -25,31 +26,11 @@ using grasp::testing::run_grasp;
 using grasp::testing::Scratch;
 using grasp::testing::slurp;
 
-const char* kVqvae =
-    "model: {arch: vqvae, input_channels: 3}\n"
-    "data: {root: DATA, dataset: synthetic, split: 'fold:1/4', output_size: 64, val_fraction: 0.2}\n"
-    "augment: {preset: none}\n"
-    "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 3, threads: 1}\n"
-    "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
-
-// The sweep sets model.arch, model.input_channels and model.vqvae_checkpoint per cell.
-const char* kCell =
-    "model: {arch: rginnet, input_channels: 3, channel_size: 4, vqvae_checkpoint: set-per-cell}\n"
-    "data: {root: DATA, dataset: synthetic, split: 'fold:1/4', output_size: 64}\n"
-    "augment: {preset: none}\n"
-    "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 1, threads: 1}\n"
-    "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
-
 // In the script's order: fractions, then folds, then methods.
 const std::vector<std::string> kCells = {"k1_f0.5_rginnet_s1", "k1_f0.5_ginnet_rgb_s1", "k1_f0.5_ginnet_rgbd_s1",
                                          "k2_f0.5_rginnet_s1", "k2_f0.5_ginnet_rgb_s1", "k2_f0.5_ginnet_rgbd_s1",
                                          "k1_f1_rginnet_s1",   "k1_f1_ginnet_rgb_s1",   "k1_f1_ginnet_rgbd_s1",
                                          "k2_f1_rginnet_s1",   "k2_f1_ginnet_rgb_s1",   "k2_f1_ginnet_rgbd_s1"};
-
-std::string with_data(std::string text, const std::string& data) {
-  for (size_t at; (at = text.find("DATA")) != std::string::npos;) text.replace(at, 4, data);
-  return text;
-}
 
 // `ENV bash scripts/NAME ARGS` with this build's grasp.
 CliRun run_script(const Scratch& s, const std::string& name, const std::string& args, const std::string& env = "") {
@@ -128,8 +109,8 @@ struct SweepSpace {
     EXPECT_EQ(run_grasp(s, "synth --out " + data.string() + " --n 12 --seed 5").code, 0);
     vq_cfg = s.dir / "vqvae.yaml";
     cell_cfg = s.dir / "cell.yaml";
-    std::ofstream(vq_cfg) << with_data(kVqvae, data.string());
-    std::ofstream(cell_cfg) << with_data(kCell, data.string());
+    std::ofstream(vq_cfg) << grasp::testing::with_data(grasp::testing::kTinySweepVqvae, data.string());
+    std::ofstream(cell_cfg) << grasp::testing::with_data(grasp::testing::kTinySweepCell, data.string());
   }
   // scripts/sweep_splits.sh CELL_CONFIG OUT --folds 2 --fractions 0.5,1 --vqvae-config VQ OPTIONS
   CliRun sweep(const fs::path& out, const std::string& options, const std::string& env = "") const {
@@ -157,7 +138,7 @@ TEST(ParallelSweeps, SweepThroughGnuParallelOnTwoLocalHostsRunsEveryCellOnceAndM
   ASSERT_EQ(many.code, 0) << many.out << many.err;
   for (const auto& cell : kCells) EXPECT_EQ(count(many.out, "sweep_splits: " + cell + "\n"), 1u) << cell << many.out;
   // Each fold's VQ-VAE once, by the first of its RGI-NNet cells (the other waits on the lock).
-  for (const char* k : {"k1", "k2"}) EXPECT_EQ(count(many.out, std::string("sweep_splits: ") + k + "\n"), 1u) << many.out;
+  for (const char* k : {"k1", "k2"}) EXPECT_EQ(count(many.out, std::string("sweep_splits: vqvae/") + k + "\n"), 1u) << many.out;
   const auto jobs = joblog(par / "parallel_joblog.tsv");
   EXPECT_EQ(jobs.size(), kCells.size());
   for (const auto& cell : kCells) EXPECT_EQ(jobs.count(cell) ? jobs.at(cell) : std::vector<std::string>{},

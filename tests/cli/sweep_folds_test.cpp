@@ -13,6 +13,7 @@
 #include <string>
 
 #include "support/cli_run.h"
+#include "support/tiny_sweep.h"
 
 namespace {
 
@@ -24,26 +25,7 @@ using grasp::testing::run_grasp;
 using grasp::testing::Scratch;
 using grasp::testing::slurp;
 
-const char* kVqvae =
-    "model: {arch: vqvae, input_channels: 3}\n"
-    "data: {root: DATA, dataset: synthetic, split: 'fold:1/4', output_size: 64, val_fraction: 0.2}\n"
-    "augment: {preset: none}\n"
-    "train: {epochs: 1, batch_size: 2, steps_per_epoch: 2, seed: 3, threads: 1}\n"
-    "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
-
-const char* kCell =
-    "model: {arch: rginnet, input_channels: 3, channel_size: 4, vqvae_checkpoint: set-per-cell}\n"
-    "data: {root: DATA, dataset: synthetic, split: 'fold:1/4', output_size: 64}\n"
-    "augment: {preset: none}\n"
-    "train: {epochs: 1, batch_size: 2, steps_per_epoch: 2, seed: 1, threads: 1}\n"
-    "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
-
 const std::vector<std::string> kMethods = {"rginnet", "ginnet_rgb", "ginnet_rgbd"};
-
-std::string with_data(std::string text, const std::string& data) {
-  for (size_t at; (at = text.find("DATA")) != std::string::npos;) text.replace(at, 4, data);
-  return text;
-}
 
 size_t count(const std::string& text, const std::string& what) {
   size_t n = 0;
@@ -68,8 +50,8 @@ struct Space {
     EXPECT_EQ(run_grasp(s, "synth --out " + data.string() + " --n 12 --seed 5").code, 0);
     vq_cfg = s.dir / "vqvae.yaml";
     cell_cfg = s.dir / "cell.yaml";
-    std::ofstream(vq_cfg) << with_data(kVqvae, data.string());
-    std::ofstream(cell_cfg) << with_data(kCell, data.string());
+    std::ofstream(vq_cfg) << grasp::testing::with_data(grasp::testing::kTinySweepVqvae, data.string());
+    std::ofstream(cell_cfg) << grasp::testing::with_data(grasp::testing::kTinySweepCell, data.string());
     const CliRun list = run_grasp(s, "data-info --data " + data.string() + " --dataset synthetic --list");
     for (const auto& l : lines(list.out))
       if (std::regex_match(l, std::regex(R"(\S+ [0-9]+ (train\+test|train|test|-).*)"))) ids.insert(l.substr(0, l.find(' ')));
@@ -212,9 +194,9 @@ TEST(SweepFolds, BadInputsAreOneLineEach) {
   const CliRun ok = w.sweep(out, "--folds 2 --fractions 1 --methods ginnet_rgb");
   ASSERT_EQ(ok.code, 0) << ok.out << ok.err;
   const std::string log = slurp(out / "cells/k1_f1_ginnet_rgb_s1/train.log");
-  one_line(w.sweep(out, "--folds 2 --fractions 1 --methods ginnet_rgb -- --set train.epochs=2"),
+  one_line(w.sweep(out, "--folds 2 --fractions 1 --methods ginnet_rgb -- --set train.epochs=3"),
            "sweep_splits: " + out.string() + "/cells/k1_f1_ginnet_rgb_s1 was trained with another configuration "
-           "(its config.yaml has 'epochs: 1'); use another output folder or remove " + out.string() +
+           "(its config.yaml has 'epochs: 2'); use another output folder or remove " + out.string() +
            "/cells/k1_f1_ginnet_rgb_s1");
   EXPECT_EQ(slurp(out / "cells/k1_f1_ginnet_rgb_s1/train.log"), log);
 }
