@@ -70,6 +70,7 @@ int train_here(const TrainArgs& a) {
   o.stop = &stop_requested;
   const train::RunSummary s = train::run_training(cfg, o);
   if (s.interrupted) return grasp::kExitInterrupted;  // 130: the state is saved, --resume continues
+  if (s.already_finished) return 0;                     // said on stderr; the run's files are as they were
   if (train::ProcessGroup::world().rank() != 0) return 0;  // rank 0 reports for a data-parallel run
   char selection[128] = "no validation images: the last epoch is kept as best";
   if (s.validated && s.best_values.count("val_accuracy"))

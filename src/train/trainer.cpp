@@ -266,14 +266,39 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     nn::load_optimizer_state(last_ckpt, *optimizer);
     st = LoopState::from_json_text(meta->extra_json, schema.train.size(), last_ckpt.string());
     const int stale = files.stale_temporaries();
+    // Trained to the end (the epochs asked now, or stopped early) and tested, the last thing a run does.
+    const bool stopped_early =
+        cfg.train.early_stopping_patience > 0 && st.stale_epochs >= cfg.train.early_stopping_patience;
+    if ((st.epoch >= cfg.train.epochs || stopped_early) && fs::exists(opt.run_dir / "test_eval.json")) {
+      files.say("train: ", opt.run_dir.string(), " already finished (", st.epoch, " epochs, tested: test_eval.json); ",
+                "nothing to do");
+      RunSummary done;
+      done.epochs_done = st.epoch;
+      done.best_epoch = st.best_epoch;
+      done.already_finished = true;
+      return done;
+    }
     files.log("resumed from ", last_ckpt.string(), " at epoch ", st.epoch + 1, ", batch ", st.batch, ", step ",
               optimizer->steps(), stale > 0 ? str_cat("; removed ", stale, " half-written temporary file(s)") : "");
+    files.say("train: resumed at epoch ", st.epoch + 1, ", batch ", st.batch, " (step ", optimizer->steps(), ") from ",
+              last_ckpt.string());
   } else {
     files.log("run ", opt.run_dir.string(), ": ", objective->describe(), " on ", dataset->name(), " ", cfg.data.root,
               ": ", train_idx.size(), " train, ", val_idx.size(),
               select_on_test ? " validation = TEST split (reference protocol)" : " validation", ", ", split.test.size(),
               " test images", protocol.empty() ? "" : " [reference protocol: " + protocol + "]");
   }
+  // What makes a run's numbers mean less than they seem, said once (train.log and stderr), at its start.
+  auto warn = [&](const std::string& what) {
+    files.log("warning: ", what);
+    files.say("train: warning: ", what);
+  };
+  if (!opt.resume && !split.test.empty() && split.test == split.train)
+    warn(str_cat("data.split '", cfg.data.split, "' tests on the training images: the test score is not held out"));
+  if (!opt.resume && !select_on_test && !val_idx.empty() && val_idx.size() < 5)
+    warn(str_cat(val_idx.size(), " validation image(s) choose the best epoch: its accuracy moves in steps of ",
+                 100 / static_cast<int>(val_idx.size()), " %, so the choice is mostly chance (more images: ",
+                 "data.val_fraction; none, keeping the last epoch: data.val_fraction 0)"));
   if (!dataset->dropped_rects().empty())
     files.log("warning: ", dataset->dropped_rects().size(), " ground-truth rectangles cannot be a grasp and were dropped (first: ",
               dataset->dropped_rects().front(), ")");

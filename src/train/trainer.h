@@ -33,6 +33,7 @@ struct RunSummary {
   bool interrupted = false;
   int stopped_at_batch = 0;     // when interrupted: batches done in the epoch it stopped in
   bool early_stopped = false;
+  bool already_finished = false;  // --resume of a run that had been trained and tested: nothing done
   std::string test_table;       // Markdown table of the best checkpoint on the test split
 };
 

@@ -166,3 +166,41 @@ TEST(TrainCli, SelectingOnTheTestSplitIsTheReferenceProtocolAndSaysSo) {
   EXPECT_NE(grasp::testing::slurp(ref / "train.log").find("validation = TEST split (reference protocol)"),
             std::string::npos);
 }
+
+// What makes a run's numbers mean less than they seem is said once, at its start (stderr and
+// train.log), and never again on resume; resuming a run that was trained and tested does nothing.
+TEST(TrainCli, WarningsOnceResumeSaysWhereAndAFinishedRunIsLeftAsItIs) {
+  const Scratch s("train_warnings");
+  const fs::path cfg = tiny_synthetic_config(s, 12, ", split: all, val_fraction: 0.2",
+                                             "epochs: 2, steps_per_epoch: 2");
+  const fs::path run = s.dir / "run";
+  const CliRun first = grasp::testing::run_grasp(s, "train " + cfg.string() + " --out " + run.string() + " --quiet --set train.epochs=1");
+  ASSERT_EQ(first.code, 0) << first.err;
+  auto count = [](const std::string& text, const std::string& what) {
+    size_t n = 0;
+    for (size_t at = 0; (at = text.find(what, at)) != std::string::npos; at += what.size()) ++n;
+    return n;
+  };
+  const std::string test_is_train = "data.split 'all' tests on the training images: the test score is not held out";
+  const std::string tiny_val = "3 validation image(s) choose the best epoch: its accuracy moves in steps of 33 %";
+  for (const auto& w : {test_is_train, tiny_val}) {
+    EXPECT_EQ(count(first.err, "train: warning: " + w), 1u) << first.err;
+    EXPECT_EQ(count(grasp::testing::slurp(run / "train.log"), "warning: " + w), 1u);
+  }
+  // Extended to 2 epochs: where it starts, no warning again.
+  const CliRun more = grasp::testing::run_grasp(s, "train --resume " + run.string() + " --quiet --set train.epochs=2");
+  ASSERT_EQ(more.code, 0) << more.err;
+  EXPECT_NE(more.err.find("train: resumed at epoch 2, batch 0 (step 2) from " + (run / "checkpoints/last.safetensors").string()),
+            std::string::npos) << more.err;
+  EXPECT_EQ(count(more.err, "warning: "), 0u) << more.err;
+  EXPECT_EQ(count(grasp::testing::slurp(run / "train.log"), "warning: "), 2u);
+  // Finished and tested: nothing to do, nothing written.
+  const std::string log = grasp::testing::slurp(run / "train.log"), metrics = grasp::testing::slurp(run / "metrics.csv");
+  const auto eval_time = fs::last_write_time(run / "test_eval.json");
+  const CliRun again = grasp::testing::run_grasp(s, "train --resume " + run.string() + " --quiet");
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(again.err, "train: " + run.string() + " already finished (2 epochs, tested: test_eval.json); nothing to do\n");
+  EXPECT_EQ(grasp::testing::slurp(run / "train.log"), log);
+  EXPECT_EQ(grasp::testing::slurp(run / "metrics.csv"), metrics);
+  EXPECT_EQ(fs::last_write_time(run / "test_eval.json"), eval_time);
+}

@@ -203,7 +203,7 @@ TEST(TrainCrash, ADiskFullWriteStopsWithOneLineNamingTheFileAndKeepsThePreviousO
     std::string dir;
   };
   for (const Fault& f : {Fault{"last.safetensors", 2, "checkpoints"}, Fault{"metrics.csv", 2, "."},
-                       Fault{"curves.png", 2, "."}, Fault{"train.log", 3, "."}}) {
+                       Fault{"curves.png", 2, "."}, Fault{"train.log", 4, "."}}) {
     SCOPED_TRACE(f.file + ":" + std::to_string(f.nth));
     const fs::path run = s.dir / ("full_" + f.file);
     const fs::path target = run / f.dir / f.file;
@@ -220,7 +220,8 @@ TEST(TrainCrash, ADiskFullWriteStopsWithOneLineNamingTheFileAndKeepsThePreviousO
         << errors[0];
     EXPECT_TRUE(temporaries_in(run).empty() && temporaries_in(run / "checkpoints").empty());
     // Written at the end of each epoch: metrics.csv, curves.png, best, last; train.log's lines are
-    // "run ...", "epoch 1: ...", then "epoch 2: ..." (the third, which fails).
+    // "run ...", the warning about 2 validation images, "epoch 1: ...", then "epoch 2: ..." (the
+    // fourth, which fails).
     const int64_t last_epoch = checkpoint_epoch(run / "checkpoints" / "last.safetensors");
     if (f.file == "last.safetensors") {
       EXPECT_EQ(last_epoch, 1);
@@ -230,7 +231,7 @@ TEST(TrainCrash, ADiskFullWriteStopsWithOneLineNamingTheFileAndKeepsThePreviousO
       EXPECT_FALSE(cv::imread(target.string()).empty()) << "epoch 1's curves, whole";
     } else {
       const std::string log = slurp(target);
-      EXPECT_EQ(lines_in(log), 2) << log;
+      EXPECT_EQ(lines_in(log), 3) << log;
       EXPECT_EQ(log.back(), '\n') << "no partial line: " << log;
     }
 
