@@ -145,8 +145,17 @@ TEST(SweepFolds, PaperProtocolIsMarkedAndNeverMixedWithHonestRows) {
   const fs::path honest = w.s.dir / "honest", paper = w.s.dir / "paper";
   const CliRun h = w.sweep(honest, "--folds 2 --fractions 1 --methods ginnet_rgb");
   ASSERT_EQ(h.code, 0) << h.out << h.err;
-  const CliRun p = w.sweep(paper, "--folds 2 --fractions 1 --protocol paper --jobs 2");
+  const CliRun p = w.sweep(paper, "--folds 2 --seeds 2 --fractions 1 --protocol paper --jobs 2");
   ASSERT_EQ(p.code, 0) << p.out << p.err;
+  for (const auto& m : kMethods)
+    for (int seed : {1, 2}) {
+      std::set<std::string> seen;
+      for (const auto& [id, times] : tested(paper, 2, "1", m, seed)) {
+        EXPECT_EQ(times, 1) << m << " seed " << seed << " " << id;
+        seen.insert(id);
+      }
+      EXPECT_EQ(seen, w.ids) << m << " seed " << seed;
+    }
   // One VQ-VAE for every fold, on every image (the test images too), labelled so.
   EXPECT_FALSE(fs::exists(paper / "vqvae/k1"));
   EXPECT_NE(slurp(paper / "vqvae/all/train.log").find("reference protocol"), std::string::npos);
@@ -157,7 +166,7 @@ TEST(SweepFolds, PaperProtocolIsMarkedAndNeverMixedWithHonestRows) {
   }
   const std::string md = slurp(paper / "sweep.md"), csv = slurp(paper / "sweep.csv");
   EXPECT_EQ(md.rfind("# PAPER PROTOCOL", 0), 0u) << md.substr(0, 200);
-  EXPECT_EQ(count(csv, "\npaper,"), 6u) << csv;
+  EXPECT_EQ(count(csv, "\npaper,"), 12u) << csv;
   EXPECT_EQ(count(csv, "\nhonest,"), 0u) << csv;
   EXPECT_EQ(count(slurp(honest / "sweep.csv"), "\npaper,"), 0u);
 
