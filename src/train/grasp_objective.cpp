@@ -1,11 +1,13 @@
 // The grasp objective: smooth-L1 grasp maps on labelled images, validated by the rectangle metric.
 #include "train/grasp_objective.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
 #include "common/safetensors.h"
 #include "data/open_dataset.h"
+#include "data/split.h"
 #include "eval/eval_run.h"
 #include "eval/visualize.h"
 #include "nn/checkpoint.h"
@@ -134,6 +136,28 @@ class GraspObjective : public Objective {
 
   const MetricSchema& metrics() const override { return grasp_metric_schema(); }
   nn::Module& model() override { return *model_; }
+
+  // An RGI-NNet whose VQ-VAE saw some of this run's test images (its config names the same data
+  // root): they are not unseen, as the paper's protocol had it.
+  std::vector<std::string> warnings(const data::Dataset& dataset, const data::Split& split) const override {
+    if (cfg_.model.arch != "rginnet" || split.test.empty()) return {};
+    const std::string& path = cfg_.model.vqvae_checkpoint;
+    const auto meta = nn::read_checkpoint_meta(read_safetensors(path));
+    if (!meta || meta->config_yaml.empty()) return {};
+    const TrainConfig vq = parse_config(meta->config_yaml, path);
+    std::error_code ec;
+    if (!std::filesystem::equivalent(vq.data.root, cfg_.data.root, ec)) return {};
+    const auto ids = dataset.ids();
+    const data::Split vq_split = data::make_split(ids, vq.data.split);
+    std::vector<size_t> seen = vq.data.unlabelled.empty() ? vq_split.train : data::make_split(ids, vq.data.unlabelled).train;
+    if (vq.data.unlabelled_include_test) seen.insert(seen.end(), vq_split.test.begin(), vq_split.test.end());
+    size_t overlap = 0;
+    for (size_t t : split.test) overlap += std::find(seen.begin(), seen.end(), t) != seen.end();
+    if (overlap == 0) return {};
+    return {str_cat("the VQ-VAE ", path, " was pretrained on ", overlap, " of this run's ", split.test.size(),
+                    " test images (its data.split '", vq.data.split, "'", vq.data.unlabelled_include_test ? ", test images included" : "",
+                    "): they are not unseen")};
+  }
   const nn::ModelConfig& model_config() const override { return model_->config; }
   data::SampleOptions sample_options() const override { return sample_; }
   bool writes_labelled() const override { return cfg_.data.labels != "all"; }

@@ -69,6 +69,11 @@ class Objective {
   // The checkpoint at `best` on the test images, once at the end; writes test_eval.* and test_sheet.jpg.
   virtual TestReport test(const std::filesystem::path& best, const data::Dataset& dataset,
                           const std::vector<size_t>& test, const std::string& label, const RunFiles& files) = 0;
+  // What makes this run's test score mean less than it seems, given its split (one line each; the
+  // loop adds "warning: " and says each once, at a fresh run's start). Default: none.
+  virtual std::vector<std::string> warnings(const data::Dataset& /*dataset*/, const data::Split& /*split*/) const {
+    return {};
+  }
   // What the objective does around the loop's steps and epochs (e.g. a teacher's EMA after each
   // step), with state that resumes exactly; called before the caller's hooks. Default: none.
   virtual std::vector<std::shared_ptr<TrainHook>> hooks() { return {}; }

@@ -299,6 +299,8 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     warn(str_cat(val_idx.size(), " validation image(s) choose the best epoch: its accuracy moves in steps of ",
                  100 / static_cast<int>(val_idx.size()), " %, so the choice is mostly chance (more images: ",
                  "data.val_fraction; none, keeping the last epoch: data.val_fraction 0)"));
+  if (!opt.resume)
+    for (const auto& w : objective->warnings(*dataset, split)) warn(w);
   if (!dataset->dropped_rects().empty())
     files.log("warning: ", dataset->dropped_rects().size(), " ground-truth rectangles cannot be a grasp and were dropped (first: ",
               dataset->dropped_rects().front(), ")");

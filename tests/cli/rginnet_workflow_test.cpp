@@ -131,6 +131,21 @@ TEST(RginnetWorkflow, VqvaeLearnsToReconstructAndResumesExactly) {
   EXPECT_NE(slurp(leak / "train.log").find("reference protocol: the VQ-VAE trains on the TEST images too"),
             std::string::npos);
   EXPECT_NE(l.err.find("reference protocol"), std::string::npos);
+
+  // An RGI-NNet through that VQ-VAE is told, once, that its test images were seen; through the
+  // honest one (the training side only) it is not.
+  const auto through = [&](const fs::path& vq, const std::string& tag) {
+    return w.grasp("train " + w.rg_cfg.string() + " --out " + (w.s.dir / tag).string() + " --quiet --set train.epochs=1" +
+                   " --set model.vqvae_checkpoint=" + (vq / "checkpoints/best.safetensors").string());
+  };
+  const CliRun seen = through(leak, "rg_leak"), unseen = through(run, "rg_honest");
+  ASSERT_EQ(seen.code, 0) << seen.err;
+  ASSERT_EQ(unseen.code, 0) << unseen.err;
+  const std::string warning = "train: warning: the VQ-VAE " + (leak / "checkpoints/best.safetensors").string() +
+                              " was pretrained on 3 of this run's 3 test images (its data.split 'fold:1/4', test "
+                              "images included): they are not unseen";
+  EXPECT_NE(seen.err.find(warning), std::string::npos) << seen.err;
+  EXPECT_EQ(unseen.err.find("warning"), std::string::npos) << unseen.err;
 }
 
 TEST(RginnetWorkflow, RginnetTrainsThroughTheFrozenVqvaeAndIsSelfContained) {
