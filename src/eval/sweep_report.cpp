@@ -250,12 +250,14 @@ double union_hours(std::vector<std::pair<double, double>> spans) {
 }
 
 std::string verdict_of(const Sweep& sweep, const std::vector<Comparison>& cmp) {
-  std::string v = sweep.protocol == "paper" ? "Verdict (PAPER PROTOCOL: not comparable with honest runs): "
-                                            : "Verdict (honest protocol): ";
+  std::set<int> folds, seeds;
+  for (const auto& c : sweep.cells) folds.insert(c.fold), seeds.insert(c.seed);
+  const std::string over = str_cat(sweep.cells.size(), " finished cells over ", folds.size(),
+                                   folds.size() == 1 ? " fold" : " folds", " and ", seeds.size(),
+                                   seeds.size() == 1 ? " label draw" : " label draws");
+  std::string v = sweep.protocol == "paper" ? "Verdict (PAPER PROTOCOL, not comparable with honest runs; " + over + "): "
+                                            : "Verdict (honest protocol, " + over + "): ";
   if (cmp.empty()) return v + "no two methods share a finished (fold, seed) run yet, so nothing is compared.\n";
-  int folds = 0;
-  std::set<int> seeds;
-  for (const auto& c : sweep.cells) folds = std::max(folds, c.fold), seeds.insert(c.seed);
   v += std::to_string(cmp.size()) + " paired comparisons (McNemar's exact test, Holm-corrected, alpha 0.05). ";
   std::vector<const Comparison*> sig;
   for (const auto& c : cmp)
