@@ -438,7 +438,7 @@ Sweep read_sweep(const fs::path& given) {
   });
   if (fs::is_directory(s.out / "vqvae"))
     for (const auto& e : fs::directory_iterator(s.out / "vqvae"))
-      if (e.is_directory() && fs::exists(e.path() / "metrics.csv")) {
+      if (e.is_directory() && fs::exists(e.path() / "test_eval.json")) {  // finished, as the cells counted
         s.vqvae_minutes += minutes_of(e.path() / "metrics.csv");
         for (const auto& w : wall_of(e.path())) s.vqvae_wall.push_back(w);
       }

@@ -27,7 +27,7 @@ struct Sweep {
   std::string protocol = "honest";  // honest | paper
   std::string stamp;                // the whole line of sweep_protocol.txt ("" for an older sweep)
   std::vector<SweepCell> cells;     // sorted by fraction, method, seed, fold
-  double vqvae_minutes = 0;         // the VQ-VAE pretrainings' training minutes (OUT/vqvae/*/metrics.csv)
+  double vqvae_minutes = 0;         // the finished VQ-VAE pretrainings' training minutes (OUT/vqvae/*/metrics.csv)
   std::vector<std::pair<double, double>> vqvae_wall;  // their training sessions' (start, end), where recorded
 };
 

@@ -158,9 +158,9 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
   fs::copy(record / "sweep_protocol.txt", tmp.dir / "sweep_protocol.txt");
   for (int k = 1; k <= kFolds; ++k) {
     const fs::path vq = record / "vqvae" / ("k" + std::to_string(k));
-    if (!fs::exists(vq / "metrics.csv")) continue;
+    if (!fs::exists(vq / "test_eval.json")) continue;  // still training (not committed)
     fs::create_directories(tmp.dir / "vqvae" / vq.filename());
-    for (const char* f : {"metrics.csv", "wall.txt"})
+    for (const char* f : {"metrics.csv", "wall.txt", "test_eval.json"})
       if (fs::exists(vq / f)) fs::copy_file(vq / f, tmp.dir / "vqvae" / vq.filename() / f);
   }
   eval::write_sweep_report(eval::read_sweep(tmp.dir), tmp.dir);
