@@ -1,4 +1,4 @@
-// The README's ONNX snippets (C++/OpenCV, Python/cv2.dnn, JavaScript/onnxruntime-node), run as written on a real image.
+// The ONNX snippets of docs/checkpoints.md (C++/OpenCV, Python/cv2.dnn, JavaScript/onnxruntime-node), run as written on a real image.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -22,9 +22,9 @@ namespace {
 
 const std::string kModel = std::string(GRASP_SOURCE_DIR) + "/models/ginnet_cornell75.safetensors";
 
-// The fenced block after the README line "<!-- snippet: NAME -->".
+// The fenced block after the docs/checkpoints.md line "<!-- snippet: NAME -->".
 std::string readme_snippet(const std::string& name) {
-  const std::string readme = slurp(std::string(GRASP_SOURCE_DIR) + "/README.md");
+  const std::string readme = slurp(std::string(GRASP_SOURCE_DIR) + "/docs/checkpoints.md");
   const std::string marker = "<!-- snippet: " + name + " -->";
   const size_t at = readme.find(marker);
   if (at == std::string::npos) return "";
@@ -95,7 +95,7 @@ std::vector<float> prepare(const Scratch& s, const std::filesystem::path& rgb, c
 TEST(OnnxSnippets, CppWithOpenCv) {
   SNIPPET_INPUTS;
   const std::string code = readme_snippet("onnx-cpp");
-  ASSERT_FALSE(code.empty()) << "README has no onnx-cpp snippet";
+  ASSERT_FALSE(code.empty()) << "docs/checkpoints.md has no onnx-cpp snippet";
   Scratch s("snippet_cpp");
   const auto pos = prepare(s, rgb, depth);
   write_text(s.dir / "run_onnx.cpp", code);
@@ -111,7 +111,7 @@ TEST(OnnxSnippets, CppWithOpenCv) {
 TEST(OnnxSnippets, PythonWithCv2Dnn) {
   SNIPPET_INPUTS;
   const std::string code = readme_snippet("onnx-python");
-  ASSERT_FALSE(code.empty()) << "README has no onnx-python snippet";
+  ASSERT_FALSE(code.empty()) << "docs/checkpoints.md has no onnx-python snippet";
   Scratch s("snippet_py");
   const auto pos = prepare(s, rgb, depth);
   write_text(s.dir / "run_onnx.py", code);
@@ -126,7 +126,7 @@ TEST(OnnxSnippets, JavaScriptWithOnnxRuntime) {
   if (!grasp::testing::node_installed()) GTEST_SKIP() << "node is not installed";
   SNIPPET_INPUTS;
   const std::string code = readme_snippet("onnx-js");
-  ASSERT_FALSE(code.empty()) << "README has no onnx-js snippet";
+  ASSERT_FALSE(code.empty()) << "docs/checkpoints.md has no onnx-js snippet";
   Scratch s("snippet_js");
   const auto pos = prepare(s, rgb, depth);
   write_text(s.dir / "run_onnx.js", code);

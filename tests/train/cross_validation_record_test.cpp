@@ -1,6 +1,6 @@
 // The committed cross-validation records (docs/results/cv5 and cv5_reference_protocol) are what
 // they claim: every fold the summary lists is present, trained by the committed recipe on its own
-// split and evaluated on exactly its held-out images, and cv_summary.md and the README's headline
+// split and evaluated on exactly its held-out images, and cv_summary.md and docs/measured.md's headline
 // figures are recomputed here from the fold files.
 #include <gtest/gtest.h>
 
@@ -207,8 +207,8 @@ TEST(CrossValidationRecord, HonestFoldsAreAllPresentAndTheirFiguresRecomputeTheS
   for (const Fold& f : folds) held_out += f.images;
   EXPECT_EQ(held_out, int(ids.size()));
 
-  // The README's headline and per-fold table, and the record's own README.
-  const std::string readme = slurp(source / "README.md");
+  // docs/measured.md's headline and per-fold table, and the record's own README.
+  const std::string readme = slurp(source / "docs/measured.md");
   const std::string headline = fraction_line(folds);  // "55/75 = 73.3 % ± 8.2 %"
   EXPECT_NE(readme.find("**5-fold cross-validation: " + headline + "**"), std::string::npos) << headline;
   EXPECT_NE(slurp(source / "docs/results/cv5/README.md").find("**" + headline + "**"), std::string::npos) << headline;
@@ -234,12 +234,12 @@ TEST(CrossValidationRecord, ReferenceProtocolFoldsAreLabelledPresentAndRecompute
   const fs::path source = GRASP_SOURCE_DIR;
   const std::vector<Fold> folds = check_record(source / "docs/results/cv5_reference_protocol", ids, {"train.select_on=test"});
   ASSERT_GE(folds.size(), 3u);
-  // README: "scores 13/15, 14/15 and 13/15 on folds 1-3 (**40/45 = 88.9 % ± 3.8 %**".
+  // docs/measured.md: "scores 13/15, 14/15 and 13/15 on folds 1-3 (**40/45 = 88.9 % ± 3.8 %**".
   std::string scores;
   for (size_t i = 0; i < folds.size(); ++i)
     scores += (i == 0 ? "" : i + 1 == folds.size() ? " and " : ", ") + std::to_string(folds[i].correct) + "/" +
               std::to_string(folds[i].images);
-  const std::string readme = slurp(source / "README.md");
+  const std::string readme = slurp(source / "docs/measured.md");
   EXPECT_NE(readme.find("scores " + scores + " on folds 1-" + std::to_string(folds.size()) + " (**" +
                         fraction_line(folds) + "**"),
             std::string::npos)
