@@ -18,9 +18,9 @@ const bool registered = grasp::cli::register_command(
          const auto sweep = grasp::eval::read_sweep(*in);
          GRASP_CHECK(!sweep.cells.empty(), "sweep-report: no finished cell under ", (sweep.out / "cells").string(),
                      " (a cell is finished when its folder has test_eval.json)");
-         const auto written = grasp::eval::write_sweep_report(sweep, out->empty() ? sweep.out : std::filesystem::path(*out));
-         std::fputs(grasp::eval::sweep_markdown(sweep).c_str(), stdout);
-         for (const auto& p : written) std::fprintf(stderr, "sweep-report: wrote %s\n", p.string().c_str());
+         const auto report = grasp::eval::write_sweep_report(sweep, out->empty() ? sweep.out : std::filesystem::path(*out));
+         std::fputs(report.markdown.c_str(), stdout);
+         for (const auto& p : report.written) std::fprintf(stderr, "sweep-report: wrote %s\n", p.string().c_str());
          return 0;
        };
      }});

@@ -445,7 +445,10 @@ Sweep read_sweep(const fs::path& given) {
   return s;
 }
 
-std::string sweep_markdown(const Sweep& sweep) {
+namespace {
+
+std::string markdown(const Sweep& sweep, const std::vector<Group>& groups, const std::vector<Comparison>& cmp,
+                     const std::string& verdict) {
   const auto& cells = sweep.cells;
   const bool paper = sweep.protocol == "paper";
   std::string md = paper ? "# PAPER PROTOCOL split-ratio sweep (" + sweep.out.string() +
@@ -457,7 +460,6 @@ std::string sweep_markdown(const Sweep& sweep) {
         "once on the fold's test images";
   md += paper ? " (its epoch selected on them).\n\n" : " (the last epoch: nothing is selected).\n\n";
 
-  const auto groups = groups_of(cells);
   md += "## Accuracy per method and fraction\n\nPooled over the (fold, seed) runs: correct / tested with the Wilson 95 % "
         "interval; mean +- sample std of the runs' accuracies (n/a for one run).\n\n"
         "| fraction | labelled images (mean) | method | runs | correct / tested | accuracy | Wilson 95 % | mean +- std |\n"
@@ -472,7 +474,6 @@ std::string sweep_markdown(const Sweep& sweep) {
           pct(stats::mean(acc)) + " +- " + (std::isnan(sd) ? std::string("n/a") : pct(sd)) + " |\n";
   }
 
-  const auto cmp = comparisons_of(cells, groups);
   md += "\n## Paired comparisons\n\nA - B on the same test images, folds and label draws: the difference in accuracy "
         "(points), the discordant pairs (A right and B wrong / the reverse), McNemar's exact two-sided p, a bootstrap "
         "95 % interval of the difference (" + std::to_string(kBootstrapResamples) + " resamples of the test images, "
@@ -485,7 +486,7 @@ std::string sweep_markdown(const Sweep& sweep) {
           std::to_string(c.runs) + " | " + std::to_string(c.pairs.size()) + " | " + points(c.diff) + " | " +
           std::to_string(c.test.a_only) + " / " + std::to_string(c.test.b_only) + " | " + pval(c.test.p) + " | " +
           points(c.ci.lo) + " to " + points(c.ci.hi) + " | " + pval(c.holm) + " | " + (c.significant() ? "yes" : "no") + " |\n";
-  md += "\n## Verdict\n\n" + verdict_of(sweep, cmp);
+  md += "\n## Verdict\n\n" + verdict;
 
   md += "\n## Every cell\n\n| fold | fraction | labelled images | method | seed | test correct | accuracy | best epoch | training min |\n"
         "|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
@@ -513,7 +514,9 @@ std::string sweep_markdown(const Sweep& sweep) {
   return md;
 }
 
-std::vector<fs::path> write_sweep_report(const Sweep& sweep, const fs::path& dir) {
+}  // namespace
+
+SweepReport write_sweep_report(const Sweep& sweep, const fs::path& dir) {
   fs::create_directories(dir);
   std::string csv = "protocol,fold,fraction,labelled_images,method,seed,test_correct,test_images,accuracy,best_epoch,"
                     "training_minutes\n";
@@ -522,16 +525,18 @@ std::vector<fs::path> write_sweep_report(const Sweep& sweep, const fs::path& dir
            "," + c.method + "," + std::to_string(c.seed) + "," + std::to_string(c.correct) + "," + std::to_string(c.images) +
            "," + fmt("%.2f", c.images ? 100.0 * c.correct / c.images : 0) + "," + std::to_string(c.best_epoch) + "," +
            fmt("%.1f", c.minutes) + "\n";
-  const std::string md = sweep_markdown(sweep);
-  const size_t v0 = md.find("## Verdict\n\n") + 12, v1 = md.find("\n## ", v0);
-  const std::string verdict = md.substr(v0, v1 - v0);
+  // The groups and the paired tests (their bootstraps) once, for the tables, the verdict and the plot.
   const auto groups = groups_of(sweep.cells);
-  const std::vector<fs::path> paths = {dir / "sweep.md", dir / "sweep.csv", dir / "verdict.md", dir / "sweep.png"};
-  write_file_atomic(paths[0], md.data(), md.size());
-  write_file_atomic(paths[1], csv.data(), csv.size());
-  write_file_atomic(paths[2], verdict.data(), verdict.size());
-  write_image(paths[3], plot(sweep, groups, comparisons_of(sweep.cells, groups)));
-  return paths;
+  const auto cmp = comparisons_of(sweep.cells, groups);
+  const std::string verdict = verdict_of(sweep, cmp);
+  SweepReport r;
+  r.markdown = markdown(sweep, groups, cmp, verdict);
+  r.written = {dir / "sweep.md", dir / "sweep.csv", dir / "verdict.md", dir / "sweep.png"};
+  write_file_atomic(r.written[0], r.markdown.data(), r.markdown.size());
+  write_file_atomic(r.written[1], csv.data(), csv.size());
+  write_file_atomic(r.written[2], verdict.data(), verdict.size());
+  write_image(r.written[3], plot(sweep, groups, cmp));
+  return r;
 }
 
 }  // namespace grasp::eval

@@ -39,10 +39,11 @@ Sweep read_sweep(const std::filesystem::path& out_or_cells);
 // Writes DIR/sweep.csv (a row per cell), DIR/sweep.md (the cells; per method and fraction the pooled
 // accuracy with its Wilson interval and the mean +- sample std over runs; the paired comparisons with
 // McNemar's exact test, a bootstrap interval and Holm's correction; the verdict; the compute; the
-// paper's numbers apart), DIR/verdict.md and DIR/sweep.png. Returns the paths written.
-std::vector<std::filesystem::path> write_sweep_report(const Sweep& sweep, const std::filesystem::path& dir);
-
-// The report's text alone (what sweep.md holds).
-std::string sweep_markdown(const Sweep& sweep);
+// paper's numbers apart), DIR/verdict.md and DIR/sweep.png.
+struct SweepReport {
+  std::string markdown;                          // what sweep.md holds
+  std::vector<std::filesystem::path> written;    // the files, in that order
+};
+SweepReport write_sweep_report(const Sweep& sweep, const std::filesystem::path& dir);
 
 }  // namespace grasp::eval
