@@ -1,9 +1,13 @@
-// `grasp info`: per-layer output shapes and parameter counts of an architecture or a checkpoint (one traced forward on zeros).
+// `grasp info`: per-layer output shapes and parameter counts of an architecture or a checkpoint (one traced forward on
+// zeros); for a checkpoint also its metadata: source, epoch and step, config, split, expected input.
 #include <cstdio>
 #include <memory>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/command.h"
+#include "eval/checkpoint_info.h"
 #include "nn/info.h"
 
 namespace {
@@ -14,12 +18,15 @@ struct Args {
 };
 
 const bool registered = grasp::cli::register_command(
-    {"info", "Print a model's layers, output shapes and trainable parameter count", [](CLI::App& sub) {
+    {"info", "Print a model's layers, output shapes and trainable parameter count (a checkpoint's metadata too)",
+     [](CLI::App& sub) {
        auto a = std::make_shared<Args>();
        std::string archs;
        for (const auto& n : grasp::nn::info_architectures()) archs += (archs.empty() ? "" : " | ") + n;
        sub.add_option("--arch", a->options.arch, "Architecture: " + archs + " (default: that of --checkpoint)");
-       sub.add_option("--checkpoint", a->options.checkpoint, "Describe the model of this checkpoint (safetensors or a PyTorch file; frozen parts included)");
+       sub.add_option("--checkpoint", a->options.checkpoint,
+                      "Describe this checkpoint (safetensors or a PyTorch file): its metadata (source, epoch, step, "
+                      "config, split, input) and its model, frozen parts included");
        sub.add_option("--channel-size", a->options.channel_size, "Base channel count (GI-NNet, GR-ConvNet, GG-CNN, RGI-NNet's GI-NNet)")
            ->capture_default_str();
        sub.add_option("--input-channels", a->options.input_channels,
@@ -31,7 +38,17 @@ const bool registered = grasp::cli::register_command(
          const std::string& what = a->options.checkpoint.empty() ? a->options.arch : a->options.checkpoint;
          std::fprintf(stderr, "info: building %s and running one forward on zeros\n", what.c_str());
          const grasp::nn::ModelInfo info = grasp::nn::model_info(a->options);
-         const std::string text = a->json ? grasp::nn::format_json(info) + "\n" : grasp::nn::format_table(info);
+         std::string text = a->json ? grasp::nn::format_json(info) + "\n" : grasp::nn::format_table(info);
+         if (!a->options.checkpoint.empty()) {  // its metadata first (nn::model_info saw its tensors only)
+           const auto meta = grasp::eval::checkpoint_info(a->options.checkpoint, info.arch, int(info.input_shape[1]));
+           if (a->json) {
+             nlohmann::json j = nlohmann::json::parse(text);
+             j["checkpoint"] = grasp::eval::checkpoint_info_json(meta);
+             text = j.dump(2) + "\n";
+           } else {
+             text = grasp::eval::format_checkpoint_info(meta) + text;
+           }
+         }
          std::fputs(text.c_str(), stdout);
          return 0;
        };

@@ -32,6 +32,27 @@ int channel_count(InputChannels channels) {
   return channels == InputChannels::kDepth ? 1 : channels == InputChannels::kRgb ? 3 : 4;
 }
 
+std::vector<std::string> channel_names(InputChannels channels) {
+  std::vector<std::string> names;
+  if (channels != InputChannels::kRgb) names.push_back("depth");
+  if (channels != InputChannels::kDepth) names.insert(names.end(), {"R", "G", "B"});
+  return names;
+}
+
+// Keep in step with make_sample's input block below.
+std::string input_normalisation(InputChannels channels) {
+  const std::string depth =
+      "depth in metres (missing pixels filled) minus its mean over the framed region (Cornell: the crop around the "
+      "grasps, Jacquard: the whole image), clipped to [-1, 1]";
+  const std::string rgb = "R, G, B divided by 255, minus one mean over all three channels of the input";
+  switch (channels) {
+    case InputChannels::kDepth: return depth;
+    case InputChannels::kRgb: return rgb;
+    case InputChannels::kRgbd: return depth + "; " + rgb;
+  }
+  return "?";
+}
+
 PointRC grasp_center(const std::vector<GraspRect>& rects) {
   GRASP_CHECK(!rects.empty(), "grasp_center: expected at least one rectangle, got none");
   double sr = 0, sc = 0;
@@ -200,7 +221,7 @@ Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& 
     mirror_targets(s.target, size);
   }
 
-  // Input [C, size, size]: depth first, then R, G, B.
+  // Input [C, size, size]: depth first, then R, G, B (channel_names and input_normalisation describe this).
   const size_t plane = static_cast<size_t>(size) * size;
   s.input.assign(static_cast<size_t>(s.channels) * plane, 0.0f);
   size_t ch = 0;

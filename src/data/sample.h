@@ -17,6 +17,10 @@ enum class InputChannels { kDepth, kRgb, kRgbd };
 InputChannels parse_input_channels(const std::string& name);  // "depth" | "rgb" | "rgbd"
 std::string to_string(InputChannels channels);
 int channel_count(InputChannels channels);
+// The channels in input order, e.g. {"depth", "R", "G", "B"} (`grasp info`).
+std::vector<std::string> channel_names(InputChannels channels);
+// How make_sample normalises the input channels, in one sentence (`grasp info`).
+std::string input_normalisation(InputChannels channels);
 
 // The geometric and photometric transform of one sample (identity by default). Geometric parts
 // apply to the images and to the GT rectangles alike.

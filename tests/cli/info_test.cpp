@@ -1,4 +1,5 @@
-// Runs `grasp info`: JSON totals and layer lists of every architecture, the table, and bad input.
+// Runs `grasp info`: JSON totals and layer lists of every architecture, the table, bad input, and a
+// checkpoint's metadata (trained here, foreign, imported).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -9,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "common/safetensors.h"
+#include "nn/checkpoint.h"
 #include "support/cli_run.h"
 
 namespace {
@@ -107,4 +110,132 @@ TEST(InfoCli, TableAndErrors) {
   const CliRun rgbd = run_grasp("info --arch rginnet --input-channels 4 --input-size 32");
   EXPECT_EQ(rgbd.code, 2);
   EXPECT_NE(rgbd.err.find("input_channels must be 3"), std::string::npos) << rgbd.err;
+}
+
+namespace {
+
+// FNV-1a 64 of `text` as 16 hex digits: what `info` calls the config hash, computed here independently.
+std::string fnv1a_hex(const std::string& text) {
+  uint64_t h = 0xCBF29CE484222325ull;
+  for (unsigned char c : text) h = (h ^ c) * 0x100000001B3ull;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+size_t lines_starting(const std::string& text, const std::string& prefix) {
+  size_t n = 0;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) n += line.rfind(prefix, 0) == 0;
+  return n;
+}
+
+bool has_line(const std::string& text, const std::string& want) {
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);)
+    if (line == want) return true;
+  return false;
+}
+
+}  // namespace
+
+// A tiny trained run, then the same weights without our metadata and as if imported: `info
+// --checkpoint` shows what the file and the run folder record, before the layer table.
+TEST(InfoCli, CheckpointShowsItsMetadata) {
+  const grasp::testing::Scratch s("info_ckpt");
+  const fs::path data = s / "data", run = s / "run", cfg = s / "tiny.yaml";
+  ASSERT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 6 --seed 2").code, 0);
+  std::ofstream(cfg) << "model: {arch: ginnet, channel_size: 4}\n"
+                        "data: {root: '" << data.string() << "', dataset: synthetic, output_size: 32, split: 'seq:0.5', "
+                        "val_fraction: 0.34}\n"
+                        "augment: {preset: none}\n"
+                        "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 1, threads: 1}\n";
+  const CliRun train = grasp::testing::run_grasp(s, "train " + cfg.string() + " --quiet --out " + run.string());
+  ASSERT_EQ(train.code, 0) << train.err;
+  const fs::path last = run / "checkpoints" / "last.safetensors";
+  const std::string hash = fnv1a_hex(grasp::read_safetensors(last).metadata.at("config"));
+  const std::string split = grasp::testing::slurp(run / "split.txt");
+  const size_t n_train = lines_starting(split, "train "), n_test = lines_starting(split, "test ");
+  ASSERT_EQ(n_test, 3u) << split;  // seq:0.5 of 6
+
+  const CliRun table = run_grasp("info --checkpoint " + last.string());
+  ASSERT_EQ(table.code, 0) << table.err;
+  const std::string& t = table.out;
+  EXPECT_TRUE(has_line(t, "checkpoint: " + last.string())) << t;
+  EXPECT_TRUE(has_line(t, std::string("  source: trained here by grasp ") + GRASP_VERSION)) << t;
+  EXPECT_TRUE(has_line(t, "  epoch: 2 completed, step: 4")) << t;
+  EXPECT_TRUE(has_line(t, "  config: hash " + hash + " (FNV-1a 64 of the config text stored in the checkpoint)")) << t;
+  EXPECT_TRUE(has_line(t, "  data: root " + data.string() + " (synthetic), split seq:0.5, labels all")) << t;
+  EXPECT_TRUE(has_line(t, "  model: ginnet, 4 input channels")) << t;
+  EXPECT_TRUE(has_line(t, "  split: " + std::to_string(n_train) + " train + " + std::to_string(3 - n_train) +
+                              " validation, 3 test (" + (run / "split.txt").string() + ", val_ids.txt)"))
+      << t;
+  EXPECT_NE(t.find("  input: depth, R, G, B (32 x 32, data.output_size); depth in metres"), std::string::npos) << t;
+  EXPECT_LT(t.find("  input: "), t.find("ginnet: input [1, 4, 224, 224]")) << "the metadata comes before the layers\n" << t;
+
+  const auto j = info_json("--checkpoint " + last.string());
+  ASSERT_TRUE(j.contains("checkpoint")) << j.dump(2);
+  const auto& c = j["checkpoint"];
+  EXPECT_EQ(j["arch"], "ginnet");  // the layer summary is still there
+  EXPECT_EQ(c["source"], "trained");
+  EXPECT_EQ(c["grasp_version"], GRASP_VERSION);
+  EXPECT_EQ(c["epoch"], 2);
+  EXPECT_EQ(c["step"], 4);
+  EXPECT_EQ(c["config_hash"], hash);
+  EXPECT_EQ(c["config"]["data.split"], "seq:0.5");
+  EXPECT_EQ(c["config"]["data.root"], data.string());
+  EXPECT_EQ(c["model"]["arch"], "ginnet");
+  EXPECT_EQ(c["model"]["input_channels"], 4);
+  EXPECT_EQ(c["split"]["from"], "split.txt");
+  EXPECT_EQ(c["split"]["test"], 3);
+  EXPECT_EQ(c["input"]["order"], nlohmann::json({"depth", "R", "G", "B"}));
+
+  // A released model: NAME.safetensors with NAME_split.txt beside it (scripts/train_few_label_models.sh).
+  fs::create_directories(s / "models");
+  fs::copy_file(last, s / "models" / "mine.safetensors");
+  fs::copy_file(run / "split.txt", s / "models" / "mine_split.txt");
+  const CliRun released = run_grasp("info --checkpoint " + (s / "models" / "mine.safetensors").string());
+  ASSERT_EQ(released.code, 0) << released.err;
+  EXPECT_TRUE(has_line(released.out, "  split: " + std::to_string(n_train) + " train, 3 test (" +
+                                         (s / "models" / "mine_split.txt").string() + ")"))
+      << released.out;
+
+  // Without the run's split.txt beside it, the config's split spec is shown.
+  fs::remove(run / "split.txt");
+  const CliRun changed = run_grasp("info --checkpoint " + last.string());
+  ASSERT_EQ(changed.code, 0) << changed.err;
+  EXPECT_NE(changed.out.find("  split: data.split seq:0.5, data.labels all (no split.txt beside the checkpoint"),
+            std::string::npos)
+      << changed.out;
+
+  // The same tensors without our metadata: a foreign file, its architecture guessed from the names.
+  grasp::SafeTensorsFile file = grasp::read_safetensors(last);
+  file.metadata.clear();
+  const fs::path foreign = s / "foreign.safetensors";
+  grasp::write_safetensors(foreign, file);
+  const CliRun f = run_grasp("info --checkpoint " + foreign.string());
+  ASSERT_EQ(f.code, 0) << f.err;
+  EXPECT_NE(f.out.find("  source: imported/foreign: a safetensors file without ginnet.cpp metadata"), std::string::npos)
+      << f.out;
+  EXPECT_TRUE(has_line(f.out, "  model: ginnet, 4 input channels (guessed)")) << f.out;
+  EXPECT_TRUE(has_line(f.out, "  config: none recorded")) << f.out;
+  EXPECT_EQ(f.out.find("  epoch: "), std::string::npos) << f.out;
+  const auto fj = info_json("--checkpoint " + foreign.string());
+  EXPECT_EQ(fj["checkpoint"]["source"], "foreign");
+  EXPECT_TRUE(fj["checkpoint"]["epoch"].is_null());
+  EXPECT_TRUE(fj["checkpoint"]["config_hash"].is_null());
+
+  // Metadata as grasp import-torch writes it: imported, not trained here.
+  grasp::nn::CheckpointMeta meta;
+  meta.model.arch = "ginnet";
+  meta.model.channel_size = 4;
+  meta.extra_json = R"({"imported_from": "weights.pt"})";
+  grasp::nn::set_checkpoint_meta(file, meta);
+  const fs::path imported = s / "imported.safetensors";
+  grasp::write_safetensors(imported, file);
+  const CliRun im = run_grasp("info --checkpoint " + imported.string());
+  ASSERT_EQ(im.code, 0) << im.err;
+  EXPECT_NE(im.out.find("  source: imported from the PyTorch file weights.pt by grasp import-torch"), std::string::npos)
+      << im.out;
+  EXPECT_EQ(info_json("--checkpoint " + imported.string())["checkpoint"]["source"], "imported");
 }
