@@ -12,6 +12,7 @@
 #include "common/check.h"
 #include "data/synth_scene.h"
 #include "data/synth_writer.h"
+#include "eval/visualize.h"
 
 namespace {
 
@@ -44,8 +45,9 @@ int run(const Args& a) {
     if (!a.preview.empty()) {
       char name[32];
       std::snprintf(name, sizeof name, "pcd%04dpreview.png", id);
-      cv::imwrite((fs::path(a.preview) / name).string(),
-                  grasp::data::draw_grasp_preview(sample.render.bgr, sample.positive, sample.negative));
+      cv::Mat preview = sample.render.bgr.clone();
+      grasp::eval::draw_labels(preview, sample.positive, sample.negative);
+      cv::imwrite((fs::path(a.preview) / name).string(), preview);
     }
     positives += sample.positive.size();
     negatives += sample.negative.size();
@@ -69,7 +71,8 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--seed", a->seed, "Seed (the same seed gives the same files)");
        sub.add_option("--folder", a->folder, "Cornell folder name");
        sub.add_option("--first-id", a->first_id, "Id of the first image (Cornell starts at 0100)");
-       sub.add_option("--preview", a->preview, "Also write pcdNNNNpreview.png with the rectangles drawn into this folder");
+       sub.add_option("--preview", a->preview,
+                      "Also write pcdNNNNpreview.png into this folder: positives green, negatives red, jaw edges thick");
        sub.add_option("--min-objects", a->options.min_objects, "Fewest objects per scene");
        sub.add_option("--max-objects", a->options.max_objects, "Most objects per scene");
        return [a] { return run(*a); };

@@ -58,7 +58,9 @@ CornellDataset::CornellDataset(const std::filesystem::path& root, CornellOptions
                 report.dropped.empty() ? "" : " (" + report.dropped.front() + ")");
     if (options_.load_negatives) {
       const auto neg = e.labels.parent_path() / (e.id + "cneg.txt");
-      negatives_.push_back(std::filesystem::exists(neg) ? read_cornell_rects(neg) : std::vector<GraspRect>{});
+      std::error_code ec;  // an absent or empty cneg file: no negatives (Cornell has empty ones, e.g. pcd0154)
+      const bool any = std::filesystem::exists(neg) && std::filesystem::file_size(neg, ec) > 0 && !ec;
+      negatives_.push_back(any ? read_cornell_rects(neg) : std::vector<GraspRect>{});
     }
   }
 }

@@ -25,7 +25,7 @@ class CornellDataset : public Dataset {
   std::string name() const override { return "cornell"; }
   Framing framing() const override { return Framing::kCropAroundGrasps; }
 
-  // Negative rectangles (only when options.load_negatives; empty when the cneg file is absent).
+  // Negative rectangles (only when options.load_negatives; empty when the cneg file is absent or empty).
   const std::vector<GraspRect>& negative_rects(size_t i) const;
   // Positive rectangles dropped for NaN coordinates, over all files.
   size_t skipped_rects() const { return skipped_; }

@@ -17,6 +17,7 @@ std::unique_ptr<Dataset> open_dataset(const DatasetSpec& spec) {
   if (kind == "cornell" || kind == "synthetic") {
     CornellOptions o;
     o.cache_bytes = spec.cache_bytes;
+    o.load_negatives = spec.load_negatives;
     ds = std::make_unique<CornellDataset>(spec.root, o);
   } else if (kind == "jacquard") {
     GRASP_CHECK(spec.jacquard_depth == "perfect" || spec.jacquard_depth == "stereo",

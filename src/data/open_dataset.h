@@ -15,6 +15,7 @@ struct DatasetSpec {
   std::string jacquard_depth = "perfect";  // perfect | stereo
   size_t cache_bytes = size_t(1) << 30;    // decoded-image cache budget
   double min_valid_depth = kDefaultMinValidDepth;  // Dataset::set_min_valid_depth (0: the model reads no depth)
+  bool load_negatives = false;  // Cornell layout: also read pcdNNNNcneg.txt (CornellDataset::negative_rects)
 };
 
 // Opens spec.root as spec.kind. Throws grasp::Error naming the folder and what was expected for a

@@ -1,11 +1,10 @@
-// Cornell-layout files (r.png, d.tiff, cpos.txt, cneg.txt) for synthetic samples, and previews.
+// Cornell-layout files (r.png, d.tiff, cpos.txt, cneg.txt) for synthetic samples.
 #include "data/synth_writer.h"
 
 #include <cstdio>
 #include <fstream>
 
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "common/check.h"
 
@@ -35,21 +34,6 @@ void write_cornell_sample(const std::filesystem::path& dir, int id, const SynthS
     GRASP_RUNTIME_CHECK(out, "synth: cannot write ", base, suffix);
     out << format_cornell_rects(*rects);
   }
-}
-
-cv::Mat draw_grasp_preview(const cv::Mat& bgr, const std::vector<GraspRect>& positive,
-                           const std::vector<GraspRect>& negative) {
-  cv::Mat out = bgr.clone();
-  auto pt = [](const PointRC& p) { return cv::Point(static_cast<int>(std::lround(p.c)), static_cast<int>(std::lround(p.r))); };
-  for (const auto& r : negative)
-    for (int k = 0; k < 4; ++k) cv::line(out, pt(r.pts[k]), pt(r.pts[(k + 1) % 4]), {0, 0, 255}, 1, cv::LINE_AA);
-  for (const auto& r : positive) {
-    for (int k = 0; k < 4; ++k) {
-      const cv::Scalar colour = k % 2 == 0 ? cv::Scalar(0, 200, 0) : cv::Scalar(255, 80, 0);
-      cv::line(out, pt(r.pts[k]), pt(r.pts[(k + 1) % 4]), colour, 1, cv::LINE_AA);
-    }
-  }
-  return out;
 }
 
 }  // namespace grasp::data

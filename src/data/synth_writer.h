@@ -1,4 +1,4 @@
-// Writing synthetic samples in the Cornell file layout, and a preview image with the rectangles.
+// Writing synthetic samples in the Cornell file layout (previews: eval::draw_labels).
 #pragma once
 #include <filesystem>
 #include <string>
@@ -16,9 +16,5 @@ void write_cornell_sample(const std::filesystem::path& dir, int id, const SynthS
 
 // Cornell rectangle file text for `rects` (what write_cornell_sample writes).
 std::string format_cornell_rects(const std::vector<GraspRect>& rects);
-
-// The RGB image with positive (opening edges green, jaw edges blue) and negative (red) rectangles.
-cv::Mat draw_grasp_preview(const cv::Mat& bgr, const std::vector<GraspRect>& positive,
-                           const std::vector<GraspRect>& negative);
 
 }  // namespace grasp::data

@@ -15,6 +15,8 @@ namespace grasp::eval {
 
 namespace {
 
+const cv::Scalar kPositiveColour(0, 200, 0), kNegativeColour(0, 0, 230);  // BGR
+
 // A map [H, W] as a BGR colour-mapped tile, values clamped to [lo, hi].
 cv::Mat colour_tile(const Map& m, double lo, double hi, int colormap, int scale) {
   cv::Mat f(m.rows, m.cols, CV_32F, const_cast<float*>(m.data.data()));
@@ -26,13 +28,30 @@ cv::Mat colour_tile(const Map& m, double lo, double hi, int colormap, int scale)
   return bgr;
 }
 
-void draw_rect(cv::Mat& img, const GraspRect& rect, const cv::Scalar& colour, int scale, int thickness) {
+constexpr int kShift = 4;  // sub-pixel precision for cv::polylines and cv::line
+
+// The corners of `rect` in an image drawn at `scale` x the source pixels, in kShift fixed point: the
+// source pixel centre (r, c) lies at (r + 0.5) * scale - 0.5.
+std::vector<cv::Point> scaled_corners(const GraspRect& rect, double scale) {
   std::vector<cv::Point> pts;
-  constexpr int shift = 4;  // sub-pixel precision for cv::polylines
-  for (const PointRC& p : rect.pts)  // pixel centre (r, c) of the map lies at (r + 0.5) * scale - 0.5
-    pts.emplace_back(int(std::lround(((p.c + 0.5) * scale - 0.5) * (1 << shift))),
-                     int(std::lround(((p.r + 0.5) * scale - 0.5) * (1 << shift))));
-  cv::polylines(img, std::vector<std::vector<cv::Point>>{pts}, true, colour, thickness, cv::LINE_AA, shift);
+  for (const PointRC& p : rect.pts)
+    pts.emplace_back(int(std::lround(((p.c + 0.5) * scale - 0.5) * (1 << kShift))),
+                     int(std::lround(((p.r + 0.5) * scale - 0.5) * (1 << kShift))));
+  return pts;
+}
+
+void draw_rect(cv::Mat& img, const GraspRect& rect, const cv::Scalar& colour, double scale, int thickness) {
+  cv::polylines(img, std::vector<std::vector<cv::Point>>{scaled_corners(rect, scale)}, true, colour, thickness,
+                cv::LINE_AA, kShift);
+}
+
+// The opening edges (p0->p1, p2->p3) 1 px, the jaw edges (p1->p2, p3->p0) thicker: 3 px, 2 px on a
+// downscaled image (where the rectangles are small).
+void draw_rect_with_jaws(cv::Mat& img, const GraspRect& rect, const cv::Scalar& colour, double scale) {
+  const std::vector<cv::Point> pts = scaled_corners(rect, scale);
+  const int jaw = scale < 0.75 ? 2 : 3;
+  for (int k = 0; k < 4; ++k)
+    cv::line(img, pts[k], pts[(k + 1) % 4], colour, k % 2 == 0 ? 1 : jaw, cv::LINE_AA, kShift);
 }
 
 // Puts a title strip of height `h` above the tile.
@@ -133,6 +152,41 @@ cv::Mat render_thumbnail(const cv::Mat& rgb, const std::vector<GraspRect>& gts, 
   return tile;
 }
 
+void draw_labels(cv::Mat& bgr, const std::vector<GraspRect>& positive, const std::vector<GraspRect>& negative,
+                 double scale) {
+  GRASP_CHECK(bgr.type() == CV_8UC3, "draw_labels: expected an 8-bit 3-channel BGR image, got OpenCV type ", bgr.type());
+  GRASP_CHECK(scale > 0, "draw_labels: expected a positive scale, got ", scale);
+  for (const GraspRect& r : negative) draw_rect_with_jaws(bgr, r, kNegativeColour, scale);
+  for (const GraspRect& r : positive) draw_rect_with_jaws(bgr, r, kPositiveColour, scale);
+}
+
+cv::Mat render_label_tile(const cv::Mat& rgb, const std::vector<GraspRect>& positive,
+                          const std::vector<GraspRect>& negative, const std::string& caption, int side) {
+  GRASP_CHECK(rgb.type() == CV_8UC3 && !rgb.empty(), "render_label_tile: expected an 8-bit 3-channel RGB image, got OpenCV type ",
+              rgb.type());
+  GRASP_CHECK(side >= 16, "render_label_tile: expected a side of at least 16 px, got ", side);
+  const cv::Size size = label_tile_image_size(rgb.cols, rgb.rows, side);
+  const double scale = double(size.width) / rgb.cols;
+  cv::Mat photo;
+  cv::cvtColor(rgb, photo, cv::COLOR_RGB2BGR);
+  cv::resize(photo, photo, size, 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  draw_labels(photo, positive, negative, scale);
+  cv::Mat tile(photo.rows + kLabelCaptionHeight, photo.cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  photo.copyTo(tile(cv::Rect(0, 0, photo.cols, photo.rows)));
+  double font = 0.4;  // smaller for a long id, so that it fits under the image
+  int baseline = 0;
+  while (font > 0.25 && cv::getTextSize(caption, cv::FONT_HERSHEY_SIMPLEX, font, 1, &baseline).width > tile.cols - 4)
+    font -= 0.05;
+  cv::putText(tile, caption, cv::Point(2, tile.rows - 5), cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  return tile;
+}
+
+cv::Size label_tile_image_size(int cols, int rows, int side) {
+  const double scale = double(side) / std::max(cols, rows);
+  return {std::max(1, int(std::lround(cols * scale))), std::max(1, int(std::lround(rows * scale)))};
+}
+
 cv::Mat render_sheet(const std::vector<cv::Mat>& tiles, int columns, const std::string& title) {
   GRASP_CHECK(!tiles.empty(), "render_sheet: expected at least one tile, got none");
   GRASP_CHECK(columns >= 1, "render_sheet: expected columns >= 1, got ", columns);
@@ -141,14 +195,14 @@ cv::Mat render_sheet(const std::vector<cv::Mat>& tiles, int columns, const std::
     GRASP_CHECK(t.type() == CV_8UC3, "render_sheet: expected 8-bit 3-channel tiles, got OpenCV type ", t.type());
     cell_w = std::max(cell_w, t.cols), cell_h = std::max(cell_h, t.rows);
   }
-  const int gap = 4, cols = std::min<int>(columns, int(tiles.size()));
+  const int gap = kSheetGap, cols = std::min<int>(columns, int(tiles.size()));
   const int rows = (int(tiles.size()) + cols - 1) / cols;
   cv::Mat sheet(rows * cell_h + (rows - 1) * gap, cols * cell_w + (cols - 1) * gap, CV_8UC3, cv::Scalar(255, 255, 255));
   for (size_t i = 0; i < tiles.size(); ++i) {
     const int r = int(i) / cols, c = int(i) % cols;
     tiles[i].copyTo(sheet(cv::Rect(c * (cell_w + gap), r * (cell_h + gap), tiles[i].cols, tiles[i].rows)));
   }
-  return title.empty() ? sheet : with_title(sheet, title, 28);
+  return title.empty() ? sheet : with_title(sheet, title, kSheetTitleHeight);
 }
 
 void ContactSheet::add(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,

@@ -1,5 +1,5 @@
 // Evaluation figures: RGB crop with GT (green) and predicted (red) rectangles beside the q/angle/width
-// maps, and contact sheets of a whole split.
+// maps, contact sheets of a whole split, and label sheets of a dataset (positive/negative rectangles).
 #pragma once
 #include <filesystem>
 #include <string>
@@ -38,8 +38,26 @@ void write_panel_png(const std::filesystem::path& path, const cv::Mat& rgb, cons
 cv::Mat render_thumbnail(const cv::Mat& rgb, const std::vector<GraspRect>& gts, const std::vector<Grasp>& preds,
                          bool success, const std::string& caption);
 
+// Draws label rectangles (source pixel coordinates) onto a BGR image shown at `scale` x the source
+// size: positives green, negatives red (drawn first, under the positives); each rectangle's two jaw
+// edges (p1->p2 and p3->p0: common/grasp.h) 3 px wide (2 px when scale < 0.75), its opening edges
+// (p0->p1, p2->p3) 1 px.
+void draw_labels(cv::Mat& bgr, const std::vector<GraspRect>& positive, const std::vector<GraspRect>& negative,
+                 double scale = 1);
+
+// One panel of a label sheet (`grasp data-info --vis`): the whole RGB image (RGB order, [H, W, 3])
+// resized so that its longer side is `side` px, its labels drawn by draw_labels, `caption` (the id)
+// in a kLabelCaptionHeight px strip below. BGR, label_tile_image_size + the strip.
+constexpr int kLabelCaptionHeight = 18;
+cv::Mat render_label_tile(const cv::Mat& rgb, const std::vector<GraspRect>& positive,
+                          const std::vector<GraspRect>& negative, const std::string& caption, int side);
+// The image part of such a panel for a cols x rows source image: longer side `side`, aspect kept.
+cv::Size label_tile_image_size(int cols, int rows, int side);
+
 // Tiles (BGR, any sizes) in a grid of `columns` columns, each cell as large as the largest tile,
-// under a `title` strip (none when empty): a whole split at a glance.
+// under a `title` strip (none when empty): a whole split at a glance. Cells kSheetGap px apart; the
+// title strip kSheetTitleHeight px high.
+constexpr int kSheetGap = 4, kSheetTitleHeight = 28;
 cv::Mat render_sheet(const std::vector<cv::Mat>& tiles, int columns, const std::string& title);
 
 // Collects one thumbnail per evaluated image and renders them as one near-square sheet titled

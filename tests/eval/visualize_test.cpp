@@ -115,3 +115,32 @@ TEST(Visualize, RealImagePanelFromGoldenInputsAndForwardMaps) {
   EXPECT_GT(count_colour(back, cv::Rect(0, back.rows - 448, 448, 448), is_red), 50);
   EXPECT_GT(count_colour(back, cv::Rect(0, back.rows - 448, 448, 448), is_green), 50);
 }
+
+TEST(Visualize, LabelsDrawPositivesGreenNegativesRedWithThickJaws) {
+  GraspRect rect;  // opening edges p0->p1 (row 20) and p2->p3 (row 40); jaws p1->p2 (col 50) and p3->p0 (col 10)
+  rect.pts = {PointRC{20, 10}, PointRC{20, 50}, PointRC{40, 50}, PointRC{40, 10}};
+  cv::Mat img(64, 64, CV_8UC3, cv::Scalar(128, 128, 128));
+  draw_labels(img, {rect}, {});
+  const int jaw = count_colour(img, cv::Rect(44, 30, 13, 1), is_green);      // across the jaw at col 50
+  const int opening = count_colour(img, cv::Rect(30, 14, 1, 13), is_green);  // across the opening edge at row 20
+  EXPECT_GE(jaw, 3);
+  EXPECT_GE(opening, 1);
+  EXPECT_GE(jaw, opening + 2) << "the jaw edges are drawn thicker than the opening edges";
+  EXPECT_GE(count_colour(img, cv::Rect(4, 30, 13, 1), is_green), 3);  // the other jaw, col 10
+  EXPECT_EQ(count_colour(img, cv::Rect(0, 0, 64, 64), is_red), 0);
+
+  cv::Mat neg(64, 64, CV_8UC3, cv::Scalar(128, 128, 128));
+  draw_labels(neg, {}, {rect});
+  EXPECT_GE(count_colour(neg, cv::Rect(44, 30, 13, 1), is_red), 3);
+  EXPECT_EQ(count_colour(neg, cv::Rect(0, 0, 64, 64), is_green), 0);
+
+  // A 640 x 480 image as a 256 px panel: 256 x 192 plus the caption strip, the rectangle scaled by 0.4.
+  cv::Mat big(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  GraspRect far;
+  far.pts = {PointRC{200, 100}, PointRC{200, 500}, PointRC{400, 500}, PointRC{400, 100}};
+  const cv::Mat tile = render_label_tile(big, {far}, {}, "pcd0100", 256);
+  EXPECT_EQ(tile.cols, 256);
+  EXPECT_EQ(tile.rows, 192 + kLabelCaptionHeight);
+  EXPECT_GE(count_colour(tile, cv::Rect(194, 120, 12, 1), is_green), 2);  // the jaw at col 500 * 0.4 = 200
+  EXPECT_THROW(render_label_tile(big, {}, {}, "x", 8), Error);
+}
