@@ -104,6 +104,7 @@ endfunction()
 
 grasp_area(common DEPS Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_compile_definitions(grasp_common PUBLIC GRASP_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(grasp_common PRIVATE GRASP_DEFAULT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
 grasp_area(autograd DEPS grasp_common)
 grasp_area(nn DEPS grasp_autograd onnx)
 grasp_area(data DEPS grasp_autograd ${CHOLMOD_LIB} yaml-cpp)

@@ -9,7 +9,7 @@ model:
   input_channels: 4
   channel_size: 16
 data:
-  root: runs/demo/data
+  root: ../runs/demo/data
   dataset: synthetic
   split: seq:0.8
   val_fraction: 0.1

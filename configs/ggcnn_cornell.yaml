@@ -5,7 +5,7 @@ model:
   channel_size: 32
   dropout: false
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: seq:0.9
 augment: reference

@@ -9,7 +9,7 @@ model:
   dropout: true
   dropout_prob: 0.1
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: seq:0.9
   val_fraction: 0.1

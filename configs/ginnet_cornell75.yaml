@@ -24,7 +24,7 @@ model:
   dropout: true
   dropout_prob: 0.1
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: fold:1/3:1
   val_fraction: 0.1

@@ -4,7 +4,7 @@ model:
   input_channels: 4
   channel_size: 32
 data:
-  root: ../shared/data/jacquard
+  root: ${GRASP_SHARED_DIR}/data/jacquard
   dataset: jacquard
   split: seq:0.9
   jacquard_depth: perfect

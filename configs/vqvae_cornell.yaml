@@ -16,7 +16,7 @@ model:
   arch: vqvae
   input_channels: 3
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: fold:1/5:1
   val_fraction: 0.1

@@ -4,10 +4,10 @@ model:
   channel_size: 32
   dropout: true
   dropout_prob: 0.100000001
-  vqvae_checkpoint: models/vqvae_cornell75.safetensors
+  vqvae_checkpoint: vqvae_cornell75.safetensors
   decoder_init: reinit
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: all
   labels: train:0.5:1

@@ -146,7 +146,7 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--depth", a->depth, "Jacquard depth: perfect | stereo")->capture_default_str();
        sub.add_option("--split", a->split, "all | seq:F | shuffle:F:SEED | fold:K/N[:SEED] | ids:FILE")
            ->capture_default_str();
-       sub.add_option("--labels", a->labels, "Labelled training images: all | F | seq:F | shuffle:F:SEED | ids:FILE");
+       sub.add_option("--labels", a->labels, "Labelled training images: all | seq:F | shuffle:F:SEED | train:F:SEED | ids:FILE");
        sub.add_option("--write-split", a->write_split, "Write the chosen ids (train/test/labelled lines) to this file");
        sub.add_flag("--list", a->list, "One line per image: id, rectangles, split side");
        sub.add_option("--time", a->time_samples, "Time decoding and sample building over the first N images");

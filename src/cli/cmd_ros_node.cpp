@@ -11,6 +11,7 @@
 #include "cli/frame_options.h"
 #include "cli/precision_option.h"
 #include "common/check.h"
+#include "common/suggest.h"
 #include "robot/camera.h"
 #include "robot/robot_model.h"
 #include "rosnode/node_config.h"
@@ -49,7 +50,7 @@ int run_ros_node_command(const RosNodeArgs& a, const std::vector<std::string>& e
 #else
   for (const auto& [flag, file] :
        {std::pair{"--checkpoint", a.model.checkpoint}, {"--robot", a.robot}, {"--camera", a.camera}})
-    GRASP_CHECK(fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'");
+    GRASP_CHECK(fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'", did_you_mean_path(file));
   GRASP_CHECK(a.slop_s >= 0, "--slop-s: expected a non-negative number of seconds, got ", a.slop_s);
   GRASP_CHECK(a.rate_hz >= 0, "--rate: expected a non-negative rate (Hz; 0 = every new pair), got ", a.rate_hz);
   GRASP_CHECK(a.trigger_max_age_s >= 0 && a.trigger_timeout_s > 0,

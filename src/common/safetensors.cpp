@@ -13,6 +13,8 @@
 
 #include "common/check.h"
 #include "common/fault.h"
+#include "common/file_type.h"
+#include "common/suggest.h"
 
 namespace grasp {
 
@@ -222,9 +224,14 @@ SafeTensorsFile parse_safetensors(const std::vector<uint8_t>& bytes, const std::
 }
 
 SafeTensorsFile read_safetensors(const std::filesystem::path& path) {
+  std::error_code ec;
+  GRASP_CHECK(std::filesystem::exists(path, ec), path.string(), ": no such safetensors file", did_you_mean_path(path));
   std::ifstream in(path, std::ios::binary);
-  GRASP_CHECK(in.good(), path.string(), ": cannot open safetensors file");
+  GRASP_CHECK(in.good() && !std::filesystem::is_directory(path, ec), path.string(), ": cannot open safetensors file");
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() < 9 || bytes[8] != '{')
+    if (const std::string kind = sniff_file_type(bytes.data(), bytes.size()); !kind.empty())
+      GRASP_FAIL(path.string(), ": is ", kind, ", not a safetensors file");
   return parse_safetensors(bytes, path.string());
 }
 

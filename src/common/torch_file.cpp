@@ -5,7 +5,9 @@
 #include <fstream>
 
 #include "common/check.h"
+#include "common/file_type.h"
 #include "common/pickle.h"
+#include "common/suggest.h"
 #include "common/torch_state.h"
 #include "common/zip.h"
 
@@ -153,6 +155,9 @@ TorchFile parse_torch_file(const std::vector<uint8_t>& bytes, const std::string&
 
 namespace {
 std::vector<uint8_t> read_all(const std::filesystem::path& path, const char* what) {
+  std::error_code ec;
+  GRASP_CHECK(std::filesystem::exists(path, ec), path.string(), ": no such ", what, did_you_mean_path(path));
+  GRASP_CHECK(!std::filesystem::is_directory(path, ec), path.string(), ": is a folder, expected a ", what);
   std::ifstream in(path, std::ios::binary);
   GRASP_CHECK(in.good(), path.string(), ": cannot open ", what);
   return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -179,6 +184,11 @@ SafeTensorsFile to_safetensors(const TorchFile& file) {
 SafeTensorsFile read_tensor_file(const std::filesystem::path& path) {
   const std::vector<uint8_t> bytes = read_all(path, "weights file");
   if (looks_like_torch_file(bytes.data(), bytes.size())) return to_safetensors(parse_torch_file(bytes, path.string()));
+  // A safetensors file's JSON header starts at byte 8; anything else of a known kind is named.
+  if (bytes.size() < 9 || bytes[8] != '{')
+    if (const std::string kind = sniff_file_type(bytes.data(), bytes.size()); !kind.empty())
+      GRASP_FAIL(path.string(), ": is ", kind, ", not a model checkpoint (expected a .safetensors file written by grasp, "
+                 "or a PyTorch .pt/.pth file)");
   return parse_safetensors(bytes, path.string());
 }
 

@@ -27,9 +27,10 @@ cv::Mat read_rgb_image(const std::filesystem::path& file, std::string* note) {
   cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
   GRASP_CHECK(!bgr.empty(), "read rgb: ", file.string(),
               ": expected a decodable 8-bit colour image, got a truncated or corrupt file");
-  GRASP_CHECK(bgr.depth() == CV_8U, "read rgb: ", file.string(), ": expected 8-bit colour channels, got ",
-              bgr.depth() == CV_16U ? std::string("16-bit ones (convert the image to 8 bits per channel)")
-                                    : str_cat("OpenCV depth ", bgr.depth()));
+  GRASP_CHECK(bgr.depth() == CV_8U, "read rgb: ", file.string(), ": expected an 8-bit colour image, got ",
+              pixel_format_text(bgr),
+              bgr.channels() == 1 ? ": this looks like a depth image (give it as the depth file)"
+                                  : " (convert it to 8 bits per channel)");
   cv::Mat rgb;
   std::string converted;
   switch (bgr.channels()) {
@@ -44,6 +45,22 @@ cv::Mat read_rgb_image(const std::filesystem::path& file, std::string* note) {
   return rgb;
 }
 
+std::string pixel_format_text(const cv::Mat& image) {
+  std::string type;
+  switch (image.depth()) {
+    case CV_8U: type = "8-bit"; break;
+    case CV_8S: type = "signed 8-bit"; break;
+    case CV_16U: type = "16-bit"; break;
+    case CV_16S: type = "signed 16-bit"; break;
+    case CV_32S: type = "32-bit integer"; break;
+    case CV_32F: type = "32-bit float"; break;
+    case CV_64F: type = "64-bit float"; break;
+    default: type = "16-bit float"; break;
+  }
+  const int c = image.channels();
+  return str_cat(type[0] == '8' ? "an " : "a ", type, " ", c == 1 ? std::string("single-channel") : str_cat(c, "-channel"), " image");
+}
+
 cv::Mat read_depth_image(const std::filesystem::path& file) {
   check_exists(file, "depth");
   cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
@@ -53,7 +70,8 @@ cv::Mat read_depth_image(const std::filesystem::path& file) {
 }
 
 cv::Mat depth_to_metres(const cv::Mat& raw, const std::string& what) {
-  GRASP_CHECK(raw.channels() == 1, "read depth: ", what, ": expected 1 channel, got ", raw.channels());
+  GRASP_CHECK(raw.channels() == 1, "read depth: ", what, ": expected a single-channel depth image, got ",
+              pixel_format_text(raw), raw.depth() == CV_8U ? ": this looks like a colour image (give it as the RGB file)" : "");
   cv::Mat depth;
   switch (raw.depth()) {
     case CV_32F: depth = raw.clone(); break;
@@ -62,7 +80,9 @@ cv::Mat depth_to_metres(const cv::Mat& raw, const std::string& what) {
       raw.convertTo(depth, CV_32F, 1.0 / 1000.0);
       depth.setTo(std::numeric_limits<float>::quiet_NaN(), raw == 0);
       break;
-    default: GRASP_FAIL("read depth: ", what, ": expected float32/float64/uint16 pixels, got OpenCV depth ", raw.depth());
+    default:
+      GRASP_FAIL("read depth: ", what, ": expected a depth image of float metres or 16-bit millimetres, got ",
+                 pixel_format_text(raw), raw.depth() == CV_8U ? " (8-bit pixels are no depth: a colour or grey picture?)" : "");
   }
   return depth;
 }

@@ -22,4 +22,7 @@ cv::Mat read_depth_image(const std::filesystem::path& file);
 // `what` names the source in the error for any other pixel type or channel count.
 cv::Mat depth_to_metres(const cv::Mat& raw, const std::string& what);
 
+// "a 32-bit float single-channel image": an image's pixel type in words, for error messages.
+std::string pixel_format_text(const cv::Mat& image);
+
 }  // namespace grasp::data

@@ -10,6 +10,7 @@
 #include <unordered_map>
 
 #include "common/check.h"
+#include "common/suggest.h"
 #include "common/safetensors.h"
 #include "data/rng.h"
 
@@ -29,24 +30,35 @@ std::vector<std::string> split_colon(const std::string& s, size_t max_parts) {
   return parts;
 }
 
-double parse_fraction(const std::string& text, const std::string& spec, const char* form) {
+// "split spec" (data.split: the train side's fraction, in [0, 1]) or "label spec" (data.labels: the
+// labelled fraction, in (0, 1]): what the messages call the text and the range they state.
+struct SpecKind {
+  const char* name;
+  bool zero_allowed;
+};
+constexpr SpecKind kSplitSpec{"split spec", true}, kLabelSpec{"label spec", false};
+
+double parse_fraction(const std::string& text, const std::string& spec, const char* form, SpecKind kind = kSplitSpec) {
   errno = 0;
   char* end = nullptr;
   const double f = std::strtod(text.c_str(), &end);
-  GRASP_CHECK(!text.empty() && end == text.c_str() + text.size() && std::isfinite(f) && f >= 0 && f <= 1,
-              "split spec \"", spec, "\": expected ", form, " with F a fraction in [0, 1], got \"", text, "\"");
+  GRASP_CHECK(!text.empty() && end == text.c_str() + text.size() && std::isfinite(f) && (kind.zero_allowed ? f >= 0 : f > 0) &&
+                  f <= 1,
+              kind.name, " \"", spec, "\": expected ", form, " with F a fraction in ", kind.zero_allowed ? "[0, 1]" : "(0, 1]",
+              ", got \"", text, "\"");
   return f;
 }
 
-uint64_t parse_uint(const std::string& text, const std::string& spec, const char* form, const char* what) {
+uint64_t parse_uint(const std::string& text, const std::string& spec, const char* form, const char* what,
+                    SpecKind kind = kSplitSpec) {
   GRASP_CHECK(!text.empty() && text.find_first_not_of("0123456789") == std::string::npos && text.size() <= 19,
-              "split spec \"", spec, "\": expected ", form, " with ", what, " a non-negative integer, got \"", text, "\"");
+              kind.name, " \"", spec, "\": expected ", form, " with ", what, " a non-negative integer, got \"", text, "\"");
   return std::stoull(text);
 }
 
-uint32_t parse_seed(const std::string& text, const std::string& spec, const char* form) {
-  const uint64_t seed = parse_uint(text, spec, form, "SEED");
-  GRASP_CHECK(seed <= 0xFFFFFFFFull, "split spec \"", spec, "\": expected ", form,
+uint32_t parse_seed(const std::string& text, const std::string& spec, const char* form, SpecKind kind = kSplitSpec) {
+  const uint64_t seed = parse_uint(text, spec, form, "SEED", kind);
+  GRASP_CHECK(seed <= 0xFFFFFFFFull, kind.name, " \"", spec, "\": expected ", form,
               " with SEED < 2^32 (numpy's legacy seed), got ", seed);
   return static_cast<uint32_t>(seed);
 }
@@ -63,10 +75,11 @@ struct IdsFile {
   std::vector<size_t> train, test, labelled;
 };
 
-IdsFile read_ids_file(const std::filesystem::path& file, const std::vector<std::string>& ids, const std::string& spec) {
+IdsFile read_ids_file(const std::filesystem::path& file, const std::vector<std::string>& ids, const std::string& spec,
+                      SpecKind kind = kSplitSpec) {
   std::error_code ec;
-  GRASP_CHECK(std::filesystem::is_regular_file(file, ec), "split spec \"", spec, "\": expected an ids file, got missing ",
-              file.string());
+  GRASP_CHECK(std::filesystem::is_regular_file(file, ec), kind.name, " \"", spec, "\": expected an ids file, got missing ",
+              file.string(), did_you_mean_path(file));
   std::unordered_map<std::string, size_t> index;
   for (size_t i = 0; i < ids.size(); ++i) index[ids[i]] = i;
   std::ifstream in(file);
@@ -154,21 +167,27 @@ std::vector<size_t> select_labelled(const std::vector<std::string>& ids, const s
   if (spec == "all") return train;
   if (parts[0] == "ids") {
     GRASP_CHECK(spec.size() > 4, "label spec \"", spec, "\": expected ids:FILE");
-    const IdsFile f = read_ids_file(spec.substr(4), ids, spec);
+    const IdsFile f = read_ids_file(spec.substr(4), ids, spec, kLabelSpec);
     for (size_t i : f.labelled)
       GRASP_CHECK(std::binary_search(train.begin(), train.end(), i), "label spec \"", spec,
                   "\": expected labelled ids from the training set, got \"", ids[i], "\"");
     return f.labelled;
   }
   const bool shuffle = parts[0] == "shuffle", of_train = parts[0] == "train";
-  const char* form = "all, F, seq:F, shuffle:F:SEED, train:F:SEED or ids:FILE";
+  const char* form = "all, seq:F, shuffle:F:SEED, train:F:SEED or ids:FILE";
   std::string fraction;
-  if (parts.size() == 1) fraction = parts[0];
-  else if (parts[0] == "seq" && parts.size() == 2) fraction = parts[1];
+  if (parts.size() == 1) {
+    char* end = nullptr;
+    std::strtod(spec.c_str(), &end);
+    GRASP_CHECK(spec.empty() || end != spec.c_str() + spec.size(), "label spec \"", spec,
+                "\": a bare fraction is ambiguous: write train:", spec,
+                ":SEED (that fraction of the training images, drawn by a seeded shuffle, as the sweeps do) or seq:", spec,
+                " (the reference's split ratio: the first floor(F x all images) of the training side, in file order)");
+    GRASP_FAIL("label spec \"", spec, "\": expected ", form);
+  } else if (parts[0] == "seq" && parts.size() == 2) fraction = parts[1];
   else if ((shuffle || of_train) && parts.size() == 3) fraction = parts[1];
   else GRASP_FAIL("label spec \"", spec, "\": expected ", form);
-  const double f = parse_fraction(fraction, spec, form);
-  GRASP_CHECK(f > 0, "label spec \"", spec, "\": expected a label fraction in (0, 1], got ", f);
+  const double f = parse_fraction(fraction, spec, form, kLabelSpec);
   const size_t base = of_train ? train.size() : ids.size();
   const size_t count = fraction_count(f, base);
   GRASP_CHECK(count <= train.size(), "label spec \"", spec, "\": expected at most ", train.size(),
@@ -176,7 +195,7 @@ std::vector<size_t> select_labelled(const std::vector<std::string>& ids, const s
   GRASP_CHECK(count > 0, "label spec \"", spec, "\": leaves no labelled image (floor(", f, " * ", base, ") = 0 of ",
               train.size(), " training images)");
   if (!shuffle && !of_train) return {train.begin(), train.begin() + count};
-  const auto order = numpy_permutation(train.size(), parse_seed(parts[2], spec, of_train ? "train:F:SEED" : "shuffle:F:SEED"));
+  const auto order = numpy_permutation(train.size(), parse_seed(parts[2], spec, of_train ? "train:F:SEED" : "shuffle:F:SEED", kLabelSpec));
   for (size_t i = 0; i < count; ++i) chosen.push_back(train[order[i]]);
   return sorted(chosen);
 }

@@ -27,8 +27,9 @@ Split make_split(const std::vector<std::string>& ids, const std::string& spec);
 
 // Which training images keep their labels (RGI-NNet's split ratio). Specs:
 //   all              every training image
-//   F or seq:F       the first floor(F * dataset_size) training images (ascending), F in [0, 1] —
-//                    F is a fraction of the whole dataset, as the reference's --split
+//   seq:F            the first floor(F * dataset_size) training images (ascending), F in (0, 1] —
+//                    F is a fraction of the whole dataset, as the reference's --split (a bare F
+//                    is refused as ambiguous, naming both seq:F and train:F:SEED)
 //   shuffle:F:SEED   floor(F * dataset_size) training images drawn by numpy's SEED shuffle
 //   train:F:SEED     floor(F * training images) drawn by numpy's SEED shuffle of the training ids:
 //                    the same seed gives nested sets (0.1 within 0.3 ...) and the same images to

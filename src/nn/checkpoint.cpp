@@ -126,14 +126,19 @@ std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const 
 
 std::shared_ptr<GraspModel> load_model(const SafeTensorsFile& file, const ModelOverrides& o, CheckpointMeta* meta_out) {
   ModelConfig c;
+  std::string file_arch, told_by;  // the architecture the file itself names, and how
   if (auto meta = read_checkpoint_meta(file)) {
     c = meta->model;
+    file_arch = meta->model.arch;
+    told_by = "its metadata";
     if (meta_out) *meta_out = *meta;
   } else {
     // A foreign state dict: take what the weights tell (RGI-NNet keeps GI-NNet under "ginnet.").
     std::vector<std::string> keys;
     for (const auto& [name, t] : file.tensors) keys.push_back(name);
-    if (const std::string arch = architecture_from_keys(keys); !arch.empty()) c.arch = arch;
+    if (const std::string arch = architecture_from_keys(keys); !arch.empty()) c.arch = file_arch = arch;
+    else if (file.contains("_encoder._conv_1.weight")) file_arch = "vqvae";
+    told_by = "its parameter names";
     const std::string conv1 = file.contains("conv1.weight")          ? "conv1.weight"
                               : file.contains("ginnet.conv1.weight") ? "ginnet.conv1.weight"
                                                                      : "";
@@ -143,6 +148,10 @@ std::shared_ptr<GraspModel> load_model(const SafeTensorsFile& file, const ModelO
     }
     if (meta_out) meta_out->model = c;
   }
+  GRASP_CHECK(file_arch != "vqvae", file.source, ": is a VQ-VAE (it reconstructs images and predicts no grasps): ",
+              "use grasp reconstruct --checkpoint ", file.source, ", or train an rginnet on it (model.vqvae_checkpoint)");
+  GRASP_CHECK(!o.arch || file_arch.empty() || *o.arch == file_arch, file.source, ": holds a '", file_arch, "' model (",
+              told_by, "), not a '", o.arch.value_or(""), "' one: leave --arch out, the file says its architecture");
   if (o.arch) c.arch = *o.arch;
   if (o.channel_size) c.channel_size = *o.channel_size;
   if (o.input_channels) c.input_channels = *o.input_channels;

@@ -6,21 +6,28 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <set>
 #include <sstream>
 
 #include "common/check.h"
+#include "common/paths.h"
+#include "common/suggest.h"
 
 namespace grasp::train {
 
 namespace {
 
+// The keys that --set gave (dotted name -> the whole "key=value"): their errors blame --set, and
+// their relative paths are relative to the working directory, not to the file.
+using Overrides = std::map<std::string, std::string>;
+
 // Reads one YAML section, remembering which keys were used so the rest can be reported.
 class Section {
  public:
-  Section(const YAML::Node& node, std::string name, const std::string& source)
-      : node_(node), name_(std::move(name)), source_(source) {
+  Section(const YAML::Node& node, std::string name, const std::string& source, const Overrides& overrides)
+      : node_(node), name_(std::move(name)), source_(source), overrides_(overrides) {
     GRASP_CHECK(!node_ || node_.IsNull() || node_.IsMap(), where(node_), "'", name_, "' must be a mapping");
   }
 
@@ -32,8 +39,19 @@ class Section {
     try {
       out = v.as<T>();
     } catch (const YAML::Exception&) {
-      GRASP_FAIL(where(v), "key '", name_, ".", key, "': expected ", type_name<T>(), ", got '", scalar(v), "'");
+      GRASP_FAIL(where(key), "key '", name_, ".", key, "': expected ", type_name<T>(), ", got '", scalar(v), "'");
     }
+  }
+
+  // A path key (common/paths.h: ${VAR} expanded, relative to `base`, or to the working directory
+  // for a --set value).
+  void get_path(const char* key, std::string& out, const std::filesystem::path& base) {
+    get(key, out);
+    out = resolve(key, out, base);
+  }
+  void get_paths(const char* key, std::vector<std::string>& out, const std::filesystem::path& base) {
+    get(key, out);
+    for (auto& p : out) p = resolve(key, p, base);
   }
 
   // A string key whose value must be one of `names`, stored as its enum.
@@ -50,7 +68,10 @@ class Section {
       }
     std::string known;
     for (const auto& [n, e] : names) known += (known.empty() ? "" : ", ") + n;
-    GRASP_FAIL(where(node_[key]), "key '", name_, ".", key, "': expected one of ", known, ", got '", text, "'");
+    std::vector<std::string> candidates;
+    for (const auto& [n, e] : names) candidates.push_back(n);
+    GRASP_FAIL(where(key), "key '", name_, ".", key, "': expected one of ", known, ", got '", text, "'",
+               did_you_mean(text, candidates));
   }
 
   void finish() const {
@@ -58,7 +79,11 @@ class Section {
     for (const auto& kv : node_) {
       GRASP_CHECK(kv.first.IsScalar(), where(kv.first), "'", name_, "': expected key names, got a list or mapping as a key");
       const std::string k = kv.first.as<std::string>();
-      GRASP_CHECK(used_.count(k), where(kv.first), "unknown key '", name_, ".", k, "' (known: ", known(), ")");
+      if (used_.count(k)) continue;
+      const std::string match = closest_name(k, std::vector<std::string>(used_.begin(), used_.end()));
+      const std::string hint = match.empty() ? "" : str_cat(" (did you mean '", name_, ".", match, "'?)");
+      GRASP_FAIL(where(k, kv.first), "unknown key '", name_, ".", k, "'",
+                 hint.empty() ? str_cat(" (known: ", known(), ")") : hint);
     }
   }
 
@@ -66,6 +91,12 @@ class Section {
     const auto m = n.Mark();
     return m.line >= 0 ? str_cat(source_, ":", m.line + 1, ": ") : source_ + ": ";
   }
+  // Where key `key` was written: its --set option, or the file and line.
+  std::string where(const std::string& key, const YAML::Node& n) const {
+    const auto it = overrides_.find(name_ + "." + key);
+    return it != overrides_.end() ? str_cat("--set '", it->second, "': ") : where(n);
+  }
+  std::string where(const std::string& key) const { return where(key, node_ ? node_[key] : YAML::Node()); }
 
  private:
   template <typename T>
@@ -75,6 +106,15 @@ class Section {
     else if constexpr (std::is_floating_point_v<T>) return "a number";
     else if constexpr (std::is_same_v<T, std::vector<std::string>>) return "a list of strings";
     else return "a string";
+  }
+  std::string resolve(const char* key, const std::string& text, const std::filesystem::path& base) const {
+    if (text.empty()) return text;
+    const bool from_set = overrides_.count(name_ + "." + key) > 0;
+    try {
+      return resolve_config_path(text, from_set ? std::filesystem::path() : base).string();
+    } catch (const Error& e) {
+      GRASP_FAIL(where(key), "key '", name_, ".", key, "': ", e.what());
+    }
   }
   static std::string scalar(const YAML::Node& v) { return v.IsScalar() ? v.Scalar() : "<a list or mapping>"; }
   std::string known() const {
@@ -86,6 +126,7 @@ class Section {
   YAML::Node node_;
   std::string name_;
   const std::string& source_;
+  const Overrides& overrides_;
   std::set<std::string> used_;
 };
 
@@ -99,13 +140,13 @@ void visit_keys(C& c, Visitor& v) {
   v.key("channel_size", c.model.channel_size);
   v.key("dropout", c.model.dropout);
   v.key("dropout_prob", c.model.dropout_prob);
-  v.key("vqvae_checkpoint", c.model.vqvae_checkpoint);
+  v.path("vqvae_checkpoint", c.model.vqvae_checkpoint);
   v.key("decoder_init", c.model.decoder_init);
-  v.key("init_checkpoint", c.init.checkpoint);
+  v.path("init_checkpoint", c.init.checkpoint);
   v.key("init_reinit", c.init.reinit);
   v.key("init_freeze", c.init.freeze);
   v.section("data");
-  v.key("root", c.data.root);
+  v.path("root", c.data.root);
   v.key("dataset", c.data.dataset);
   v.key("split", c.data.split);
   v.key("labels", c.data.labels);
@@ -118,7 +159,7 @@ void visit_keys(C& c, Visitor& v) {
   v.key("target_width_scale", c.data.target_width_scale);
   v.key("unlabelled", c.data.unlabelled);
   v.key("unlabelled_include_test", c.data.unlabelled_include_test);
-  v.key("unlabelled_roots", c.data.unlabelled_roots);
+  v.paths("unlabelled_roots", c.data.unlabelled_roots);
   v.augment(c.augment);
   v.section("train");
   v.choice("objective", c.train.objective, objective_names());
@@ -178,6 +219,10 @@ struct SectionNames {
   void augment(const data::AugmentOptions&) { section("augment"); }
   template <typename T>
   void key(const char*, const T&) {}
+  template <typename T>
+  void path(const char*, const T&) {}
+  template <typename T>
+  void paths(const char*, const T&) {}
   template <typename E, typename N>
   void choice(const char*, const E&, const N&) {}
 };
@@ -186,15 +231,19 @@ struct SectionNames {
 struct Reader {
   const YAML::Node& root;
   const std::string& source;
+  const std::filesystem::path& base;  // relative paths of the file are relative to this folder
+  const Overrides& overrides;
   std::optional<Section> current;
   void section(const char* name) {
     close();
-    current.emplace(root[name], name, source);
+    current.emplace(root[name], name, source, overrides);
   }
   template <typename T>
   void key(const char* key, T& out) {
     current->get(key, out);
   }
+  void path(const char* key, std::string& out) { current->get_path(key, out, base); }
+  void paths(const char* key, std::vector<std::string>& out) { current->get_paths(key, out, base); }
   template <typename E>
   void choice(const char* key, E& out, const std::vector<std::pair<std::string, E>>& names) {
     current->choose(key, out, names);
@@ -217,6 +266,7 @@ struct Reader {
 // Emits every key, defaults included, so the resolved config alone reproduces a run.
 struct Writer {
   YAML::Emitter& e;
+  const std::optional<std::filesystem::path>& relative_to;  // the folder of the file written, if any
   bool open = false;
   void section(const char* name) {
     close();
@@ -232,6 +282,15 @@ struct Writer {
     for (const auto& [n, v] : names)
       if (v == value) e << YAML::Key << key << YAML::Value << n;
   }
+  std::string portable(const std::string& p) const {
+    return relative_to && !p.empty() ? portable_config_path(p, *relative_to) : p;
+  }
+  void path(const char* name, const std::string& value) { key(name, portable(value)); }
+  void paths(const char* name, const std::vector<std::string>& values) {
+    std::vector<std::string> out;
+    for (const auto& p : values) out.push_back(portable(p));
+    key(name, out);
+  }
   void augment(const data::AugmentOptions& a) {
     section("augment");
     data::for_each_augment_field(a, [&](const char* name, const auto& field) { key(name, field); });
@@ -242,7 +301,7 @@ struct Writer {
   }
 };
 
-void apply_override(YAML::Node root, const std::string& assignment) {
+void apply_override(YAML::Node root, const std::string& assignment, Overrides& given) {
   const auto eq = assignment.find('=');
   GRASP_CHECK(eq != std::string::npos && eq > 0, "--set '", assignment, "': expected key=value (e.g. train.epochs=1)");
   const std::string key = assignment.substr(0, eq), value = assignment.substr(eq + 1);
@@ -250,6 +309,7 @@ void apply_override(YAML::Node root, const std::string& assignment) {
   std::stringstream ss(key);
   for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
   GRASP_CHECK(parts.size() == 2, "--set '", assignment, "': expected a section.key name such as train.epochs");
+  given[key] = assignment;
   YAML::Node section = root[parts[0]];
   if (!section || section.IsNull()) {
     root[parts[0]] = YAML::Node(YAML::NodeType::Map);
@@ -358,7 +418,8 @@ std::string to_string(ObjectiveKind kind) {
   return "?";
 }
 
-TrainConfig parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
+TrainConfig parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides,
+                         const std::filesystem::path& base_dir) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -367,7 +428,8 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
   }
   if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   GRASP_CHECK(root.IsMap(), source, ": expected a mapping of sections (model, data, train, ...)");
-  for (const auto& o : overrides) apply_override(root, o);
+  Overrides given;
+  for (const auto& o : overrides) apply_override(root, o, given);
   TrainConfig c;
   c.source = source;
   SectionNames sections;
@@ -379,9 +441,13 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
     if (std::find(sections.names.begin(), sections.names.end(), k) != sections.names.end()) continue;
     std::string known;
     for (const auto& n : sections.names) known += (known.empty() ? "" : ", ") + n;
-    GRASP_FAIL(source, ":", kv.first.Mark().line + 1, ": unknown section '", k, "' (known: ", known, ")");
+    std::string where = str_cat(source, ":", kv.first.Mark().line + 1, ": ");
+    for (const auto& [dotted, assignment] : given)
+      if (dotted.substr(0, dotted.find('.')) == k) where = str_cat("--set '", assignment, "': ");
+    const std::string hint = did_you_mean(k, sections.names);
+    GRASP_FAIL(where, "unknown section '", k, "'", hint.empty() ? str_cat(" (known: ", known, ")") : hint);
   }
-  Reader reader{root, source};
+  Reader reader{root, source, base_dir, given, std::nullopt};
   visit_keys(c, reader);
   reader.close();
   resolve_objective(c);
@@ -391,20 +457,59 @@ TrainConfig parse_config(const std::string& text, const std::string& source, con
 
 TrainConfig load_config(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path);
-  GRASP_CHECK(in.good(), path.string(), ": cannot open configuration file");
+  GRASP_CHECK(in.good(), path.string(), ": cannot open configuration file", did_you_mean_path(path));
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_config(ss.str(), path.string(), overrides);
+  return parse_config(ss.str(), path.string(), overrides, path.parent_path().empty() ? "." : path.parent_path());
 }
 
-std::string to_yaml(const TrainConfig& c) {
+std::string to_yaml(const TrainConfig& c, const std::optional<std::filesystem::path>& relative_to) {
   YAML::Emitter e;
   e << YAML::BeginMap;
-  Writer writer{e};
+  Writer writer{e, relative_to};
   visit_keys(c, writer);
   writer.close();
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
+}
+
+void check_paths(const TrainConfig& c) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> missing;
+  // What to do about a missing path, where the product knows.
+  auto hint = [&](const std::string& key, const std::string& path) -> std::string {
+    std::error_code ec;
+    const fs::path shared = fs::absolute(shared_dir()).lexically_normal();
+    if (!fs::exists(shared, ec) && fs::absolute(path).lexically_normal().string().rfind(shared.string(), 0) == 0)
+      return str_cat(" (the shared folder ${GRASP_SHARED_DIR} is ", shared.string(),
+                     ", which does not exist: set GRASP_SHARED_DIR to the folder that holds data/)");
+    if (key == "model.vqvae_checkpoint")
+      return " (an rginnet trains through a pretrained VQ-VAE: train one first, e.g. grasp train "
+             "configs/vqvae_cornell.yaml --out runs/vqvae_cornell)";
+    return "";
+  };
+  auto need = [&](const std::string& key, const std::string& path, bool folder) {
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (!fs::exists(st))
+      missing.push_back(str_cat("key '", key, "': ", path, " does not exist", did_you_mean_path(path), hint(key, path)));
+    else if (folder && !fs::is_directory(st))
+      missing.push_back(str_cat("key '", key, "': ", path, " is a file, expected a dataset folder"));
+    else if (!folder && fs::is_directory(st))
+      missing.push_back(str_cat("key '", key, "': ", path, " is a folder, expected a checkpoint file"));
+  };
+  need("data.root", c.data.root, true);
+  for (const auto& r : c.data.unlabelled_roots) need("data.unlabelled_roots", r, true);
+  if (c.model.arch == "rginnet" && !c.model.vqvae_checkpoint.empty())
+    need("model.vqvae_checkpoint", c.model.vqvae_checkpoint, false);
+  if (!c.init.checkpoint.empty()) need("model.init_checkpoint", c.init.checkpoint, false);
+  if (missing.empty()) return;
+  std::string text;
+  for (const auto& m : missing) {
+    if (!text.empty()) text += "; ";
+    text += m;
+  }
+  GRASP_FAIL(c.source, ": ", missing.size() == 1 ? "" : str_cat(missing.size(), " paths are wrong: "), text);
 }
 
 float scheduled_lr(const ScheduleConfig& s, float lr, int epoch, int epochs) {

@@ -1,6 +1,7 @@
 // Training configuration: typed, validated structs read from YAML (+ --set overrides), and back.
 #pragma once
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -127,13 +128,26 @@ struct TrainConfig {
 };
 
 // Reads `path`, applies the `key=value` overrides (dotted keys, YAML values), validates. Unknown keys,
-// wrong types and bad values throw grasp::Error naming the file, line and key.
+// wrong types and bad values throw grasp::Error naming the file, line and key (or the --set option
+// that gave it), with the closest known name when it looks like a typo.
+// Path keys (model.vqvae_checkpoint, model.init_checkpoint, data.root, data.unlabelled_roots) follow
+// common/paths.h resolve_config_path: ${VAR} expands; a relative path in the file is relative to
+// the file's folder (parse_config: to base_dir, "" = the working directory), one given by --set to
+// the working directory. The loaded config holds them usable from the working directory.
 TrainConfig load_config(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
 TrainConfig parse_config(const std::string& yaml_text, const std::string& source,
-                         const std::vector<std::string>& overrides = {});
+                         const std::vector<std::string>& overrides = {}, const std::filesystem::path& base_dir = {});
 
-// The resolved configuration as YAML (every field, loadable by parse_config).
-std::string to_yaml(const TrainConfig& config);
+// The resolved configuration as YAML (every field, loadable by parse_config). For a file written in
+// folder `relative_to`, paths are written as that file must say them (common/paths.h
+// portable_config_path: under the shared folder as ${GRASP_SHARED_DIR}/..., others relative to the
+// folder); without it, as the config holds them (--print-config).
+std::string to_yaml(const TrainConfig& config, const std::optional<std::filesystem::path>& relative_to = std::nullopt);
+
+// Every path the run reads exists (data.root and data.unlabelled_roots folders, the checkpoints of
+// model.vqvae_checkpoint and model.init_checkpoint); else one grasp::Error naming each missing one
+// with its key (and the closest existing name). Run before anything is written.
+void check_paths(const TrainConfig& config);
 
 // Learning rate at the start of `epoch` (0-based) for `schedule` and base rate `lr`.
 float scheduled_lr(const ScheduleConfig& schedule, float lr, int epoch, int epochs);

@@ -144,7 +144,7 @@ class GraspObjective : public Objective {
     const std::string& path = cfg_.model.vqvae_checkpoint;
     const auto meta = nn::read_checkpoint_meta(read_safetensors(path));
     if (!meta || meta->config_yaml.empty()) return {};
-    const TrainConfig vq = parse_config(meta->config_yaml, path);
+    const TrainConfig vq = parse_config(meta->config_yaml, path, {}, std::filesystem::path(path).parent_path());
     std::error_code ec;
     if (!std::filesystem::equivalent(vq.data.root, cfg_.data.root, ec)) return {};
     const auto ids = dataset.ids();

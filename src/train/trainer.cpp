@@ -163,6 +163,29 @@ void poison_first_gradient(const nn::NamedTensors& params) {
 
 // The model's state besides its trainable parameters (batch-norm statistics, a VQ-VAE's EMA
 // codebook), which a forward pass may change: kept before a step, put back when it is skipped.
+// Removes a run folder that this run created if the run fails before its first step (a missing
+// dataset file, a bad label spec...): a failed start leaves nothing behind. A folder that existed
+// (a resume, or one the user made) is never removed.
+class FreshRunGuard {
+ public:
+  FreshRunGuard(std::filesystem::path dir, bool active) : dir_(std::move(dir)) {
+    std::error_code ec;
+    armed_ = active && !std::filesystem::exists(dir_, ec);
+  }
+  ~FreshRunGuard() {
+    if (!armed_ || std::uncaught_exceptions() == 0) return;
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  void started() { armed_ = false; }
+  FreshRunGuard(const FreshRunGuard&) = delete;
+  FreshRunGuard& operator=(const FreshRunGuard&) = delete;
+
+ private:
+  std::filesystem::path dir_;
+  bool armed_ = false;
+};
+
 struct ModelStateCopy {
   std::vector<std::pair<ag::Tensor, ag::Tensor>> kept;  // (live tensor, copy)
   void take(const nn::Module& model, const nn::NamedTensors& trainable) {
@@ -190,8 +213,12 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   // GEMMs only; weights, batch-norm statistics, the loss and the optimizer state stay float32. Set
   // before the run directory is touched, so a CPU without bf16 fails with nothing written.
   const kernels::ScopedConvPrecision precision(kernels::conv_precision_from_name(cfg.train.precision, "train.precision"));
+  // Every path the run reads, checked before its folder exists; a fresh run that fails before its
+  // first step leaves no folder behind (FreshRunGuard).
+  check_paths(cfg);
   // Data-parallel (mpirun -np P): every rank trains, rank 0 alone writes the run directory.
   ProcessGroup& group = ProcessGroup::world();
+  FreshRunGuard fresh(opt.run_dir, !opt.resume && group.rank() == 0);
   RunFiles files(opt.run_dir, opt.progress, group.rank() == 0);
   if (cfg.train.threads > 0) omp_set_num_threads(cfg.train.threads);
 
@@ -226,8 +253,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       data::write_split_file(opt.run_dir / "split.txt", ids, fit, objective->writes_labelled() ? &labelled : nullptr);
     files.write_text("val_ids.txt", val_ids_text(ids, val_idx, select_on_test));
   }
-  const std::string resolved = to_yaml(cfg);
-  files.write_text("config.yaml", resolved);
+  // Written as files in their folders say paths (relative to the folder, ${GRASP_SHARED_DIR}/...).
+  files.write_text("config.yaml", to_yaml(cfg, opt.run_dir));
+  const std::string resolved = to_yaml(cfg, opt.run_dir / "checkpoints");
 
   const nn::NamedTensors params = nn::trainable_parameters(model);
   std::unique_ptr<nn::Optimizer> optimizer;
@@ -357,6 +385,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
 
   RunSummary summary;
   model.train();
+  fresh.started();  // from here a failure keeps the folder: its train.log says what happened
   for (; st.epoch < cfg.train.epochs; ++st.epoch, st.batch = 0) {
     const float lr = scheduled_lr(cfg.schedule, cfg.optim.lr, st.epoch, cfg.train.epochs);
     optimizer->set_lr(lr);

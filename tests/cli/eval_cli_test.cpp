@@ -198,7 +198,7 @@ TEST(EvalCli, BadInputsGiveOneLineAndExitTwo) {
                                          data.string()),
                         "missing.safetensors");
   expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --arch grconvnet --data " + data.string()),
-                        "does not fit architecture 'grconvnet'");
+                        "holds a 'ginnet' model (its parameter names), not a 'grconvnet' one: leave --arch out");
   expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --arch nosuchnet --data " + data.string()), "nosuchnet");
   expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + (s.dir / "nodata").string()), "nodata");
   expect_one_line_error(run_grasp(s, "eval" + ok_ckpt + " --data " + s.dir.string()), "found none");

@@ -73,5 +73,5 @@ TEST(CliForward, BadInputGivesOneLineErrorAndNonZeroExit) {
   const int rc = pclose(p);
   EXPECT_NE(rc, 0);
   EXPECT_NE(text.find("grasp: error:"), std::string::npos) << text;
-  EXPECT_NE(text.find("does not fit architecture 'grconvnet'"), std::string::npos) << text;
+  EXPECT_NE(text.find("not a 'grconvnet' one: leave --arch out"), std::string::npos) << text;
 }

@@ -136,7 +136,7 @@ TEST(ImportTorchCli, BadFilesExitTwoWithOneLine) {
       {"eval --checkpoint " + cut_legacy.string() + " --data " + s.dir.string(), "truncated: storage '"},
       {"import-torch " + gi_st.string() + " --out " + out.string(), "not a PyTorch file (expected a zip archive"},
       {"import-torch " + gi_pt.string() + " --arch grconvnet --out " + out.string(),
-       "does not fit architecture 'grconvnet'"},
+       "holds a 'ginnet' model (its parameter names), not a 'grconvnet' one"},
       {"import-torch " + gi_pt.string() + " --out " + gi_pt.string(), "--out: expected a file other than the input"},
   };
   for (const Case& c : cases) {

@@ -193,7 +193,7 @@ TEST(RginnetWorkflow, RginnetTrainsThroughTheFrozenVqvaeAndIsSelfContained) {
   // grasp info describes the checkpoint's model: the frozen VQ-VAE parts counted apart.
   const CliRun info = w.grasp("info --checkpoint " + ckpt + " --input-size 64");
   ASSERT_EQ(info.code, 0) << info.err;
-  EXPECT_EQ(info.out.rfind("rginnet: input [1, 3, 64, 64]", 0), 0u) << info.out;
+  EXPECT_NE(info.out.find("\nrginnet: input [1, 3, 64, 64]"), std::string::npos) << info.out;  // after the metadata
   EXPECT_NE(info.out.find("frozen parameters: "), std::string::npos) << info.out;
   EXPECT_NE(info.out.find("(frozen)"), std::string::npos) << info.out;
   // An RGB-only model predicts without a depth image; planning the 3-D grasp still needs one.
@@ -274,8 +274,8 @@ TEST(RginnetWorkflow, BadInputsFailWithOneLineNamingTheKeyOrFile) {
   ASSERT_EQ(gi.code, 0) << gi.err;
   fails_with("--set model.vqvae_checkpoint=" + (w.s.dir / "gi/checkpoints/best.safetensors").string(),
              "expected a VQ-VAE checkpoint (model.arch vqvae), got a 'ginnet' checkpoint");
-  fails_with("--set data.labels=train:0:1", "label fraction in (0, 1]");
-  fails_with("--set data.labels=train:1.5:1", "in [0, 1]");
+  fails_with("--set data.labels=train:0:1", "label spec \"train:0:1\": expected all, seq:F, shuffle:F:SEED, train:F:SEED or ids:FILE with F a fraction in (0, 1]");
+  fails_with("--set data.labels=train:1.5:1", "label spec \"train:1.5:1\"");
   fails_with("--set data.labels=train:0.05:1", "leaves no labelled image");
 }
 

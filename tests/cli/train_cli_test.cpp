@@ -53,7 +53,7 @@ TEST(TrainCli, PrintConfigShowsEveryKeyWithOverridesAndTrainsNothing) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("epochs: 7"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("grasp_pixel_weight: 5"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("root: somewhere"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("root: " + (s.dir / "somewhere").string()), std::string::npos) << r.out;  // the file's folder
   for (const char* section : {"model:", "data:", "augment:", "train:", "optim:", "schedule:", "loss:", "eval:"})
     EXPECT_NE(r.out.find(section), std::string::npos) << section << " missing from\n" << r.out;
   EXPECT_FALSE(fs::exists(run)) << "--print-config must not create the run directory";

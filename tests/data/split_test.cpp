@@ -142,16 +142,35 @@ TEST(Split, LabelFractionsFollowTheReferenceSplitRatio) {
   const auto ids = make_ids(885);
   const Split s = make_split(ids, "seq:0.9");
   // RGI-NNet split ratio 0.1: floor(0.1 * 885) = 88 labelled images, the first of the train side.
-  const auto l = select_labelled(ids, s.train, "0.1");
+  const auto l = select_labelled(ids, s.train, "seq:0.1");
   ASSERT_EQ(l.size(), 88u);
   EXPECT_EQ(l.back(), 87u);
-  EXPECT_EQ(select_labelled(ids, s.train, "seq:0.1"), l);
   EXPECT_EQ(select_labelled(ids, s.train, "all"), s.train);
   const auto r1 = select_labelled(ids, s.train, "shuffle:0.5:1");
   EXPECT_EQ(r1.size(), 442u);
   EXPECT_EQ(r1, select_labelled(ids, s.train, "shuffle:0.5:1"));
   for (size_t i : r1) EXPECT_LT(i, 796u);
-  EXPECT_NE(error_of([&] { select_labelled(ids, s.train, "0.95"); }).find("at most 796"), std::string::npos);
+  EXPECT_NE(error_of([&] { select_labelled(ids, s.train, "seq:0.95"); }).find("at most 796"), std::string::npos);
+}
+
+// A bare fraction could mean the reference's split ratio or a random draw: refused, naming both;
+// and a label spec's range is a label fraction's, (0, 1], called a label spec.
+TEST(Split, LabelSpecErrorsSayLabelSpecAndNameTheFormsOfABareFraction) {
+  const auto ids = make_ids(40);
+  const Split s = make_split(ids, "seq:0.5");
+  const std::string bare = error_of([&] { select_labelled(ids, s.train, "0.1"); });
+  EXPECT_NE(bare.find("ambiguous"), std::string::npos) << bare;
+  EXPECT_NE(bare.find("train:0.1:SEED"), std::string::npos) << bare;
+  EXPECT_NE(bare.find("seq:0.1"), std::string::npos) << bare;
+  const std::string range = error_of([&] { select_labelled(ids, s.train, "train:1.5:1"); });
+  EXPECT_EQ(range.rfind("label spec \"train:1.5:1\"", 0), 0u) << range;
+  EXPECT_NE(range.find("(0, 1]"), std::string::npos) << range;
+  EXPECT_EQ(range.find("split spec"), std::string::npos) << range;
+  const std::string zero = error_of([&] { select_labelled(ids, s.train, "shuffle:0:1"); });
+  EXPECT_NE(zero.find("(0, 1]"), std::string::npos) << zero;
+  const std::string seed = error_of([&] { select_labelled(ids, s.train, "train:0.5:x"); });
+  EXPECT_EQ(seed.rfind("label spec", 0), 0u) << seed;
+  EXPECT_EQ(error_of([&] { select_labelled(ids, s.train, "foo"); }).find("ambiguous"), std::string::npos);
 }
 
 // train:F:SEED (the sweep's labels): floor(F x training images) from numpy's SEED permutation of the

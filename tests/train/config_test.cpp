@@ -152,7 +152,8 @@ TEST(TrainConfig, CommittedCornell75ModelWasTrainedByItsConfig) {
   const auto root = std::filesystem::path(GRASP_SOURCE_DIR);
   const auto meta = nn::read_checkpoint_meta(read_safetensors(root / "models/ginnet_cornell75.safetensors"));
   ASSERT_TRUE(meta.has_value());
-  const TrainConfig trained = parse_config(meta->config_yaml, "models/ginnet_cornell75.safetensors");
+  // Configs embedded before paths became file-relative name them from the repository root.
+  const TrainConfig trained = parse_config(meta->config_yaml, "models/ginnet_cornell75.safetensors", {}, root);
   const TrainConfig recipe = load_config(root / "configs/ginnet_cornell75.yaml", {"data.split=all"});
   EXPECT_EQ(to_yaml(trained), to_yaml(recipe));
 }
@@ -165,9 +166,8 @@ TEST(TrainConfig, CommittedVqvaeModelWasTrainedByItsConfigAndHoldsWeightsOnly) {
   const auto meta = nn::read_checkpoint_meta(file);
   ASSERT_TRUE(meta.has_value());
   EXPECT_EQ(meta->model.arch, "vqvae");
-  const TrainConfig trained = parse_config(meta->config_yaml, "models/vqvae_cornell75.safetensors");
-  const TrainConfig recipe =
-      load_config(root / "configs/vqvae_cornell.yaml", {"data.root=../shared/data/cornell", "data.split=all", "train.threads=1"});
+  const TrainConfig trained = parse_config(meta->config_yaml, "models/vqvae_cornell75.safetensors", {}, root);
+  const TrainConfig recipe = load_config(root / "configs/vqvae_cornell.yaml", {"data.split=all", "train.threads=1"});
   EXPECT_EQ(to_yaml(trained), to_yaml(recipe));
   for (const auto& [name, t] : file.tensors) EXPECT_NE(name.rfind("optim.", 0), 0u) << name;
   EXPECT_EQ(file.metadata.count("generator"), 0u);
@@ -201,10 +201,10 @@ TEST(TrainConfig, CommittedFewLabelModelsWereTrainedByTheirScriptOnTheSameLabell
                                        "train.early_stopping_patience=0", "train.seed=1", "train.threads=1",
                                        "model.input_channels=3"};
       if (method == "rginnet")
-        sets.insert(sets.end(), {"model.arch=rginnet", "model.vqvae_checkpoint=models/vqvae_cornell75.safetensors"});
+        sets.insert(sets.end(), {"model.arch=rginnet", "model.vqvae_checkpoint=" + (root / "models/vqvae_cornell75.safetensors").string()});
       else
         sets.push_back("model.arch=ginnet");
-      const TrainConfig trained = parse_config(meta->config_yaml, stem);
+      const TrainConfig trained = parse_config(meta->config_yaml, stem, {}, root);  // repository-relative (before file-relative paths)
       EXPECT_EQ(to_yaml(trained), to_yaml(load_config(root / "configs/rginnet_cornell.yaml", sets)));
       for (const auto& [name, t] : file.tensors) EXPECT_NE(name.rfind("optim.", 0), 0u) << name;
       EXPECT_EQ(file.metadata.at("weights_only"), "true");

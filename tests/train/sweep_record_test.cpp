@@ -56,8 +56,8 @@ std::vector<std::string> cell_sets(int fold, const std::string& fraction, const 
   std::vector<std::string> s;
   if (method == "rginnet")
     s.insert(s.end(), {"model.arch=rginnet", "model.input_channels=3",
-                       std::string("model.vqvae_checkpoint=") + kRecord + "/vqvae/k" + std::to_string(fold) +
-                           "/checkpoints/best.safetensors"});
+                       "model.vqvae_checkpoint=" + (fs::path(GRASP_SOURCE_DIR) / kRecord / ("vqvae/k" + std::to_string(fold)) /
+                                                     "checkpoints/best.safetensors").string()});
   if (method == "ginnet_rgb") s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=3"});
   if (method == "ginnet_rgbd") s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=4"});
   s.insert(s.end(), {"data.split=" + fold_split(fold), "data.labels=train:" + fraction + ":" + std::to_string(seed),
@@ -90,7 +90,7 @@ TEST(SweepRecord, EachFoldsVqvaeSawOnlyThatFoldsTrainingSide) {
     const train::TrainConfig trained = train::load_config(vq / "config.yaml");
     const train::TrainConfig recipe = train::load_config(
         source / "configs/vqvae_cornell.yaml",
-        {"data.root=../shared/data/cornell", "data.split=" + fold_split(k), "data.dataset=cornell"});
+        {"data.root=" + root.string(), "data.split=" + fold_split(k), "data.dataset=cornell"});
     EXPECT_EQ(recipe_yaml(trained), recipe_yaml(recipe));
     std::set<std::string> seen = lines_of(vq / "split.txt", "train");
     for (const auto& id : lines_of(vq / "val_ids.txt", "")) EXPECT_TRUE(seen.insert(id).second) << id;

@@ -4,10 +4,10 @@ model:
   channel_size: 32
   dropout: true
   dropout_prob: 0.100000001
-  vqvae_checkpoint: docs/results/cornell75_sweep/vqvae/k1/checkpoints/best.safetensors
+  vqvae_checkpoint: ../../cornell75_sweep/vqvae/k1/checkpoints/best.safetensors
   decoder_init: reinit
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: fold:1/5:1
   labels: train:0.1:1

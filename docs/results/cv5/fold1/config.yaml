@@ -5,7 +5,7 @@ model:
   dropout: true
   dropout_prob: 0.100000001
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: fold:1/5:1
   labels: all

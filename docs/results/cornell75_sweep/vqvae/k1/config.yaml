@@ -7,7 +7,7 @@ model:
   vqvae_checkpoint: ""
   decoder_init: reinit
 data:
-  root: ../shared/data/cornell
+  root: ${GRASP_SHARED_DIR}/data/cornell
   dataset: cornell
   split: fold:1/5:1
   labels: all
