@@ -1,4 +1,5 @@
 // `grasp plan`: image grasp + depth image → base-frame grasp / pre-grasp poses and joint targets (JSON).
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -23,7 +24,7 @@ int run_plan(const PlanCommandArgs& a) {
   const RobotModel model = RobotModel::load(a.robot);
   const Camera camera = Camera::load(a.camera);
   const std::vector<double> g = parse_number_list(a.grasp, 4, "--grasp");
-  const ImageGrasp grasp{g[0], g[1], g[2], g[3]};
+  const ImageGrasp grasp{g[0], g[1], g[2] * M_PI / 180.0, g[3]};  // degrees, as predict prints them
   const cv::Mat depth = read_depth_image(a.depth);
   const PlanOptions opt = a.plan.plan_options(model);
   const PlanResult r = plan_grasp(model, camera, depth, grasp, opt);
@@ -49,7 +50,7 @@ const bool registered = grasp::cli::register_command(
        auto a = std::make_shared<PlanCommandArgs>();
        sub.add_option("--robot", a->robot, "Robot YAML (e.g. configs/robots/baxter_left.yaml)")->required();
        sub.add_option("--camera", a->camera, "Camera YAML (e.g. configs/cameras/realsense_d435_640x480.yaml)")->required();
-       sub.add_option("--grasp", a->grasp, "x,y,angle_rad,width_px: centre column,row; angle CCW on screen; opening (px)")
+       sub.add_option("--grasp", a->grasp, "x,y,angle_deg,width_px: centre column,row; angle in degrees CCW on screen (predict's angle deg); opening (px)")
            ->required();
        sub.add_option("--depth", a->depth, "Depth image (TIFF/PNG, read unchanged, times the camera's depth_scale)")->required();
        sub.add_option("--json", a->json, "Write the JSON here (default: stdout)");

@@ -12,6 +12,7 @@
 #include "cli/frame_options.h"
 #include "cli/precision_option.h"
 #include "common/check.h"
+#include "common/suggest.h"
 #include "common/safetensors.h"
 #include "data/depth_validity.h"
 #include "data/image_io.h"
@@ -34,6 +35,7 @@ struct PredictArgs {
   cli::PlanArgs plan;
   std::string rgb, depth, vis, json, camera, robot, save_input;
   std::string precision = "fp32";
+  int candidates = 5;  // with --robot: detections planned, strongest first, until one is executable
 };
 
 nlohmann::ordered_json grasp_json(const Grasp& g) {
@@ -41,17 +43,43 @@ nlohmann::ordered_json grasp_json(const Grasp& g) {
   for (const PointRC& p : g.to_rect().pts) corners.push_back({p.r, p.c});
   return {{"center_xy", {g.center.c, g.center.r}},
           {"center_rc", {g.center.r, g.center.c}},
-          {"angle", g.angle},
           {"angle_deg", g.angle * 180.0 / M_PI},
+          {"angle_rad", g.angle},
           {"opening_px", g.length},
           {"jaw_px", g.width},
           {"quality", g.quality},
           {"corners_rc", corners}};
 }
 
+// The plan on standard output: which grasp the arm executes, the stronger ones it cannot and why,
+// and the joint targets (radians, in the robot's joint order).
+void print_plan(const eval::FrameResult& fr) {
+  const robot::PlanResult& plan = fr.plan;
+  if (fr.planned_rank > 0) {
+    std::printf("plan: ok: grasp %d (quality %.3f), opening %.1f cm at %.3f m (gripper %.1f-%.1f cm)\n", fr.planned_rank,
+                fr.planned_grasp.quality, plan.object_width_m * 100.0, plan.depth_m, plan.gripper_min_m * 100.0,
+                plan.gripper_max_m * 100.0);
+  } else {
+    std::printf("plan: %s: none of the %zu strongest grasps can be executed\n", robot::to_string(plan.status),
+                fr.refused.size());
+  }
+  for (const auto& f : fr.refused)
+    std::printf("  refused grasp %d (quality %.3f): %s: %s\n", f.rank, f.grasp.quality, robot::to_string(f.status),
+                f.reason.c_str());
+  if (fr.planned_rank == 0) return;
+  std::string names;
+  for (const auto& n : plan.joint_names) names += (names.empty() ? "" : " ") + n;
+  std::printf("joint targets (rad; %s):\n", names.c_str());
+  for (const auto* t : {&plan.pregrasp, &plan.grasp}) {
+    std::string q;
+    for (Eigen::Index i = 0; i < t->ik.q.size(); ++i) q += str_cat(i ? " " : "", std::round(t->ik.q[i] * 1e4) / 1e4);
+    std::printf("  %-8s %s\n", t == &plan.pregrasp ? "pregrasp" : "grasp", q.c_str());
+  }
+}
+
 int run_predict(const PredictArgs& a) {
   for (const auto& [flag, file] : {std::pair{"--checkpoint", a.model.checkpoint}, {"--rgb", a.rgb}, {"--depth", a.depth}})
-    GRASP_CHECK(file.empty() || fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'");
+    GRASP_CHECK(file.empty() || fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'", did_you_mean_path(file));
   const eval::FrameOptions frame_options = a.detect.frame_options();
   GRASP_CHECK(a.camera.empty() == a.robot.empty(), "--camera and --robot: expected both or neither, got only ",
               a.camera.empty() ? "--robot" : "--camera");
@@ -85,8 +113,10 @@ int run_predict(const PredictArgs& a) {
                 frame.depth_m.rows);
     if (robot_model) frame.plan_depth = robot::read_depth_image(a.depth);  // unchanged, times depth_scale
   }
+  GRASP_CHECK(a.candidates >= 1, "--candidates: expected at least 1, got ", a.candidates);
   std::optional<eval::FramePlanner> planner;
-  if (robot_model) planner.emplace(eval::FramePlanner{*robot_model, *camera, a.plan.plan_options(*robot_model)});
+  if (robot_model)
+    planner.emplace(eval::FramePlanner{*robot_model, *camera, a.plan.plan_options(*robot_model), a.candidates});
   const eval::FrameResult fr = eval::predict_and_plan(*model, frame, frame_options, planner ? &*planner : nullptr);
   warnings.insert(warnings.end(), fr.warnings.begin(), fr.warnings.end());
   for (const auto& w : warnings) std::fprintf(stderr, "predict: warning: %s\n", w.c_str());
@@ -103,14 +133,24 @@ int run_predict(const PredictArgs& a) {
   if (p.grasps.empty()) {
     std::printf("no grasp: no quality peak above %.3g\n", a.detect.threshold);
   } else {
-    std::printf("| rank | x (col) | y (row) | angle deg | opening px | jaw px | quality |\n");
-    std::printf("|---:|---:|---:|---:|---:|---:|---:|\n");
+    // With a camera, the opening in metres at each grasp's measured depth beside its pixels.
+    const bool metric = planner.has_value();
+    std::printf("| rank | x (col) | y (row) | angle deg | opening px |%s jaw px | quality |\n", metric ? " opening cm |" : "");
+    std::printf("|---:|---:|---:|---:|---:|%s---:|---:|\n", metric ? "---:|" : "");
     for (size_t i = 0; i < p.grasps.size(); ++i) {
       const Grasp& g = p.grasps[i];
-      std::printf("| %zu | %.0f | %.0f | %.1f | %.1f | %.1f | %.3f |\n", i + 1, g.center.c, g.center.r,
-                  g.angle * 180.0 / M_PI, g.length, g.width, g.quality);
+      std::string cm;
+      if (metric) {
+        const double w = robot::measured_opening_m(*camera, frame.plan_depth, eval::image_grasp_of(g), planner->options);
+        cm = std::isfinite(w) ? str_cat(" ", std::round(w * 1000.0) / 10.0, " |") : " n/a |";
+      }
+      std::printf("| %zu | %.0f | %.0f | %.1f | %.1f |%s %.1f | %.3f |\n", i + 1, g.center.c, g.center.r,
+                  g.angle * 180.0 / M_PI, g.length, cm.c_str(), g.width, g.quality);
     }
   }
+  if (!p.grasps.empty() && static_cast<int>(p.grasps.size()) < a.detect.top_k)
+    std::printf("%zu of --top-k %d: no other quality peak above %.3g at least %d px from a stronger one\n",
+                p.grasps.size(), a.detect.top_k, a.detect.threshold, a.detect.min_distance);
 
   nlohmann::ordered_json j;
   j["checkpoint"] = a.model.checkpoint;
@@ -130,7 +170,12 @@ int run_predict(const PredictArgs& a) {
       j["plan"] = nullptr;
     } else {
       j["plan"] = robot::to_json(fr.plan);
-      std::printf("plan: %s%s%s\n", robot::to_string(fr.plan.status), fr.plan.ok() ? "" : ": ", fr.plan.reason.c_str());
+      j["plan_rank"] = fr.planned_rank > 0 ? nlohmann::ordered_json(fr.planned_rank) : nlohmann::ordered_json(nullptr);
+      j["refused"] = nlohmann::ordered_json::array();
+      for (const auto& f : fr.refused)
+        j["refused"].push_back({{"rank", f.rank}, {"status", robot::to_string(f.status)}, {"reason", f.reason},
+                                {"object_width_m", f.object_width_m}, {"grasp", grasp_json(f.grasp)}});
+      print_plan(fr);
     }
   }
   const std::string& plan_failure = fr.plan_failure;
@@ -172,6 +217,10 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--camera", a->camera, "Camera YAML: plan the best grasp (needs --robot)");
        sub.add_option("--robot", a->robot, "Robot YAML: plan the best grasp (needs --camera)");
        a->plan.add_to(sub);  // the plan's options, as `grasp plan`
+       sub.add_option("--candidates", a->candidates,
+                      "With --robot: plan the N strongest grasps in turn and keep the first the arm can execute "
+                      "(opening within the gripper at its depth, both joint targets reachable)")
+           ->capture_default_str();
        grasp::cli::add_precision_option(sub, a->precision);
        return [a] {
          grasp::cli::apply_precision(a->precision);

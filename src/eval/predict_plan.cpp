@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <map>
 
 #include "common/check.h"
 
@@ -54,14 +55,37 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
   const PointRC center = parse_crop_center(options.crop, frame.rgb.rows, frame.rgb.cols);
   out.prepare_ms = ms_since(t0);
 
-  out.predict = predict_grasps(model, frame.rgb, frame.depth_m, center, options.eval);
+  // With a planner, more detections than the top-k shown: the executable one may rank lower.
+  EvalOptions detect = options.eval;
+  const int top_k = options.eval.detect.peaks.num_peaks;
+  if (planner) detect.detect.peaks.num_peaks = std::max(top_k, planner->candidates);
+  out.predict = predict_grasps(model, frame.rgb, frame.depth_m, center, detect);
+  const std::vector<Grasp> candidates = out.predict.grasps;
+  if (static_cast<int>(out.predict.grasps.size()) > top_k) out.predict.grasps.resize(static_cast<size_t>(top_k));
 
-  if (planner && !out.predict.grasps.empty()) {
+  if (planner && !candidates.empty()) {
     const auto t1 = std::chrono::steady_clock::now();
     out.planned = true;
-    out.plan = robot::plan_grasp(planner->robot, planner->camera, frame.plan_depth,
-                                 image_grasp_of(out.predict.grasps.front()), planner->options);
-    if (!out.plan.ok()) out.plan_failure = out.plan.reason;
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      robot::PlanResult r =
+          robot::plan_grasp(planner->robot, planner->camera, frame.plan_depth, image_grasp_of(candidates[i]), planner->options);
+      if (r.ok()) {
+        out.plan = std::move(r);
+        out.planned_rank = static_cast<int>(i) + 1;
+        out.planned_grasp = candidates[i];
+        break;
+      }
+      if (i == 0) out.plan = r;  // none executable: the strongest detection's plan is reported
+      out.refused.push_back({static_cast<int>(i) + 1, candidates[i], r.status, r.reason, r.object_width_m});
+    }
+    if (out.planned_rank == 0) {
+      std::map<std::string, int> counts;
+      for (const auto& f : out.refused) ++counts[robot::to_string(f.status)];
+      std::string why;
+      for (const auto& [status, n] : counts) why += str_cat(why.empty() ? "" : ", ", n, " ", status);
+      out.plan_failure = str_cat("none of the ", candidates.size(), " strongest grasps can be executed (", why,
+                                 "); the strongest: ", out.refused.front().reason);
+    }
     out.plan_ms = ms_since(t1);
   } else if (planner) {
     out.plan_failure = "no grasp to plan (no quality peak above the threshold)";

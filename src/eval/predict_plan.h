@@ -39,24 +39,39 @@ struct FrameOptions {
   double min_valid_depth = data::kDefaultMinValidDepth;  // data::repair_depth's refusal threshold
 };
 
-// The arm side: the best grasp is planned with these (`grasp plan`'s options).
+// The arm side (`grasp plan`'s options). The answer is the best grasp the arm can execute: the
+// `candidates` strongest detections are planned in quality order until one has an opening within
+// the gripper's range at its measured depth and both joint targets reachable.
 struct FramePlanner {
   const robot::RobotModel& robot;
   const robot::Camera& camera;
   robot::PlanOptions options;
+  int candidates = 5;
+};
+
+// A stronger detection than the executed one that the arm cannot do, and why.
+struct RefusedGrasp {
+  int rank = 0;  // 1 = the strongest detection
+  Grasp grasp;
+  robot::PlanStatus status = robot::PlanStatus::kInvalidDepth;
+  std::string reason;
+  double object_width_m = 0;  // its opening at its measured depth (0 when the depth was invalid)
 };
 
 struct FrameResult {
-  PredictResult predict;              // grasps in full-image pixels, strongest first
+  PredictResult predict;              // grasps in full-image pixels, strongest first (options' top-k)
   std::vector<std::string> warnings;  // what decoding or depth repair changed (one line each)
   bool planned = false;               // a planner was given and a grasp found
-  robot::PlanResult plan;             // when planned
+  robot::PlanResult plan;             // when planned: the executed grasp's plan (none: the strongest's)
+  int planned_rank = 0;               // 1-based detection rank of the executed grasp; 0 when none is executable
+  Grasp planned_grasp;                // that grasp (full-image pixels)
+  std::vector<RefusedGrasp> refused;  // the stronger detections the arm cannot execute, strongest first
   std::string plan_failure;           // "" when there is no planner or the plan is ok; else one line
   double prepare_ms = 0, plan_ms = 0;  // depth repair + crop checks; planning (the network: predict.forward_ms)
 };
 
 // Checks the sizes, repairs the network's depth (data::repair_depth; an RGB-only model reads none),
-// crops at options.crop, runs the network and, with a planner, plans the best grasp. Throws
+// crops at options.crop, runs the network and, with a planner, plans the best executable grasp. Throws
 // grasp::Error for unusable input (sizes that differ, too little valid depth, a crop outside).
 FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOptions& options,
                              const FramePlanner* planner = nullptr);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <vector>
 
@@ -42,7 +43,7 @@ double depth_value(const cv::Mat& depth, int r, int c) {
     case CV_16S: return depth.at<int16_t>(r, c);
     case CV_8U: return depth.at<uint8_t>(r, c);
     case CV_32S: return depth.at<int32_t>(r, c);
-    default: GRASP_FAIL("depth: expected a float or integer image, got OpenCV depth code ", depth.depth());
+    default: GRASP_FAIL("depth: expected a depth image of float or integer pixels, got signed 8-bit or 16-bit float ones");
   }
 }
 
@@ -108,6 +109,24 @@ std::string fmt(double v) { return str_cat(std::round(v * 1e6) / 1e6); }
 
 }  // namespace
 
+namespace {
+
+// The two ends of the image grasp axis back-projected at `depth_m`: their distance.
+double opening_at_depth(const Camera& camera, const ImageGrasp& grasp, double depth_m) {
+  const double hx = 0.5 * grasp.width_px * std::cos(grasp.angle_rad), hy = -0.5 * grasp.width_px * std::sin(grasp.angle_rad);
+  return (camera.back_project(grasp.x + hx, grasp.y + hy, depth_m) - camera.back_project(grasp.x - hx, grasp.y - hy, depth_m))
+      .norm();
+}
+
+}  // namespace
+
+double measured_opening_m(const Camera& camera, const cv::Mat& depth, const ImageGrasp& grasp, const PlanOptions& options) {
+  int valid = 0;
+  const double d = robust_depth(depth, camera.depth_scale, grasp.x, grasp.y, options, &valid);
+  if (valid < std::max(1, options.min_valid_depth_pixels)) return std::numeric_limits<double>::quiet_NaN();
+  return opening_at_depth(camera, grasp, d);
+}
+
 PlanResult plan_grasp(const RobotModel& model, const Camera& camera, const cv::Mat& depth, const ImageGrasp& grasp,
                       const PlanOptions& options) {
   GRASP_CHECK(!depth.empty() && depth.channels() == 1, "plan: expected a single-channel depth image, got ",
@@ -147,11 +166,7 @@ PlanResult plan_grasp(const RobotModel& model, const Camera& camera, const cv::M
   r.camera_point = camera.back_project(grasp.x, grasp.y, r.depth_m);
   r.base_point = camera.to_base(r.camera_point);
 
-  // Opening: the two ends of the image grasp axis back-projected at the grasp depth.
-  const double hx = 0.5 * grasp.width_px * std::cos(grasp.angle_rad), hy = -0.5 * grasp.width_px * std::sin(grasp.angle_rad);
-  r.object_width_m =
-      (camera.back_project(grasp.x + hx, grasp.y + hy, r.depth_m) - camera.back_project(grasp.x - hx, grasp.y - hy, r.depth_m))
-          .norm();
+  r.object_width_m = opening_at_depth(camera, grasp, r.depth_m);
   const GripperSpec& g = model.gripper();
   r.gripper_opening_m = std::min(r.object_width_m + options.opening_clearance_m, g.max_opening_m);
   const bool opening_ok = r.object_width_m >= g.min_opening_m && r.object_width_m <= g.max_opening_m;
@@ -264,6 +279,7 @@ nlohmann::ordered_json to_json(const PlanResult& r) {
   j["tool_frame"] = r.tool_frame;
   j["image_grasp"] = {{"x", r.image_grasp.x},
                       {"y", r.image_grasp.y},
+                      {"angle_deg", r.image_grasp.angle_rad * 180.0 / M_PI},
                       {"angle_rad", r.image_grasp.angle_rad},
                       {"width_px", r.image_grasp.width_px}};
   j["depth_m"] = r.depth_valid_pixels > 0 ? nlohmann::ordered_json(r.depth_m) : nlohmann::ordered_json(nullptr);
@@ -271,12 +287,13 @@ nlohmann::ordered_json to_json(const PlanResult& r) {
   if (r.pose_valid) {
     j["camera_point_m"] = vec_json(r.camera_point);
     j["base_point_m"] = vec_json(r.base_point);
+    j["gripper_angle_deg"] = r.chosen_angle_rad * 180.0 / M_PI;
     j["gripper_angle_rad"] = r.chosen_angle_rad;
     j["target_pose"] = pose_json(r.target_pose);
     j["object_width_m"] = r.object_width_m;
     j["gripper_opening_m"] = r.gripper_opening_m;
   } else {
-    for (const char* k : {"camera_point_m", "base_point_m", "gripper_angle_rad", "target_pose", "object_width_m",
+    for (const char* k : {"camera_point_m", "base_point_m", "gripper_angle_deg", "gripper_angle_rad", "target_pose", "object_width_m",
                           "gripper_opening_m"})
       j[k] = nullptr;
   }

@@ -75,6 +75,10 @@ cv::Mat read_depth_image(const std::string& path);
 double robust_depth(const cv::Mat& depth, double depth_scale, double x, double y, const PlanOptions& options,
                     int* valid);
 
+// The opening of an image grasp in metres: the two ends of its axis back-projected at the robust
+// depth of its centre; NaN when that depth is invalid (too few valid pixels in the window).
+double measured_opening_m(const Camera& camera, const cv::Mat& depth, const ImageGrasp& grasp, const PlanOptions& options);
+
 // Top-down tool orientation: approach axis to −Z of the base, closing axis along the image angle
 // (projected onto the base XY plane).
 Eigen::Matrix3d top_down_orientation(const RobotModel& model, const Camera& camera, double angle_rad);

@@ -62,9 +62,13 @@ std::string status_line(const eval::FrameResult& r, double stamp, const FrameTim
   } else {
     const robot::PlanResult& p = r.plan;
     const robot::ImageGrasp& g = p.image_grasp;
-    std::snprintf(buf, sizeof buf, "grasp (%.1f, %.1f) px angle %.4f rad opening %.1f px quality %.3f", g.x, g.y,
-                  g.angle_rad, g.width_px, r.predict.grasps.front().quality);
+    const Grasp& chosen = r.planned_rank > 0 ? r.planned_grasp : r.predict.grasps.front();
+    std::snprintf(buf, sizeof buf, "grasp (%.1f, %.1f) px angle %.2f deg opening %.1f px quality %.3f", g.x, g.y,
+                  g.angle_rad * 180.0 / M_PI, g.width_px, chosen.quality);
     what = buf;
+    if (r.planned_rank > 1)
+      what += str_cat(" (detection ", r.planned_rank, "; ", r.refused.size(), " stronger refused, the first: ",
+                      robot::to_string(r.refused.front().status), ")");
     if (p.pose_valid) {
       const Eigen::Vector3d b = p.target_pose.translation();
       std::snprintf(buf, sizeof buf, " -> base (%.4f, %.4f, %.4f) m, gripper %.4f m", b.x(), b.y(), b.z(),

@@ -144,7 +144,7 @@ TEST(PredictCli, CropAtTheGtCentreReproducesTheReferenceGrasp) {
   const auto want = reference_grasp(golden, "pcd0101");
   EXPECT_EQ(j["grasps"][0]["center_rc"][0].get<double>(), want["center_rc"][0].get<double>() + top);
   EXPECT_EQ(j["grasps"][0]["center_rc"][1].get<double>(), want["center_rc"][1].get<double>() + left);
-  EXPECT_NEAR(j["grasps"][0]["angle"].get<double>(), want["angle"].get<double>(), 1e-4);
+  EXPECT_NEAR(j["grasps"][0]["angle_rad"].get<double>(), want["angle"].get<double>(), 1e-4);
   EXPECT_NEAR(j["grasps"][0]["opening_px"].get<double>(), want["length"].get<double>(), 1e-2);
 }
 
@@ -166,7 +166,9 @@ TEST(PredictCli, CameraAndRobotPlanTheBestGraspAndRejectItsOpening) {
                                     " --json " + json.string());
   EXPECT_EQ(r.code, 3) << r.err;  // a runtime failure: the grasp cannot be executed
   EXPECT_EQ(count_lines(r.err), 1u) << r.err;
-  EXPECT_NE(r.err.find("plan failed: opening"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("plan failed: none of the 1 strongest grasps can be executed (1 opening_out_of_range)"),
+            std::string::npos)
+      << r.err;
   EXPECT_NE(r.out.find("plan: opening_out_of_range"), std::string::npos) << r.out;
   const auto j = nlohmann::json::parse(slurp(json));
   ASSERT_TRUE(j.contains("plan")) << j.dump();
@@ -217,7 +219,7 @@ TEST(PredictCli, BadInputsGiveOneLineAndExitTwo) {
   expect_one_line_error(run_grasp(s, "predict" + w + " --rgb " + (s.dir / "none.png").string() + " --depth " +
                                          depth.string()),
                         "none.png");
-  expect_one_line_error(run_grasp(s, "predict" + w + " --arch grconvnet" + images), "does not fit architecture");
+  expect_one_line_error(run_grasp(s, "predict" + w + " --arch grconvnet" + images), "holds a 'ginnet' model");
   expect_one_line_error(run_grasp(s, "predict" + w + images + " --crop left"), "--crop");
   expect_one_line_error(run_grasp(s, "predict" + w + images + " --crop 700,10"), "--crop");
   expect_one_line_error(run_grasp(s, "predict" + w + images + " --camera x.yaml"), "--robot");

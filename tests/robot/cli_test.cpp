@@ -95,7 +95,7 @@ TEST_F(GraspCli, PlanWritesTheJsonForAReachableGrasp) {
   const std::string depth = write_scene(dir_, 1.05);
   const std::string camera = testing::config_path("configs/cameras/realsense_d435_640x480_metres.yaml");
   const fs::path json = dir_ / "plan.json";
-  const CliRun r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth +
+  const CliRun r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,22.918311805232928,25 --depth " + depth +
                     " --json " + json.string());
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const auto j = nlohmann::json::parse(slurp(json));
@@ -120,7 +120,7 @@ TEST_F(GraspCli, PlanWritesTheJsonForAReachableGrasp) {
 TEST_F(GraspCli, PlanUnreachableAndInvalidDepthExitNonZero) {
   const std::string camera = testing::config_path("configs/cameras/realsense_d435_640x480_metres.yaml");
   std::string depth = write_scene(dir_, 3.0);  // z = −2.05: out of reach
-  CliRun r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth);
+  CliRun r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,22.918311805232928,25 --depth " + depth);
   EXPECT_EQ(r.code, 3);
   auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["status"], "grasp_unreachable");
@@ -129,7 +129,7 @@ TEST_F(GraspCli, PlanUnreachableAndInvalidDepthExitNonZero) {
   EXPECT_NE(r.err.find("unreachable"), std::string::npos);
 
   depth = write_scene(dir_, 0.0);  // no valid depth at all
-  r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,0.4,25 --depth " + depth);
+  r = run("plan --robot " + robot() + " --camera " + camera + " --grasp 320,240,22.918311805232928,25 --depth " + depth);
   EXPECT_EQ(r.code, 3);
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["status"], "invalid_depth");

@@ -73,7 +73,7 @@ Reference reference_plan(const Scratch& s, const fs::path& weights, const fs::pa
   if (pr["grasps"].empty()) return ref;
   ref.grasp = pr["grasps"][0];
   const std::string g = seventeen(ref.grasp["center_xy"][0]) + "," + seventeen(ref.grasp["center_xy"][1]) + "," +
-                        seventeen(ref.grasp["angle"]) + "," + seventeen(ref.grasp["opening_px"]);
+                        seventeen(ref.grasp["angle_deg"]) + "," + seventeen(ref.grasp["opening_px"]);
   const CliRun pl = run_grasp(s, "plan --robot " + repo("configs/robots/baxter_left.yaml").string() + " --camera " +
                                      camera.string() + " --grasp " + g + " --depth " + depth.string() + " --json " +
                                      plj.string());
