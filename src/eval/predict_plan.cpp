@@ -1,6 +1,7 @@
 // The shared frame path: size checks, depth repair, crop, network, best grasp → arm plan.
 #include "eval/predict_plan.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -66,7 +67,8 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
   if (planner && !candidates.empty()) {
     const auto t1 = std::chrono::steady_clock::now();
     out.planned = true;
-    for (size_t i = 0; i < candidates.size(); ++i) {
+    const size_t planned = std::min(candidates.size(), static_cast<size_t>(std::max(planner->candidates, 1)));
+    for (size_t i = 0; i < planned; ++i) {
       robot::PlanResult r =
           robot::plan_grasp(planner->robot, planner->camera, frame.plan_depth, image_grasp_of(candidates[i]), planner->options);
       if (r.ok()) {
@@ -83,7 +85,7 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
       for (const auto& f : out.refused) ++counts[robot::to_string(f.status)];
       std::string why;
       for (const auto& [status, n] : counts) why += str_cat(why.empty() ? "" : ", ", n, " ", status);
-      out.plan_failure = str_cat("none of the ", candidates.size(), " strongest grasps can be executed (", why,
+      out.plan_failure = str_cat("none of the ", planned, " strongest grasps can be executed (", why,
                                  "); the strongest: ", out.refused.front().reason);
     }
     out.plan_ms = ms_since(t1);

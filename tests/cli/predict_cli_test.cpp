@@ -263,3 +263,39 @@ TEST(PredictCli, MissingDepthIsRefusedOrFilledAndSaid) {
   EXPECT_NE(jb["warnings"][0].get<std::string>().find("30720 negative"), std::string::npos) << jb["warnings"];
   EXPECT_EQ(ja["grasps"][0]["center_rc"], jb["grasps"][0]["center_rc"]);
 }
+
+// pcd0126 with the committed model: the strongest grasp opens wider than Baxter's gripper, the second
+// fits and is reachable, so the answer is the second (its joint targets printed), the first listed
+// as refused; with --candidates 1 nothing can be executed (exit 3).
+TEST(PredictCli, WithARobotTheAnswerIsTheBestGraspTheArmCanExecute) {
+  GRASP_SHARED_FILE(rgb, "data/cornell/01/pcd0126r.png");
+  GRASP_SHARED_FILE(depth, "data/cornell/01/pcd0126d.tiff");
+  const fs::path src = GRASP_SOURCE_DIR;
+  Scratch s("plan_executable");
+  const fs::path json = s.dir / "p.json";
+  const std::string cmd = "predict --checkpoint " + (src / "models/ginnet_cornell75.safetensors").string() + " --rgb " +
+                          rgb.string() + " --depth " + depth.string() + " --robot " +
+                          (src / "configs/robots/baxter_left.yaml").string() + " --camera " +
+                          (src / "configs/cameras/realsense_d435_640x480_metres.yaml").string() + " --top-k 3";
+  const CliRun r = run_grasp(s, cmd + " --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("plan: ok: grasp 2 ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("refused grasp 1 ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("joint targets (rad; left_s0 left_s1 left_e0 left_e1 left_w0 left_w1 left_w2):"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("opening cm"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(slurp(json));
+  EXPECT_EQ(j["plan_rank"], 2);
+  ASSERT_EQ(j["refused"].size(), 1u) << j.dump();
+  EXPECT_EQ(j["refused"][0]["status"], "opening_out_of_range");
+  EXPECT_GT(j["refused"][0]["object_width_m"].get<double>(), j["plan"]["gripper_range_m"][1].get<double>());
+  EXPECT_EQ(j["plan"]["status"], "ok");
+  // The executed grasp is the second strongest: a lower quality than the refused one.
+  const double executed_q = j["grasps"][1]["quality"], refused_q = j["refused"][0]["grasp"]["quality"];
+  EXPECT_LT(executed_q, refused_q);
+  EXPECT_NEAR(j["plan"]["image_grasp"]["x"].get<double>(), j["grasps"][1]["center_xy"][0].get<double>(), 1e-9);
+  const CliRun one = run_grasp(s, cmd + " --candidates 1");
+  EXPECT_EQ(one.code, 3) << one.err;
+  EXPECT_NE(one.err.find("none of the 1 strongest grasps can be executed (1 opening_out_of_range)"), std::string::npos)
+      << one.err;
+}
