@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/safetensors.h"
 #include "support/cli_run.h"
 
 namespace {
@@ -203,4 +204,42 @@ TEST(TrainCli, WarningsOnceResumeSaysWhereAndAFinishedRunIsLeftAsItIs) {
   EXPECT_EQ(grasp::testing::slurp(run / "train.log"), log);
   EXPECT_EQ(grasp::testing::slurp(run / "metrics.csv"), metrics);
   EXPECT_EQ(fs::last_write_time(run / "test_eval.json"), eval_time);
+}
+
+// issue 36: the same config and seed give the same run on 1 and on 2 threads: every tensor of the
+// last checkpoint (weights, batch-norm statistics, Adam moments) bit for bit, and every loss and
+// validation figure of metrics.csv (its speed columns aside). GI-NNet at channel size 16 trains its
+// convolutions through the GEMM and direct kernels both.
+TEST(TrainCli, TheSameConfigAndSeedGiveTheSameRunOnAnyThreadCount) {
+  const Scratch s("train_threads");
+  const fs::path cfg = tiny_synthetic_config(s, 8, "", "epochs: 2, steps_per_epoch: 3");
+  std::vector<std::string> metrics;
+  std::vector<grasp::SafeTensorsFile> last;
+  for (int threads : {1, 2}) {
+    const fs::path run = s.dir / ("t" + std::to_string(threads));
+    const CliRun r = grasp::testing::run_grasp(s, "train " + cfg.string() + " --set model.channel_size=16 --set data.output_size=64" +
+                                                      " --set train.threads=" + std::to_string(threads) + " --quiet --out " +
+                                                      run.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    std::string kept;
+    std::istringstream in(grasp::testing::slurp(run / "metrics.csv"));
+    std::vector<bool> clock;  // images_per_s, seconds: the columns of the wall clock
+    for (std::string line; std::getline(in, line);) {
+      std::vector<std::string> cols;
+      std::stringstream cells(line);
+      for (std::string c; std::getline(cells, c, ',');) cols.push_back(c);
+      if (clock.empty())
+        for (const auto& c : cols) clock.push_back(c == "images_per_s" || c == "seconds");
+      ASSERT_EQ(cols.size(), clock.size()) << line;
+      for (size_t i = 0; i < cols.size(); ++i)
+        if (!clock[i]) kept += cols[i] + ",";
+      kept += "\n";
+    }
+    EXPECT_EQ(std::count(clock.begin(), clock.end(), true), 2) << "metrics.csv lost its clock columns";
+    metrics.push_back(kept);
+    last.push_back(grasp::read_safetensors(run / "checkpoints/last.safetensors"));
+  }
+  EXPECT_EQ(metrics[0], metrics[1]);
+  ASSERT_EQ(last[0].tensors.size(), last[1].tensors.size());
+  for (const auto& [name, t] : last[0].tensors) EXPECT_EQ(t.bytes, last[1].at(name).bytes) << name;
 }

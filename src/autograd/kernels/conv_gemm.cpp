@@ -23,6 +23,10 @@ constexpr size_t kColBudgetFloats = size_t(1) << 19;
 
 int ceil_div(int a, int b) { return (a + b - 1) / b; }
 
+// The backward passes tile as if for this many threads whatever the real count: their sums over
+// tiles then have one order on every machine (the forward's results do not depend on its tiling).
+constexpr int kTilingThreads = 8;
+
 // Output rows per tile and tile count per image for one geometry.
 struct RowTiling {
   int rows = 1, tiles = 1;
@@ -30,11 +34,11 @@ struct RowTiling {
 
 // Tiles of whole output rows: the column buffer stays within budget, there are enough tiles to
 // keep every thread busy at small batch, and each tile has at least min_rows rows.
-RowTiling row_tiling(const ConvGeom& g, int min_rows) {
+RowTiling row_tiling(const ConvGeom& g, int min_rows, int threads = omp_get_max_threads()) {
   const int Ho = g.H_out(), Wo = g.W_out();
   const size_t K = size_t(g.C_in) * g.kH * g.kW;
   int rows = int(std::max<size_t>(1, kColBudgetFloats / std::max<size_t>(1, K * Wo)));
-  const int want_tiles = ceil_div(2 * omp_get_max_threads(), g.N);
+  const int want_tiles = ceil_div(2 * threads, g.N);
   rows = std::min(rows, ceil_div(Ho, want_tiles));
   rows = std::clamp(std::max(rows, min_rows), 1, Ho);
   return {rows, ceil_div(Ho, rows)};
@@ -216,8 +220,10 @@ void conv2d_backward_input(const ConvGeom& g, const float* gy, const float* w, f
   const int Ho = g.H_out(), Wo = g.W_out();
   const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
   const int K = g.C_in * g.kH * g.kW;
-  // Tiles two apart never touch the same input rows, so even and odd tiles run in two phases.
-  const RowTiling t = row_tiling(g, ceil_div(g.kH, g.stride_h));
+  // Tiles two apart never touch the same input rows, so even and odd tiles run in two phases. The
+  // overlapping rows of neighbour tiles are added in tile order, so the tiling must not depend on
+  // the thread count (kTilingThreads): the same bits on any machine.
+  const RowTiling t = row_tiling(g, ceil_div(g.kH, g.stride_h), kTilingThreads);
   const bool direct = is_pointwise(g);
   const size_t planes = size_t(g.N) * g.C_in;
   // A(k, co) = w[co * K + k]. The bf16 GEMM packs A for every tile: strided along co that is a
@@ -261,51 +267,55 @@ void conv2d_backward_weight(const ConvGeom& g, const float* x, const float* gy, 
   const int Ho = g.H_out(), Wo = g.W_out();
   const size_t HW = size_t(g.H) * g.W, HWo = size_t(Ho) * Wo;
   const int K = g.C_in * g.kH * g.kW;
-  const RowTiling t = row_tiling(g, 1);
+  // The same sums in the same order whatever the thread count, so that a run is the same on 1 or
+  // 16 cores: row tiles as if for kTilingThreads threads, and the (image, tile) items summed in
+  // kGroups contiguous groups, each into its own partial gw^T [K, C_out] and [C_out], the groups
+  // then added in order. Threads take whole groups.
+  constexpr int kGroups = 8;
+  const RowTiling t = row_tiling(g, 1, kTilingThreads);
   const bool direct = is_pointwise(g);
   const int items = g.N * t.tiles;
-  const int threads = omp_get_max_threads();
-  // Per-thread partial sums gw^T [K, C_out] and [C_out], reduced in a fixed order (deterministic).
+  const int groups = std::min(items, kGroups);
   std::vector<ScratchBuffer> part_w;
-  for (int i = 0; i < threads; ++i) part_w.emplace_back(size_t(K) * g.C_out);
-  std::vector<std::vector<double>> part_b(threads, std::vector<double>(g.C_out, 0.0));
-#pragma omp parallel num_threads(threads)
+  for (int i = 0; i < groups; ++i) part_w.emplace_back(size_t(K) * g.C_out);
+  std::vector<std::vector<double>> part_b(groups, std::vector<double>(g.C_out, 0.0));
+#pragma omp parallel
   {
-    const int tid = omp_get_thread_num();
-    float* gwt = part_w[tid].get();
-    std::fill(gwt, gwt + size_t(K) * g.C_out, 0.0f);
     auto col = scratch(direct ? 0 : size_t(K) * t.rows * Wo);
     auto gyt = scratch(size_t(g.C_out) * t.rows * Wo);
-#pragma omp for schedule(static)
-    for (int it = 0; it < items; ++it) {
-      const int n = it / t.tiles, r0 = (it % t.tiles) * t.rows, nr = std::min(t.rows, Ho - r0);
-      const int cols = nr * Wo;
-      const float* xn = x + size_t(n) * g.C_in * HW;
-      const float* gy_tile = gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;
-      transpose_tile(gy_tile, ptrdiff_t(HWo), g.C_out, cols, gyt.get());  // [cols, C_out]
-      // gw^T[K, C_out] += col[K, cols] gy^T[cols, C_out].
-      if (direct) {
-        mm(K, g.C_out, cols, xn + size_t(r0) * Wo, ptrdiff_t(HW), 1, gyt.get(), g.C_out, gwt, g.C_out, true);
-      } else {
-        im2col(g, xn, r0, nr, col.get());
-        mm(K, g.C_out, cols, col.get(), cols, 1, gyt.get(), g.C_out, gwt, g.C_out, true);
-      }
-      if (gbias)
-        for (int co = 0; co < g.C_out; ++co) {
-          part_b[tid][co] += chunked_sum(gy_tile + co * HWo, cols);
+#pragma omp for schedule(dynamic, 1)
+    for (int grp = 0; grp < groups; ++grp) {
+      float* gwt = part_w[grp].get();
+      std::fill(gwt, gwt + size_t(K) * g.C_out, 0.0f);
+      const int first = int(int64_t(grp) * items / groups), last = int(int64_t(grp + 1) * items / groups);
+      for (int it = first; it < last; ++it) {
+        const int n = it / t.tiles, r0 = (it % t.tiles) * t.rows, nr = std::min(t.rows, Ho - r0);
+        const int cols = nr * Wo;
+        const float* xn = x + size_t(n) * g.C_in * HW;
+        const float* gy_tile = gy + size_t(n) * g.C_out * HWo + size_t(r0) * Wo;
+        transpose_tile(gy_tile, ptrdiff_t(HWo), g.C_out, cols, gyt.get());  // [cols, C_out]
+        // gw^T[K, C_out] += col[K, cols] gy^T[cols, C_out].
+        if (direct) {
+          mm(K, g.C_out, cols, xn + size_t(r0) * Wo, ptrdiff_t(HW), 1, gyt.get(), g.C_out, gwt, g.C_out, true);
+        } else {
+          im2col(g, xn, r0, nr, col.get());
+          mm(K, g.C_out, cols, col.get(), cols, 1, gyt.get(), g.C_out, gwt, g.C_out, true);
         }
+        if (gbias)
+          for (int co = 0; co < g.C_out; ++co) part_b[grp][co] += chunked_sum(gy_tile + co * HWo, cols);
+      }
     }
   }
   for (int co = 0; co < g.C_out; ++co)
     for (int k = 0; k < K; ++k) {
       float s = 0.0f;
-      for (int i = 0; i < threads; ++i) s += part_w[i][size_t(k) * g.C_out + co];
+      for (int i = 0; i < groups; ++i) s += part_w[i][size_t(k) * g.C_out + co];
       gw[size_t(co) * K + k] = s;
     }
   if (gbias) {
     for (int co = 0; co < g.C_out; ++co) {
       double s = 0.0;
-      for (int i = 0; i < threads; ++i) s += part_b[i][co];
+      for (int i = 0; i < groups; ++i) s += part_b[i][co];
       gbias[co] = float(s);
     }
   }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <type_traits>
 
+#include "autograd/kernels/fixed_order_sum.h"
 #include "autograd/grad_mode.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
@@ -132,9 +133,7 @@ Tensor sum_to_shape(const Tensor& g, const Shape& shape) {
   const int64_t n = g.numel();
   const float* pg = g.data();
   if (out.numel() == 1) {
-    double s = 0;
-#pragma omp parallel for reduction(+ : s) if (n > kParallelMin)
-    for (int64_t i = 0; i < n; ++i) s += pg[i];
+    const double s = kernels::fixed_order_sum(n, [pg](int64_t i) { return static_cast<double>(pg[i]); });
     out.data()[0] = static_cast<float>(s);
     return out;
   }

@@ -1,6 +1,7 @@
 // Losses with mean reduction: smooth L1 (Huber, beta) and mean squared error, optionally weighted per element.
 #include <cmath>
 
+#include "autograd/kernels/fixed_order_sum.h"
 #include "autograd/node.h"
 #include "autograd/ops.h"
 #include "common/check.h"
@@ -24,17 +25,14 @@ Tensor pointwise_loss(const char* op, const Tensor& pred, const Tensor& target, 
   const float* pp = pred.data();
   const float* pt = target.data();
   const float* pw = weighted ? weight.data() : nullptr;
+  // Fixed-order sums: the loss has the same bits on any number of threads.
   double s = 0, wsum = 0;
   if (weighted) {
-#pragma omp parallel for reduction(+ : s, wsum) if (n > (1 << 15))
-    for (int64_t i = 0; i < n; ++i) {
-      s += static_cast<double>(pw[i]) * f(pp[i] - pt[i]);
-      wsum += pw[i];
-    }
+    s = kernels::fixed_order_sum(n, [&](int64_t i) { return static_cast<double>(pw[i]) * f(pp[i] - pt[i]); });
+    wsum = kernels::fixed_order_sum(n, [&](int64_t i) { return static_cast<double>(pw[i]); });
     GRASP_CHECK(wsum > 0, op, ": the weights sum to ", wsum, " (expected a positive sum)");
   } else {
-#pragma omp parallel for reduction(+ : s) if (n > (1 << 15))
-    for (int64_t i = 0; i < n; ++i) s += f(pp[i] - pt[i]);
+    s = kernels::fixed_order_sum(n, [&](int64_t i) { return static_cast<double>(f(pp[i] - pt[i])); });
     wsum = static_cast<double>(n);
   }
   Tensor out = Tensor::scalar(static_cast<float>(s / wsum));
