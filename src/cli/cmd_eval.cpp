@@ -1,5 +1,6 @@
 // `grasp eval`: accuracy of one or more checkpoints on a dataset split (Markdown table, JSON, CSV, figures).
 #include <cstdio>
+#include <fstream>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -11,6 +12,7 @@
 #include "common/check.h"
 #include "data/open_dataset.h"
 #include "data/split.h"
+#include "eval/frame_eval.h"
 #include "eval/eval_run.h"
 #include "eval/visualize.h"
 #include "nn/checkpoint.h"
@@ -23,12 +25,47 @@ using namespace grasp;
 struct EvalArgs {
   std::vector<std::string> checkpoints, archs;
   std::vector<int> channel_sizes, input_channels;
-  std::string data, dataset = "auto", split = "all", json, csv, vis, sheet;
+  std::string data, dataset = "auto", split = "all", json, csv, vis, sheet, frame;
   std::string precision = "fp32";
-  int top_k = 1, min_distance = 20, batch_size = 8;
+  int top_k = 1, min_distance = 20, batch_size = 8, crop_size = 224;
   double iou = 0.25, threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
   bool iou_sweep = false, smooth_angle = false;
 };
+
+// --frame MODE: each image framed as `grasp predict --crop MODE` frames it, scored on its labels in
+// full-image pixels; a table row per checkpoint.
+int eval_frames(const EvalArgs& a, const std::vector<std::shared_ptr<nn::GraspModel>>& models,
+                const std::vector<std::string>& labels, const data::Dataset& dataset, const data::Split& split,
+                const eval::EvalOptions& detect) {
+  GRASP_CHECK(a.vis.empty() && a.sheet.empty() && a.csv.empty(), "--frame: --vis, --sheet and --csv are for the "
+              "reference framing; with --frame use --json");
+  eval::FrameOptions options;
+  options.eval = detect;
+  options.crop = a.frame;
+  options.crop_size = a.crop_size;
+  options.min_valid_depth = 0;  // the dataset already refused or repaired its depth images
+  (void)eval::parse_crop_center(a.frame, 1 << 20, 1 << 20);  // the form, before any image
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
+  std::printf("| checkpoint | dataset | split | framing | images | correct | accuracy |\n|---|---|---|---|---:|---:|---:|\n");
+  for (size_t m = 0; m < models.size(); ++m) {
+    const eval::FrameEvalResult r = eval::evaluate_frames(*models[m], dataset, split.test, options, a.iou);
+    const int n = static_cast<int>(r.images.size());
+    std::printf("| %s | %s | %s | crop %s, %s | %d | %d | %.2f %% |\n", labels[m].c_str(), dataset.name().c_str(),
+                a.split.c_str(), a.frame.c_str(), a.crop_size > 0 ? (std::to_string(a.crop_size) + " px").c_str() : "whole", n, r.correct(), 100.0 * r.correct() / std::max(n, 1));
+    nlohmann::ordered_json per_image = nlohmann::ordered_json::array();
+    for (const auto& im : r.images)
+      per_image.push_back({{"id", im.id}, {"success", im.success}, {"max_iou", im.max_iou},
+                           {"crop_top_left", {im.crop_top, im.crop_left}}});
+    j.push_back({{"checkpoint", labels[m]}, {"framing", "crop " + a.frame}, {"images", n}, {"correct", r.correct()},
+                 {"per_image", per_image}});
+  }
+  if (!a.json.empty()) {
+    std::ofstream out(a.json);
+    out << j.dump(2) << "\n";
+    GRASP_RUNTIME_CHECK(out.good(), "--json: cannot write ", a.json);
+  }
+  return 0;
+}
 
 // Opens --data as the named dataset, or guesses it from the layout ("auto").
 std::unique_ptr<data::Dataset> open_dataset(const fs::path& root, const std::string& kind, double min_valid_depth) {
@@ -134,6 +171,7 @@ int run_eval(const EvalArgs& a) {
   run.eval.post.smooth_cos_sin = a.smooth_angle;
 
   const std::vector<std::string> labels = row_labels(a.checkpoints);
+  if (!a.frame.empty()) return eval_frames(a, models, labels, *dataset, split, run.eval);
   std::vector<eval::EvalResult> results;
   for (size_t m = 0; m < models.size(); ++m) {
     run.label = labels[m];
@@ -213,6 +251,13 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--json", a->json, "Write results with per-image decisions as JSON");
        sub.add_option("--csv", a->csv, "Write per-image results as CSV");
        sub.add_option("--vis", a->vis, "Write one PNG per image (crop, GT and predicted grasps, maps) here");
+       sub.add_option("--frame", a->frame,
+                      "Instead of the reference framing (a crop around the labels), frame each image as grasp predict "
+                      "--crop does (center, or x,y), at --crop-size: the accuracy on camera frames");
+       sub.add_option("--crop-size", a->crop_size,
+                      "With --frame: the side of the square the network reads (224 as trained; 0 = the largest the "
+                      "frame holds, a multiple of 32)")
+           ->capture_default_str();
        sub.add_option("--sheet", a->sheet,
                       "Write one contact sheet (.png or .jpg) of the whole split (crops, GT and predicted grasps, green/red "
                       "success frames); with several checkpoints one per checkpoint, FILE's name + _LABEL");

@@ -39,12 +39,15 @@ struct ModelArgs {
 // --crop, --top-k, --min-distance, --threshold, --min-valid-depth, --smooth-angle.
 struct DetectArgs {
   std::string crop = "center";
-  int top_k = 1, min_distance = 20;
+  int top_k = 1, min_distance = 20, crop_size = 224;
   double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
   bool smooth_angle = false;
 
   void add_to(CLI::App& sub, bool with_top_k = true) {
     sub.add_option("--crop", crop, "224 crop centred at the image centre ('center') or at pixel 'x,y'")
+        ->capture_default_str();
+    sub.add_option("--crop-size", crop_size,
+                   "Side of the square the network reads (224 as trained; 0 = the largest the frame holds, a multiple of 32)")
         ->capture_default_str();
     if (with_top_k) sub.add_option("--top-k", top_k, "Number of grasps to report")->capture_default_str();
     sub.add_option("--min-distance", min_distance, "Peak search window half-size and border (px)")->capture_default_str();
@@ -65,6 +68,7 @@ struct DetectArgs {
     o.eval.detect.peaks.threshold_abs = threshold;
     o.eval.post.smooth_cos_sin = smooth_angle;
     o.crop = crop;
+    o.crop_size = crop_size;
     o.min_valid_depth = min_valid_depth;
     return o;
   }

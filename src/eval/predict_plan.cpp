@@ -44,6 +44,7 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
               frame.depth_m.cols, " x ", frame.depth_m.rows);
   GRASP_CHECK(!planner || !frame.plan_depth.empty(), "plan: planning the 3-D grasp needs depth, got none");
   FrameResult out;
+  const PointRC center = parse_crop_center(options.crop, frame.rgb.rows, frame.rgb.cols);
   if (model.config.input_channels == 3) {
     frame.depth_m = cv::Mat();  // an RGB-only network reads no depth (the plan reads plan_depth)
   } else {
@@ -53,14 +54,18 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
     const std::string note = data::repair_depth(frame.depth_m, frame.depth_name, options.min_valid_depth);
     if (!note.empty()) out.warnings.push_back(note);
   }
-  const PointRC center = parse_crop_center(options.crop, frame.rgb.rows, frame.rgb.cols);
   out.prepare_ms = ms_since(t0);
 
   // With a planner, more detections than the top-k shown: the executable one may rank lower.
   EvalOptions detect = options.eval;
   const int top_k = options.eval.detect.peaks.num_peaks;
   if (planner) detect.detect.peaks.num_peaks = std::max(top_k, planner->candidates);
-  out.predict = predict_grasps(model, frame.rgb, frame.depth_m, center, detect);
+  // crop_size 0: the largest square the frame holds (the network is fully convolutional; the
+  // objects keep the scale it was trained at), a multiple of 32 so every stride divides it.
+  const int side = options.crop_size > 0 ? options.crop_size : std::min(frame.rgb.rows, frame.rgb.cols) / 32 * 32;
+  GRASP_CHECK(side >= 32 && side <= std::min(frame.rgb.rows, frame.rgb.cols), frame.rgb_name, ": expected a crop of 32 px up to the ",
+              frame.rgb.cols, " x ", frame.rgb.rows, " frame, got ", side);
+  out.predict = predict_grasps(model, frame.rgb, frame.depth_m, center, detect, side);
   const std::vector<Grasp> candidates = out.predict.grasps;
   if (static_cast<int>(out.predict.grasps.size()) > top_k) out.predict.grasps.resize(static_cast<size_t>(top_k));
 

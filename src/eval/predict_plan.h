@@ -37,6 +37,7 @@ struct FrameOptions {
   EvalOptions eval;                 // detection: top-k (num_peaks), min distance, threshold, smoothing
   std::string crop = "center";      // see parse_crop_center
   double min_valid_depth = data::kDefaultMinValidDepth;  // data::repair_depth's refusal threshold
+  int crop_size = 224;              // side of the square the network reads; 0 = the largest the frame holds
 };
 
 // The arm side (`grasp plan`'s options). The answer is the best grasp the arm can execute: the

@@ -250,3 +250,36 @@ TEST(EvalCli, MissingDepthIsRefusedOrFilledAndReported) {
   EXPECT_EQ(warned, 1);
   expect_refused(run_grasp(s, eval + " --min-valid-depth 0.95"), "90.0 % of the pixels are valid depth");
 }
+
+// --frame: the images framed as predict frames them (here the image centre, at 224 px and at the
+// whole 480 px square), scored on the labels in full-image pixels.
+TEST(EvalCli, FrameModeScoresWholeFramesAsPredictFramesThem) {
+  GRASP_SHARED_FILE(data, "data/cornell");
+  const fs::path model = fs::path(GRASP_SOURCE_DIR) / "models/ginnet_cornell75.safetensors";
+  Scratch s("eval_frame");
+  const fs::path json = s.dir / "f.json";
+  const CliRun r = run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() +
+                                    " --split ids:" + (s.dir / "ids.txt").string() + " --frame center --json " + json.string());
+  // (the ids file is written below: a missing one is a one-line error first)
+  EXPECT_EQ(r.code, 2) << r.err;
+  std::ofstream(s.dir / "ids.txt") << "test pcd0100\ntest pcd0129\ntest pcd0131\n";
+  const CliRun ok = run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() +
+                                     " --split ids:" + (s.dir / "ids.txt").string() + " --frame center --json " + json.string());
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("| crop center, 224 px | 3 |"), std::string::npos) << ok.out;
+  const auto j = nlohmann::json::parse(slurp(json));
+  ASSERT_EQ(j.size(), 1u);
+  ASSERT_EQ(j[0]["per_image"].size(), 3u);
+  EXPECT_EQ(j[0]["per_image"][0]["crop_top_left"][0], 128);  // (480 - 224) / 2
+  EXPECT_EQ(j[0]["per_image"][0]["crop_top_left"][1], 208);  // (640 - 224) / 2
+  const CliRun whole = run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() + " --split ids:" +
+                                        (s.dir / "ids.txt").string() + " --frame center --crop-size 0 --json " + json.string());
+  ASSERT_EQ(whole.code, 0) << whole.err;
+  EXPECT_NE(whole.out.find("| crop center, whole | 3 |"), std::string::npos) << whole.out;
+  EXPECT_EQ(nlohmann::json::parse(slurp(json))[0]["per_image"][0]["crop_top_left"][1], 80);  // (640 - 480) / 2
+  expect_one_line_error(run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() + " --frame left"),
+                        "--crop: expected 'center' or 'x,y'");
+  expect_one_line_error(run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() +
+                                         " --frame center --crop-size 600"),
+                        "expected a crop of 32 px up to the 640 x 480 frame, got 600");
+}
