@@ -113,6 +113,7 @@ grasp_area(robot DEPS grasp_common ${orocos_kdl_LIBRARIES} yaml-cpp)
 target_include_directories(grasp_robot PUBLIC ${orocos_kdl_INCLUDE_DIRS})
 grasp_area(eval DEPS grasp_nn grasp_data grasp_robot)  # eval/predict_plan: the network, then the arm plan
 grasp_area(train DEPS grasp_nn grasp_data grasp_eval yaml-cpp)
+grasp_area(bench DEPS grasp_nn grasp_robot)  # grasp bench / ik-bench: speed of the engine and the IK, no training code
 if(GRASP_MPI)
   set(MPI_CXX_SKIP_MPICXX ON)  # MPI's C API from C++, not the removed C++ bindings
   find_package(MPI COMPONENTS CXX)  # Debian's OpenMPI (libopenmpi-dev); without it: one process only
@@ -128,7 +129,7 @@ file(GLOB cli_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 # `grasp bench --onnx` runs ONNX Runtime through this script, found beside the binary.
 configure_file(${PROJECT_SOURCE_DIR}/scripts/ort_run.js ${CMAKE_BINARY_DIR}/ort_run.js COPYONLY)
 add_executable(grasp ${cli_srcs})
-target_link_libraries(grasp PRIVATE grasp_train grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
+target_link_libraries(grasp PRIVATE grasp_bench grasp_train grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
 
 if(GRASP_ROS_FOUND)
   # C++ message headers in build/generated, which comes before /usr/include:

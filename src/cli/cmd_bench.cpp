@@ -7,15 +7,15 @@
 #include "cli/command.h"
 #include "cli/precision_option.h"
 #include "common/check.h"
-#include "train/layer_bench.h"
-#include "train/onnx_bench.h"
-#include "train/speed_bench.h"
+#include "bench/layer_bench.h"
+#include "bench/onnx_bench.h"
+#include "bench/speed_bench.h"
 
 namespace {
 
 struct Args {
-  grasp::train::SpeedBenchOptions options;
-  grasp::train::OnnxBenchOptions onnx_options;
+  grasp::bench::SpeedBenchOptions options;
+  grasp::bench::OnnxBenchOptions onnx_options;
   std::string json_path;
   bool quick = false, onnx = false, layers = false;
   std::string layers_png, layers_arch = "ginnet";
@@ -31,13 +31,13 @@ void write_json(const std::string& path, const std::string& json) {
 
 // --onnx: one model's inference in grasp, OpenCV DNN and ONNX Runtime.
 int run_onnx(const Args& a) {
-  grasp::train::OnnxBenchOptions o = a.onnx_options;
+  grasp::bench::OnnxBenchOptions o = a.onnx_options;
   o.size = a.options.size;
   o.warmup = a.quick ? 0 : a.options.warmup;
   o.repeats = a.quick ? 1 : a.options.repeats;
-  const grasp::train::OnnxBenchResult r = grasp::train::run_onnx_bench(o);
-  std::fputs(grasp::train::format_onnx_bench_table(r).c_str(), stdout);
-  if (!a.json_path.empty()) write_json(a.json_path, grasp::train::format_onnx_bench_json(r));
+  const grasp::bench::OnnxBenchResult r = grasp::bench::run_onnx_bench(o);
+  std::fputs(grasp::bench::format_onnx_bench_table(r).c_str(), stdout);
+  if (!a.json_path.empty()) write_json(a.json_path, grasp::bench::format_onnx_bench_json(r));
   return 0;
 }
 
@@ -76,17 +76,17 @@ const bool registered = grasp::cli::register_command(
            grasp::cli::apply_precision(a->options.precision);
            return run_onnx(*a);
          }
-         grasp::train::SpeedBenchOptions opt = a->options;
+         grasp::bench::SpeedBenchOptions opt = a->options;
          if (a->quick) opt.warmup = 0, opt.repeats = 1, opt.gemm_size = 512;
          if (a->layers) {
-           const grasp::train::LayerBenchResult r = grasp::train::run_layer_bench(opt, a->layers_arch);
-           std::fputs(grasp::train::format_layer_table(r).c_str(), stdout);
-           if (!a->layers_png.empty()) grasp::train::draw_layer_chart(r, a->layers_png);
+           const grasp::bench::LayerBenchResult r = grasp::bench::run_layer_bench(opt, a->layers_arch);
+           std::fputs(grasp::bench::format_layer_table(r).c_str(), stdout);
+           if (!a->layers_png.empty()) grasp::bench::draw_layer_chart(r, a->layers_png);
            return 0;
          }
-         const grasp::train::SpeedBenchResult r = grasp::train::run_speed_bench(opt);
-         std::fputs(grasp::train::format_bench_table(r).c_str(), stdout);
-         if (!a->json_path.empty()) write_json(a->json_path, grasp::train::format_bench_json(r));
+         const grasp::bench::SpeedBenchResult r = grasp::bench::run_speed_bench(opt);
+         std::fputs(grasp::bench::format_bench_table(r).c_str(), stdout);
+         if (!a->json_path.empty()) write_json(a->json_path, grasp::bench::format_bench_json(r));
          return 0;
        };
      }});

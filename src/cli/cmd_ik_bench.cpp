@@ -5,7 +5,7 @@
 
 #include "cli/command.h"
 #include "common/check.h"
-#include "robot/ik_bench.h"
+#include "bench/ik_bench.h"
 #include "robot/robot_model.h"
 
 namespace {
@@ -19,6 +19,7 @@ struct BenchArgs {
 
 int run_bench(const BenchArgs& a) {
   using namespace grasp::robot;
+  using namespace grasp::bench;
   const RobotModel model = RobotModel::load(a.robot);
   GRASP_CHECK(a.clock == "cpu" || a.clock == "wall", "--clock: expected cpu or wall, got '", a.clock, "'");
   IkBenchOptions o;

@@ -14,20 +14,7 @@ using grasp::testing::CliRun;
 using grasp::testing::run_command;
 using grasp::testing::run_grasp;
 using grasp::testing::Scratch;
-
-size_t count_lines(const std::string& text) {
-  size_t n = 0;
-  for (char c : text) n += c == '\n';
-  return n + (!text.empty() && text.back() != '\n');
-}
-
-// Exit 2 and one line "grasp: error: ..." that contains `text`.
-void expect_one_line(const CliRun& r, const std::string& text, int code = 2) {
-  EXPECT_EQ(r.code, code) << r.err;
-  EXPECT_EQ(count_lines(r.err), 1u) << r.err;
-  EXPECT_EQ(r.err.rfind("grasp: error: ", 0), 0u) << r.err;
-  EXPECT_NE(r.err.find(text), std::string::npos) << r.err;
-}
+using grasp::testing::expect_one_line_error;
 
 // project/{data, configs/tiny.yaml} with the config naming its data as ../data.
 fs::path tiny_project(const Scratch& s) {
@@ -72,13 +59,13 @@ TEST(FirstHour, MissingPathsAreNamedTogetherAndAFailedStartLeavesNoFolder) {
   const CliRun two = run_grasp(s, "train " + cfg.string() + " --set model.arch=rginnet --set model.input_channels=3" +
                                       " --set model.vqvae_checkpoint=" + (s / "vq.safetensors").string() +
                                       " --set data.root=" + (s / "project/dta").string() + " --out " + run.string());
-  expect_one_line(two, "2 paths are wrong: key 'data.root': ");
+  expect_one_line_error(two, "2 paths are wrong: key 'data.root': ");
   EXPECT_NE(two.err.find("(did you mean '" + (s / "project/data").string() + "'?)"), std::string::npos) << two.err;
   EXPECT_NE(two.err.find("key 'model.vqvae_checkpoint': "), std::string::npos) << two.err;
   EXPECT_FALSE(fs::exists(run));
   // A failure after the folder was made (no labelled image is left): the folder goes too.
   const CliRun labels = run_grasp(s, "train " + cfg.string() + " --set data.labels=train:0.01:1 --out " + run.string());
-  expect_one_line(labels, "label spec \"train:0.01:1\"");
+  expect_one_line_error(labels, "label spec \"train:0.01:1\"");
   EXPECT_FALSE(fs::exists(run)) << "a run that failed before its first step left " << run;
   // A folder the user made is never removed.
   fs::create_directories(run);
@@ -96,13 +83,13 @@ TEST(FirstHour, TyposGetTheClosestNameOfTheCommandOptionKeyOrFile) {
   EXPECT_EQ(option.code, 1);
   EXPECT_NE(option.err.find("unknown option '--chekpoint' (did you mean '--checkpoint'?)"), std::string::npos) << option.err;
   const fs::path cfg = tiny_project(s);
-  expect_one_line(run_grasp(s, "train " + cfg.string() + " --set train.epoch=3 --print-config"),
+  expect_one_line_error(run_grasp(s, "train " + cfg.string() + " --set train.epoch=3 --print-config"),
                   "--set 'train.epoch=3': unknown key 'train.epoch' (did you mean 'train.epochs'?)");
   const fs::path model = fs::path(GRASP_SOURCE_DIR) / "models/ginnet_cornell75.safetensors";
   const fs::path typo = fs::path(GRASP_SOURCE_DIR) / "models/ginnet_cornel75.safetensors";
-  expect_one_line(run_grasp(s, "predict --checkpoint " + typo.string() + " --rgb x.png"),
+  expect_one_line_error(run_grasp(s, "predict --checkpoint " + typo.string() + " --rgb x.png"),
                   "(did you mean '" + model.string() + "'?)");
-  expect_one_line(run_grasp(s, "train " + (s / "project/configs/tiyn.yaml").string()),
+  expect_one_line_error(run_grasp(s, "train " + (s / "project/configs/tiyn.yaml").string()),
                   "(did you mean '" + cfg.string() + "'?)");
 }
 
@@ -114,15 +101,15 @@ TEST(FirstHour, WrongFilesAreNamedForWhatTheyAre) {
   const fs::path models = fs::path(GRASP_SOURCE_DIR) / "models";
   const std::string ginnet = (models / "ginnet_cornell75.safetensors").string();
   const std::string images = " --rgb " + rgb.string() + " --depth " + depth.string();
-  expect_one_line(run_grasp(s, "predict --checkpoint " + rgb.string() + images),
+  expect_one_line_error(run_grasp(s, "predict --checkpoint " + rgb.string() + images),
                   "pcd0100r.png: is a PNG image, not a model checkpoint");
-  expect_one_line(run_grasp(s, "predict --checkpoint " + (models / "vqvae_cornell75.safetensors").string() + images),
+  expect_one_line_error(run_grasp(s, "predict --checkpoint " + (models / "vqvae_cornell75.safetensors").string() + images),
                   "is a VQ-VAE (it reconstructs images and predicts no grasps): use grasp reconstruct");
-  expect_one_line(run_grasp(s, "predict --checkpoint " + ginnet + " --arch grconvnet" + images),
+  expect_one_line_error(run_grasp(s, "predict --checkpoint " + ginnet + " --arch grconvnet" + images),
                   "holds a 'ginnet' model (its metadata), not a 'grconvnet' one: leave --arch out");
   const CliRun swapped = run_grasp(s, "predict --checkpoint " + ginnet + " --rgb " + depth.string() + " --depth " + rgb.string());
-  expect_one_line(swapped, "expected an 8-bit colour image, got a 32-bit float single-channel image: this looks like a depth image");
+  expect_one_line_error(swapped, "expected an 8-bit colour image, got a 32-bit float single-channel image: this looks like a depth image");
   EXPECT_EQ(swapped.err.find("OpenCV"), std::string::npos) << swapped.err;  // no library jargon
   const CliRun colour_depth = run_grasp(s, "predict --checkpoint " + ginnet + " --rgb " + rgb.string() + " --depth " + rgb.string());
-  expect_one_line(colour_depth, "got an 8-bit 3-channel image: this looks like a colour image");
+  expect_one_line_error(colour_depth, "got an 8-bit 3-channel image: this looks like a colour image");
 }

@@ -24,10 +24,11 @@ namespace fs = std::filesystem;
 using grasp::testing::CliRun;
 using grasp::testing::run_grasp;
 using grasp::testing::Scratch;
+using grasp::testing::count_lines;
+using grasp::testing::expect_one_line_error;
 using grasp::testing::slurp;
 
 
-size_t count_lines(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
 
 // Corners (row, col) of the parsable rectangles of a cpos file ("x y" per line, NaN lines skipped).
 struct Box {
@@ -67,13 +68,6 @@ nlohmann::json reference_grasp(const fs::path& golden, const std::string& id) {
   return {};
 }
 
-// A bad input (exit code 2) reported on one line.
-void expect_one_line_error(const CliRun& r, const std::string& must_contain) {
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_EQ(count_lines(r.err), 1u) << r.err;
-  EXPECT_EQ(r.err.rfind("grasp: error: ", 0), 0u) << r.err;
-  EXPECT_NE(r.err.find(must_contain), std::string::npos) << r.err;
-}
 
 }  // namespace
 

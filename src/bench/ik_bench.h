@@ -10,7 +10,7 @@
 #include "robot/robot_model.h"
 #include "robot/time_budget.h"
 
-namespace grasp::robot {
+namespace grasp::bench {
 
 struct IkBenchOptions {
   int n = 10000;                 // number of random targets
@@ -19,7 +19,7 @@ struct IkBenchOptions {
   double time_budget_ms = 5.0;   // per solve; failed solves run to it
   std::string frame;             // "" = tool frame
   // How every solver's budget is counted (same for all); reported times are wall-clock either way.
-  BudgetClock clock = BudgetClock::kThreadCpu;
+  robot::BudgetClock clock = robot::BudgetClock::kThreadCpu;
 };
 
 struct IkSolverStats {
@@ -39,7 +39,7 @@ struct IkBenchReport {
 };
 
 // `progress(done)` is called every 500 targets (for a stderr line).
-IkBenchReport run_ik_bench(const RobotModel& model, const IkBenchOptions& options,
+IkBenchReport run_ik_bench(const robot::RobotModel& model, const IkBenchOptions& options,
                            const std::function<void(int)>& progress = {});
 
 // {"solvers": [{"name", "success_rate", "mean_ms", "median_ms", "p99_ms", ...}], "n": N, ...}
@@ -47,4 +47,4 @@ nlohmann::ordered_json to_json(const IkBenchReport& report);
 // A Markdown table, one row per solver.
 std::string to_table(const IkBenchReport& report);
 
-}  // namespace grasp::robot
+}  // namespace grasp::bench

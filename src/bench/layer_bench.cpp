@@ -1,5 +1,5 @@
 // The per-layer profile of a training step (kernels' call record and the engine's op times).
-#include "train/layer_bench.h"
+#include "bench/layer_bench.h"
 
 #include <omp.h>
 
@@ -19,9 +19,9 @@
 #include "nn/loss.h"
 #include "nn/models/factory.h"
 #include "nn/optim.h"
-#include "train/speed_bench.h"
+#include "bench/speed_bench.h"
 
-namespace grasp::train {
+namespace grasp::bench {
 
 namespace {
 
@@ -240,4 +240,4 @@ void draw_layer_chart(const LayerBenchResult& r, const std::filesystem::path& pn
   GRASP_RUNTIME_CHECK(cv::imwrite(png.string(), img), "bench --layers: cannot write ", png.string());
 }
 
-}  // namespace grasp::train
+}  // namespace grasp::bench

@@ -1,5 +1,5 @@
 // The ik-bench harness: our LM solver versus KDL NR_JL, LMA and LMA with random restarts.
-#include "robot/ik_bench.h"
+#include "bench/ik_bench.h"
 
 #include <kdl/chainfksolverpos_recursive.hpp>
 #include <kdl/chainiksolverpos_lma.hpp>
@@ -17,7 +17,10 @@
 #include "robot/kdl_chain.h"
 #include "robot/pose_math.h"
 
-namespace grasp::robot {
+namespace grasp::bench {
+
+using namespace grasp::robot;  // the solvers under test
+
 namespace {
 
 // The one success criterion applied to every solver's answer.
@@ -260,4 +263,4 @@ std::string to_table(const IkBenchReport& report) {
   return out;
 }
 
-}  // namespace grasp::robot
+}  // namespace grasp::bench

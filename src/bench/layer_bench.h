@@ -6,9 +6,9 @@
 #include <vector>
 
 #include "autograd/profile.h"
-#include "train/speed_bench.h"
+#include "bench/speed_bench.h"
 
-namespace grasp::train {
+namespace grasp::bench {
 
 struct LayerPass {
   std::string layer;  // the weight's parameter name, e.g. "inception2.conv_cat3pre"
@@ -39,4 +39,4 @@ std::string format_layer_table(const LayerBenchResult& r);  // Markdown
 // Stacked bars per convolution layer (forward, input gradient, weight gradient) plus the rest.
 void draw_layer_chart(const LayerBenchResult& r, const std::filesystem::path& png);
 
-}  // namespace grasp::train
+}  // namespace grasp::bench

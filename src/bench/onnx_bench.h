@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-namespace grasp::train {
+namespace grasp::bench {
 
 struct OnnxBenchOptions {
   std::string checkpoint;          // any file load_model reads; empty: a GI-NNet RGB-D with PyTorch's initialisation
@@ -35,4 +35,4 @@ std::string format_onnx_bench_table(const OnnxBenchResult& r);
 // for the other batches, and every row in full under "rows".
 std::string format_onnx_bench_json(const OnnxBenchResult& r);
 
-}  // namespace grasp::train
+}  // namespace grasp::bench

@@ -1,5 +1,5 @@
 // Speed benchmark of the training step, inference and a same-run Eigen SGEMM (the reference rate).
-#include "train/speed_bench.h"
+#include "bench/speed_bench.h"
 
 #include <omp.h>
 
@@ -25,7 +25,7 @@
 #include "nn/models/vqvae.h"
 #include "nn/optim.h"
 
-namespace grasp::train {
+namespace grasp::bench {
 
 std::string cpu_model() {
   std::ifstream in("/proc/cpuinfo");
@@ -299,4 +299,4 @@ std::string format_bench_json(const SpeedBenchResult& r) {
   return j.dump(2);
 }
 
-}  // namespace grasp::train
+}  // namespace grasp::bench

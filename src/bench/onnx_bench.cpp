@@ -1,5 +1,5 @@
 // `grasp bench --onnx`: our forward, OpenCV DNN on the exported graph, and ONNX Runtime (node) on it, timed alike.
-#include "train/onnx_bench.h"
+#include "bench/onnx_bench.h"
 
 #include <omp.h>
 #include <unistd.h>
@@ -23,9 +23,9 @@
 #include "nn/checkpoint.h"
 #include "nn/models/factory.h"
 #include "nn/onnx_export.h"
-#include "train/speed_bench.h"
+#include "bench/speed_bench.h"
 
-namespace grasp::train {
+namespace grasp::bench {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -215,4 +215,4 @@ std::string format_onnx_bench_json(const OnnxBenchResult& r) {
   return j.dump(2);
 }
 
-}  // namespace grasp::train
+}  // namespace grasp::bench

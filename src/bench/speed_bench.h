@@ -7,7 +7,7 @@
 #include "nn/models/grasp_model.h"
 #include "nn/optim.h"
 
-namespace grasp::train {
+namespace grasp::bench {
 
 struct SpeedBenchOptions {
   int batch = 8;         // training-step batch (inference always runs at batch 1)
@@ -74,4 +74,4 @@ std::string format_bench_table(const SpeedBenchResult& r);
 // ginnet_infer_bf16_ms, rginnet_train_step_s, rginnet_train_step_bf16_s, threads, cpu) plus every case in full under "cases".
 std::string format_bench_json(const SpeedBenchResult& r);
 
-}  // namespace grasp::train
+}  // namespace grasp::bench
