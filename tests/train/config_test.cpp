@@ -145,6 +145,14 @@ TEST(TrainConfig, EveryShippedTrainingConfigLoads) {
   EXPECT_GE(n, 6);  // the issue's five and ginnet_cornell75
 }
 
+// The config's YAML with data.root as the folder it names (a shared folder reached through a
+// symbolic link is the same folder): configs embedded before paths became file-relative name the
+// shared folder from the repository root, the recipes through ${GRASP_SHARED_DIR}.
+static std::string yaml_same_root(TrainConfig c) {
+  c.data.root = std::filesystem::weakly_canonical(c.data.root).string();
+  return to_yaml(c);
+}
+
 // models/ginnet_cornell75.safetensors (issue 6) was trained by configs/ginnet_cornell75.yaml on
 // every image (data.split=all): the resolved config in its metadata is that file's, so the model
 // and its recipe cannot drift apart.
@@ -155,7 +163,7 @@ TEST(TrainConfig, CommittedCornell75ModelWasTrainedByItsConfig) {
   // Configs embedded before paths became file-relative name them from the repository root.
   const TrainConfig trained = parse_config(meta->config_yaml, "models/ginnet_cornell75.safetensors", {}, root);
   const TrainConfig recipe = load_config(root / "configs/ginnet_cornell75.yaml", {"data.split=all"});
-  EXPECT_EQ(to_yaml(trained), to_yaml(recipe));
+  EXPECT_EQ(yaml_same_root(trained), yaml_same_root(recipe));
 }
 
 // models/vqvae_cornell75.safetensors (issue 17) is configs/vqvae_cornell.yaml on every image
@@ -168,7 +176,7 @@ TEST(TrainConfig, CommittedVqvaeModelWasTrainedByItsConfigAndHoldsWeightsOnly) {
   EXPECT_EQ(meta->model.arch, "vqvae");
   const TrainConfig trained = parse_config(meta->config_yaml, "models/vqvae_cornell75.safetensors", {}, root);
   const TrainConfig recipe = load_config(root / "configs/vqvae_cornell.yaml", {"data.split=all", "train.threads=1"});
-  EXPECT_EQ(to_yaml(trained), to_yaml(recipe));
+  EXPECT_EQ(yaml_same_root(trained), yaml_same_root(recipe));
   for (const auto& [name, t] : file.tensors) EXPECT_NE(name.rfind("optim.", 0), 0u) << name;
   EXPECT_EQ(file.metadata.count("generator"), 0u);
   EXPECT_EQ(file.metadata.at("weights_only"), "true");
@@ -205,7 +213,7 @@ TEST(TrainConfig, CommittedFewLabelModelsWereTrainedByTheirScriptOnTheSameLabell
       else
         sets.push_back("model.arch=ginnet");
       const TrainConfig trained = parse_config(meta->config_yaml, stem, {}, root);  // repository-relative (before file-relative paths)
-      EXPECT_EQ(to_yaml(trained), to_yaml(load_config(root / "configs/rginnet_cornell.yaml", sets)));
+      EXPECT_EQ(yaml_same_root(trained), yaml_same_root(load_config(root / "configs/rginnet_cornell.yaml", sets)));
       for (const auto& [name, t] : file.tensors) EXPECT_NE(name.rfind("optim.", 0), 0u) << name;
       EXPECT_EQ(file.metadata.at("weights_only"), "true");
     }
