@@ -53,7 +53,8 @@ for name in "${names[@]}"; do
   fi || { echo "train_few_label_models: $dir failed (see $dir/stdout.log)" >&2; exit 1; }
   # best.safetensors: without validation the trainer selects the last epoch (as in the sweep's cells)
   "$GRASP" export --checkpoint "$dir/checkpoints/best.safetensors" --weights "$model.safetensors.tmp"
-  cp "$dir/config.yaml" "${model}_config.yaml"
+  # Its paths rewritten for models/ (a run's config.yaml names them relative to the run folder).
+  "$GRASP" train "$dir/config.yaml" --print-config-for "$(dirname "$model")" > "${model}_config.yaml"
   cp "$dir/metrics.csv" "${model}_metrics.csv"
   cp "$dir/curves.png" "${model}_curves.png"
   cp "$dir/split.txt" "${model}_split.txt"

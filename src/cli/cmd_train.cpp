@@ -32,6 +32,7 @@ struct TrainArgs {
   std::string out, resume;
   bool quiet = false;
   bool print_config = false;
+  std::string print_config_for;  // a folder: print the config as a file there must say its paths
 };
 
 std::string default_run_dir(const std::string& config) {
@@ -52,6 +53,10 @@ int train_here(const TrainArgs& a) {
   const train::TrainConfig cfg = train::load_config(config_path, a.sets);
   if (a.print_config) {
     std::fputs(train::to_yaml(cfg).c_str(), stdout);
+    return 0;
+  }
+  if (!a.print_config_for.empty()) {
+    std::fputs(train::to_yaml(cfg, a.print_config_for).c_str(), stdout);
     return 0;
   }
   const train::ProcessGroup& group = train::ProcessGroup::world();
@@ -112,6 +117,9 @@ const bool registered = grasp::cli::register_command(
        sub.add_flag("--quiet", a->quiet, "No progress bar");
        sub.add_flag("--print-config", a->print_config,
                     "Print the resolved configuration (every key, --set applied) and exit without training");
+       sub.add_option("--print-config-for", a->print_config_for,
+                      "As --print-config, with the paths as a config file in this folder must say them (relative to "
+                      "it, the shared folder as ${GRASP_SHARED_DIR}): to copy a run's config.yaml elsewhere");
        return [a] { return run_train(*a); };
      }});
 

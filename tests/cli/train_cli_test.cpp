@@ -243,3 +243,26 @@ TEST(TrainCli, TheSameConfigAndSeedGiveTheSameRunOnAnyThreadCount) {
   ASSERT_EQ(last[0].tensors.size(), last[1].tensors.size());
   for (const auto& [name, t] : last[0].tensors) EXPECT_EQ(t.bytes, last[1].at(name).bytes) << name;
 }
+
+// A run's config.yaml copied elsewhere: --print-config-for DIR writes its paths as a file in DIR must
+// say them, and that copy loads back to the same configuration.
+TEST(TrainCli, PrintConfigForAFolderRebasesThePathsToIt) {
+  const Scratch s("train_print_for");
+  fs::create_directories(s.dir / "data");
+  fs::create_directories(s.dir / "models");
+  const fs::path cfg = write_file(s, "cfg.yaml", "model: {arch: rginnet, input_channels: 3, vqvae_checkpoint: vq.safetensors}\n"
+                                                 "data: {root: data}\n");
+  // From the folder, with relative names, as the script runs it from the repository (absolute paths stay absolute).
+  const std::string here = "cd " + s.dir.string() + " && " + GRASP_BINARY;
+  const CliRun r = grasp::testing::run_command(s, here + " train cfg.yaml --print-config-for models");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("root: ../data"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("vqvae_checkpoint: ../vq.safetensors"), std::string::npos) << r.out;
+  const fs::path copy = s.dir / "models" / "copy_config.yaml";
+  std::ofstream(copy) << r.out;
+  ASSERT_TRUE(fs::exists(cfg));
+  const CliRun a = grasp::testing::run_command(s, here + " train cfg.yaml --print-config");
+  const CliRun b = grasp::testing::run_command(s, here + " train models/copy_config.yaml --print-config");
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(a.out, b.out);
+}
