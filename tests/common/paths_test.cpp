@@ -32,15 +32,19 @@ class ScopedEnv {
   std::optional<std::string> old_;
 };
 
+// Absolute test paths under the temporary folder (TMPDIR), never a machine's own layout; nothing is
+// created there: the rules are lexical.
+fs::path under_tmp(const std::string& rel) { return fs::temp_directory_path() / "grasp_paths_test" / rel; }
+
 TEST(ConfigPaths, RelativePathsAreRelativeToTheFileFolderAndVariablesExpand) {
   EXPECT_EQ(resolve_config_path("data", "configs"), fs::path("configs/data"));
   EXPECT_EQ(resolve_config_path("../runs/vq/best.safetensors", "configs"), fs::path("runs/vq/best.safetensors"));
-  EXPECT_EQ(resolve_config_path("../runs/x", "/home/u/repo/configs"), fs::path("/home/u/repo/runs/x"));
-  EXPECT_EQ(resolve_config_path("/abs/data", "configs"), fs::path("/abs/data"));  // absolute stays
+  EXPECT_EQ(resolve_config_path("../runs/x", under_tmp("repo/configs")), under_tmp("repo/runs/x"));
+  EXPECT_EQ(resolve_config_path(under_tmp("data").string(), "configs"), under_tmp("data"));  // absolute stays
   EXPECT_EQ(resolve_config_path("data", ""), fs::path("data"));                    // "" = working directory
-  const ScopedEnv shared("GRASP_SHARED_DIR", "/srv/shared");
+  const ScopedEnv shared("GRASP_SHARED_DIR", under_tmp("shared").c_str());
   const ScopedEnv other("GRASP_TEST_DATA", "../elsewhere");
-  EXPECT_EQ(resolve_config_path("${GRASP_SHARED_DIR}/data/cornell", "configs"), fs::path("/srv/shared/data/cornell"));
+  EXPECT_EQ(resolve_config_path("${GRASP_SHARED_DIR}/data/cornell", "configs"), under_tmp("shared/data/cornell"));
   // A path that starts with a variable is as the variable says (its relative value: the working directory).
   EXPECT_EQ(resolve_config_path("${GRASP_TEST_DATA}/cornell", "configs"), fs::path("../elsewhere/cornell"));
   EXPECT_EQ(resolve_config_path("sub/${GRASP_TEST_DATA}", "configs"), fs::path("configs/elsewhere"));  // later: file-relative
@@ -59,13 +63,13 @@ TEST(ConfigPaths, UnsetSharedVariableIsTheSharedFolder) {
 }
 
 TEST(ConfigPaths, WrittenPathsLoadBackToTheSamePathFromTheirFolder) {
-  const ScopedEnv shared("GRASP_SHARED_DIR", "/srv/shared");
-  EXPECT_EQ(portable_config_path("/srv/shared/data/cornell", "runs/a"), "${GRASP_SHARED_DIR}/data/cornell");
-  EXPECT_EQ(portable_config_path("/srv/shared", "runs/a"), "${GRASP_SHARED_DIR}");
-  EXPECT_EQ(portable_config_path("/srv/sharedness/x", "runs/a"), "/srv/sharedness/x");  // not inside: a prefix only
-  EXPECT_EQ(portable_config_path("/opt/models/vq.safetensors", "runs/a"), "/opt/models/vq.safetensors");
+  const ScopedEnv shared("GRASP_SHARED_DIR", under_tmp("shared").c_str());
+  EXPECT_EQ(portable_config_path(under_tmp("shared/data/cornell"), "runs/a"), "${GRASP_SHARED_DIR}/data/cornell");
+  EXPECT_EQ(portable_config_path(under_tmp("shared"), "runs/a"), "${GRASP_SHARED_DIR}");
+  EXPECT_EQ(portable_config_path(under_tmp("sharedness/x"), "runs/a"), under_tmp("sharedness/x").string());  // a prefix only
+  EXPECT_EQ(portable_config_path(under_tmp("models/vq.safetensors"), "runs/a"), under_tmp("models/vq.safetensors").string());
   for (const std::string p : {"runs/vq/checkpoints/best.safetensors", "models/x.safetensors", "../other/data"}) {
-    for (const std::string dir : {"runs/a", "docs/results/s/cells/c", "/tmp/run"}) {
+    for (const std::string dir : {std::string("runs/a"), std::string("docs/results/s/cells/c"), under_tmp("run").string()}) {
       SCOPED_TRACE(p + " in " + dir);
       const std::string written = portable_config_path(p, dir);
       const fs::path back = resolve_config_path(written, dir);

@@ -25,13 +25,14 @@ void write(const fs::path& p, const std::string& text) {
 
 TEST(ConfigPathRules, RelativePathsInTheFileAreRelativeToItsFolderSetValuesToTheWorkingDirectory) {
   Scratch s("cfg_paths");
+  const std::string absolute = (s / "elsewhere/extra").string();  // an absolute path stays as written
   write(s / "project/configs/run.yaml",
         "model: {arch: rginnet, input_channels: 3, vqvae_checkpoint: ../runs/vq/best.safetensors}\n"
-        "data: {root: ../data/images, unlabelled_roots: [../more, /abs/extra]}\n");
+        "data: {root: ../data/images, unlabelled_roots: [../more, '" + absolute + "']}\n");
   const TrainConfig c = load_config(s / "project/configs/run.yaml");
   EXPECT_EQ(c.model.vqvae_checkpoint, (s / "project/runs/vq/best.safetensors").string());
   EXPECT_EQ(c.data.root, (s / "project/data/images").string());
-  EXPECT_EQ(c.data.unlabelled_roots, (std::vector<std::string>{(s / "project/more").string(), "/abs/extra"}));
+  EXPECT_EQ(c.data.unlabelled_roots, (std::vector<std::string>{(s / "project/more").string(), absolute}));
   const TrainConfig set = load_config(s / "project/configs/run.yaml", {"data.root=local/images"});
   EXPECT_EQ(set.data.root, "local/images");  // a command-line value: the working directory's
 }
