@@ -64,7 +64,7 @@ std::string verify(SafeTensorsFile& file, const ImportArgs& a, int64_t* paramete
   } catch (const Error& e) {
     GRASP_FAIL(e.what(), hint);
   }
-  meta.extra_json = nlohmann::json{{"imported_from", file.source}, {"grasp_version", GRASP_VERSION}}.dump();
+  meta.extra_json = nlohmann::json{{"imported_from", file.source}}.dump();
   nn::set_checkpoint_meta(file, meta);  // later loads need no --arch
   const nn::ModelConfig& c = meta.model;
   if (vqvae)

@@ -69,6 +69,24 @@ fs::path run_dir_of(const fs::path& file) {
 
 }  // namespace
 
+const char* to_string(SplitSource s) {
+  switch (s) {
+    case SplitSource::kSplitFile: return "split.txt";
+    case SplitSource::kConfig: return "config";
+    case SplitSource::kUnknown: break;
+  }
+  return "";
+}
+
+const char* to_string(CheckpointSource s) {
+  switch (s) {
+    case CheckpointSource::kTrained: return "trained";
+    case CheckpointSource::kImported: return "imported";
+    case CheckpointSource::kForeign: break;
+  }
+  return "foreign";
+}
+
 CheckpointInfo checkpoint_info(const fs::path& file, const std::string& arch, int input_channels) {
   CheckpointInfo info;
   info.file = file;
@@ -77,23 +95,23 @@ CheckpointInfo checkpoint_info(const fs::path& file, const std::string& arch, in
   const SafeTensorsFile tensors = read_tensor_file(file);
   const std::optional<nn::CheckpointMeta> meta = nn::read_checkpoint_meta(tensors);
   if (!meta) {
-    info.source = "foreign";
+    info.source = CheckpointSource::kForeign;
     info.source_text = str_cat("imported/foreign: ", starts_like_torch(file) ? "a PyTorch file" : "a safetensors file",
                                " without ginnet.cpp metadata (architecture and input channels guessed from the tensor "
                                "names and shapes; no training record)");
   } else {
     nlohmann::json extra = nlohmann::json::parse(meta->extra_json, nullptr, false);
     if (!extra.is_object()) extra = nlohmann::json::object();
-    info.grasp_version = extra.value("grasp_version", "");
+    info.grasp_version = meta->grasp_version;
     const std::string by = info.grasp_version.empty() ? "(grasp version not recorded)" : "by grasp " + info.grasp_version;
     if (extra.contains("imported_from")) {
-      info.source = "imported";
+      info.source = CheckpointSource::kImported;
       info.imported_from = extra.value("imported_from", "");
       info.source_text = str_cat("imported from the PyTorch file ", info.imported_from, " by grasp import-torch ",
                                  info.grasp_version.empty() ? "(version not recorded)" : info.grasp_version,
                                  "; not trained here");
     } else {
-      info.source = "trained";
+      info.source = CheckpointSource::kTrained;
       info.source_text = "trained here " + by;
       info.epoch = meta->epoch;
       info.step = meta->step;
@@ -112,15 +130,15 @@ CheckpointInfo checkpoint_info(const fs::path& file, const std::string& arch, in
       info.output_size = config_value(config, "data", "output_size");
       info.split.spec = config_value(config, "data", "split");
       info.split.labels = config_value(config, "data", "labels");
-      if (!info.split.spec.empty()) info.split.from = "config";
+      if (!info.split.spec.empty()) info.split.from = SplitSource::kConfig;
     }
   }
   // The run's split.txt (run/checkpoints/NAME.safetensors), else a released model's NAME_split.txt beside it.
   const fs::path run = run_dir_of(file);
   const fs::path released = file.parent_path() / (file.stem().string() + "_split.txt");
   const fs::path split_file = fs::is_regular_file(run / "split.txt") ? run / "split.txt" : released;
-  if (meta && info.source == "trained" && fs::is_regular_file(split_file)) {
-    info.split.from = "split.txt";
+  if (info.source == CheckpointSource::kTrained && fs::is_regular_file(split_file)) {
+    info.split.from = SplitSource::kSplitFile;
     info.split.file = split_file;
     auto n = count_tagged_lines(split_file);
     info.split.train = n["train"];
@@ -162,16 +180,16 @@ std::string format_checkpoint_info(const CheckpointInfo& c) {
     os << "  data: root " << or_unknown(c.data_root) << " (" << or_unknown(c.dataset) << "), split "
        << or_unknown(c.split.spec) << ", labels " << or_unknown(c.split.labels) << "\n";
   }
-  os << "  model: " << c.arch << ", " << c.input_channels << " input channels" << (c.source == "foreign" ? " (guessed)" : "")
+  os << "  model: " << c.arch << ", " << c.input_channels << " input channels" << (c.source == CheckpointSource::kForeign ? " (guessed)" : "")
      << "\n";
   os << "  split: ";
-  if (c.split.from == "split.txt") {
+  if (c.split.from == SplitSource::kSplitFile) {
     os << *c.split.train << " train";
     if (c.split.validation) os << " + " << *c.split.validation << " validation";
     os << ", " << *c.split.test << " test";
     if (c.split.labelled) os << ", " << *c.split.labelled << " labelled";
     os << " (" << c.split.file.string() << (c.split.validation ? ", val_ids.txt" : "") << ")\n";
-  } else if (c.split.from == "config") {
+  } else if (c.split.from == SplitSource::kConfig) {
     os << "data.split " << c.split.spec << ", data.labels " << or_unknown(c.split.labels) << " (no split.txt beside the "
        << "checkpoint; its ids: grasp data-info --data DATA_ROOT --split " << c.split.spec << " --list)\n";
   } else {
@@ -193,7 +211,7 @@ nlohmann::json checkpoint_info_json(const CheckpointInfo& c) {
   auto number = [](const auto& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
   nlohmann::json j;
   j["file"] = c.file.string();
-  j["source"] = c.source;
+  j["source"] = to_string(c.source);
   j["source_text"] = c.source_text;
   j["grasp_version"] = text(c.grasp_version);
   j["imported_from"] = text(c.imported_from);
@@ -204,8 +222,8 @@ nlohmann::json checkpoint_info_json(const CheckpointInfo& c) {
   j["config"] = {{"data.root", text(c.data_root)},   {"data.dataset", text(c.dataset)},
                  {"data.split", text(c.split.spec)}, {"data.labels", text(c.split.labels)},
                  {"data.output_size", text(c.output_size)}};
-  j["model"] = {{"arch", c.arch}, {"input_channels", c.input_channels}, {"guessed", c.source == "foreign"}};
-  j["split"] = {{"from", text(c.split.from)},
+  j["model"] = {{"arch", c.arch}, {"input_channels", c.input_channels}, {"guessed", c.source == CheckpointSource::kForeign}};
+  j["split"] = {{"from", text(to_string(c.split.from))},
                 {"file", c.split.file.empty() ? nlohmann::json() : nlohmann::json(c.split.file.string())},
                 {"train", number(c.split.train)},
                 {"test", number(c.split.test)},

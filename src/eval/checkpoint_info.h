@@ -9,11 +9,17 @@
 
 namespace grasp::eval {
 
+// Where the split shown comes from: the run's split.txt (or a released model's NAME_split.txt beside
+// NAME.safetensors), only the config's spec, or nowhere.
+enum class SplitSource { kUnknown, kSplitFile, kConfig };
+// Who made the file: grasp train, grasp import-torch, or something without our metadata.
+enum class CheckpointSource { kTrained, kImported, kForeign };
+const char* to_string(SplitSource s);       // "", "split.txt", "config" (the JSON's words)
+const char* to_string(CheckpointSource s);  // "trained", "imported", "foreign"
+
 struct SplitInfo {
-  // "split.txt" (the run's split.txt, or a released model's NAME_split.txt beside NAME.safetensors),
-  // "config" (only the config's spec) or "" (unknown).
-  std::string from;
-  std::filesystem::path file;  // the split file read, when from == "split.txt"
+  SplitSource from = SplitSource::kUnknown;
+  std::filesystem::path file;  // the split file read, when from == kSplitFile
   std::string spec;          // data.split of the config ("" when unknown)
   std::string labels;        // data.labels of the config
   // Counted from split.txt (train is what the model trained on: validation images are not in it).
@@ -22,7 +28,7 @@ struct SplitInfo {
 
 struct CheckpointInfo {
   std::filesystem::path file;
-  std::string source;       // "trained" (written by grasp train), "imported" (grasp import-torch) or "foreign"
+  CheckpointSource source = CheckpointSource::kForeign;
   std::string source_text;  // one line for the table, e.g. "trained here by grasp 0.1.0"
   std::string grasp_version;  // the grasp that wrote it, "" when not recorded
   std::string imported_from;  // the PyTorch file grasp import-torch read

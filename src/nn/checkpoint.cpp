@@ -87,6 +87,7 @@ void set_checkpoint_meta(SafeTensorsFile& file, const CheckpointMeta& meta) {
   file.metadata["epoch"] = std::to_string(meta.epoch);
   file.metadata["config"] = meta.config_yaml;
   file.metadata["extra"] = meta.extra_json;
+  file.metadata["grasp_version"] = GRASP_VERSION;  // the writer, whatever meta says
 }
 
 std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file) {
@@ -103,6 +104,7 @@ std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file) 
   m.epoch = std::stoll(get("epoch"));
   m.config_yaml = get("config");
   m.extra_json = get("extra");
+  if (auto v = file.metadata.find("grasp_version"); v != file.metadata.end()) m.grasp_version = v->second;
   return m;
 }
 

@@ -17,6 +17,7 @@ struct CheckpointMeta {
   int64_t epoch = 0;           // completed epochs
   std::string config_yaml;     // the resolved run configuration (metadata "config")
   std::string extra_json = "{}";  // anything else (metrics, split ids file, ...) (metadata "extra")
+  std::string grasp_version;      // read back: the grasp that wrote the file ("" for older files); set on write
 };
 
 // Writes model tensors under their state-dict names, the optimizer state under "optim.", the

@@ -9,7 +9,6 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <nlohmann/json.hpp>
 
 #include "common/safetensors.h"
 #include "eval/visualize.h"
@@ -133,12 +132,7 @@ void RunFiles::write_metrics(const MetricSchema& schema, const std::vector<Epoch
 
 void RunFiles::save_checkpoint(const std::string& name, const nn::Module& model, const nn::Optimizer* optimizer,
                                const nn::CheckpointMeta& meta) const {
-  if (!writes_) return;
-  nn::CheckpointMeta stamped = meta;  // which grasp wrote it (grasp info shows it; nothing reads it back)
-  nlohmann::json extra = nlohmann::json::parse(meta.extra_json);
-  extra["grasp_version"] = GRASP_VERSION;
-  stamped.extra_json = extra.dump();
-  nn::save_checkpoint(checkpoint(name), model, optimizer, stamped);
+  if (writes_) nn::save_checkpoint(checkpoint(name), model, optimizer, meta);
 }
 
 }  // namespace grasp::train

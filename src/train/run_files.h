@@ -51,8 +51,7 @@ class RunFiles {
   void write_text(const std::string& name, const std::string& text) const;
   void write_image(const std::string& name, const cv::Mat& bgr) const;
   void write_metrics(const MetricSchema& schema, const std::vector<EpochMetrics>& history, int best_epoch) const;
-  // The checkpoint run_dir/checkpoints/NAME.safetensors; meta.extra_json (a JSON object) gains
-  // "grasp_version", the version of the grasp that wrote it.
+  // The checkpoint run_dir/checkpoints/NAME.safetensors (nn::save_checkpoint stamps the grasp version).
   void save_checkpoint(const std::string& name, const nn::Module& model, const nn::Optimizer* optimizer,
                        const nn::CheckpointMeta& meta) const;
 
