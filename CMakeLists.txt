@@ -89,8 +89,9 @@ else()
 endif()
 
 # One static library per source area, so a change in one area rebuilds only its dependants.
-# Areas: common <- autograd <- nn/data/robot <- eval <- train, and rosnode (<- eval) when ROS 1 is
-# found; each globs its own folder.
+# Areas: common <- torch <- autograd <- nn/data/robot <- eval <- train; app (<- eval, robot: the
+# frame path the CLI, the ROS node and Python share); rosnode (<- app) when ROS 1 is found; each
+# globs its own folder.
 function(grasp_area name)
   cmake_parse_arguments(A "" "" "DEPS" ${ARGN})
   file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
@@ -105,13 +106,15 @@ endfunction()
 grasp_area(common DEPS Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_compile_definitions(grasp_common PUBLIC GRASP_VERSION="${PROJECT_VERSION}")
 target_compile_definitions(grasp_common PRIVATE GRASP_DEFAULT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+grasp_area(torch DEPS grasp_common)  # PyTorch files read without Python (zip, pickle, state dicts)
 grasp_area(autograd DEPS grasp_common)
-grasp_area(nn DEPS grasp_autograd onnx)
+grasp_area(nn DEPS grasp_autograd grasp_torch onnx)
 grasp_area(data DEPS grasp_autograd ${CHOLMOD_LIB} yaml-cpp)
 target_include_directories(grasp_data PUBLIC ${CHOLMOD_INCLUDE})
 grasp_area(robot DEPS grasp_common ${orocos_kdl_LIBRARIES} yaml-cpp)
 target_include_directories(grasp_robot PUBLIC ${orocos_kdl_INCLUDE_DIRS})
-grasp_area(eval DEPS grasp_nn grasp_data grasp_robot)  # eval/predict_plan: the network, then the arm plan
+grasp_area(eval DEPS grasp_nn grasp_data)
+grasp_area(app DEPS grasp_eval grasp_robot)  # app/predict_plan: the network, then the arm plan
 grasp_area(train DEPS grasp_nn grasp_data grasp_eval yaml-cpp)
 grasp_area(bench DEPS grasp_nn grasp_robot)  # grasp bench / ik-bench: speed of the engine and the IK, no training code
 if(GRASP_MPI)
@@ -129,7 +132,7 @@ file(GLOB cli_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 # `grasp bench --onnx` runs ONNX Runtime through this script, found beside the binary.
 configure_file(${PROJECT_SOURCE_DIR}/scripts/ort_run.js ${CMAKE_BINARY_DIR}/ort_run.js COPYONLY)
 add_executable(grasp ${cli_srcs})
-target_link_libraries(grasp PRIVATE grasp_bench grasp_train grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
+target_link_libraries(grasp PRIVATE grasp_bench grasp_train grasp_app grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
 
 if(GRASP_ROS_FOUND)
   # C++ message headers in build/generated, which comes before /usr/include:
@@ -176,7 +179,7 @@ if(GRASP_ROS_FOUND)
     DEPENDS ${PROJECT_SOURCE_DIR}/src/rosnode/msg/JointCommand.msg
     COMMENT "gencpp: baxter_core_msgs/JointCommand.h")
   add_custom_target(grasp_ros_msgs DEPENDS ${grasp_ros_gen}/baxter_core_msgs/JointCommand.h ${grasp_ros_headers})
-  grasp_area(rosnode DEPS grasp_eval grasp_robot PkgConfig::ROSCPP)
+  grasp_area(rosnode DEPS grasp_app PkgConfig::ROSCPP)
   add_dependencies(grasp_rosnode grasp_ros_msgs)
   target_include_directories(grasp_rosnode BEFORE PUBLIC ${grasp_ros_gen})
   target_link_libraries(grasp PRIVATE grasp_rosnode)
@@ -192,7 +195,7 @@ if(GRASP_BUILD_TESTS)
   add_library(grasp_test_support STATIC ${support_srcs} ${PROJECT_SOURCE_DIR}/cmake/empty.cpp)
   target_include_directories(grasp_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(grasp_test_support PUBLIC GTest::gtest grasp_common)
-  set(grasp_test_areas common autograd nn data eval robot train cli)
+  set(grasp_test_areas common torch autograd nn data eval robot app train cli)
   if(GRASP_ROS_FOUND)
     list(APPEND grasp_test_areas rosnode)  # tests/rosnode: its own rosmaster on a free loopback port
   endif()
@@ -200,7 +203,7 @@ if(GRASP_BUILD_TESTS)
     file(GLOB_RECURSE tsrcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/${area}/*.cpp)
     if(tsrcs)
       add_executable(test_${area} ${tsrcs})
-      target_link_libraries(test_${area} PRIVATE grasp_test_support grasp_train grasp_eval grasp_robot GTest::gtest_main)
+      target_link_libraries(test_${area} PRIVATE grasp_test_support grasp_train grasp_app grasp_eval grasp_robot GTest::gtest_main)
       if(area STREQUAL "rosnode")
         target_link_libraries(test_${area} PRIVATE grasp_rosnode)
         add_dependencies(test_${area} grasp_ros_msgs)

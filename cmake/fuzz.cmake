@@ -8,11 +8,11 @@
 option(GRASP_FUZZ "Build the libFuzzer targets (clang; -fsanitize=fuzzer,address,undefined)" OFF)
 
 file(GLOB grasp_fuzz_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_*.cpp)
-# Each target links only the area it parses (train_config: grasp_train; torch_pickle: grasp_common; the rest:
+# Each target links only the area it parses (train_config: grasp_train; torch_pickle: grasp_torch; the rest:
 # data and robot).
 set(grasp_fuzz_libs_default grasp_data grasp_robot grasp_common)
 set(grasp_fuzz_libs_train_config grasp_train)
-set(grasp_fuzz_libs_torch_pickle grasp_common)
+set(grasp_fuzz_libs_torch_pickle grasp_torch)
 set(grasp_fuzz_corpus ${PROJECT_SOURCE_DIR}/tests/fuzz/corpus)
 
 if(GRASP_FUZZ)

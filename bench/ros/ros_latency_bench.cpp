@@ -42,7 +42,7 @@ struct Rig {
     depth_pub = nh->advertise<sensor_msgs::Image>("/bench/camera/aligned_depth_to_color/image_raw", 4);
     node = std::make_unique<NodeProcess>(
         ros_session, dir, "bench",
-        std::vector<std::string>{"--checkpoint", weights.string(), "--robot", "configs/robots/baxter_left.yaml",
+        std::vector<std::string>{"--checkpoint", weights.string(), "--crop", "center", "--robot", "configs/robots/baxter_left.yaml",
                                  "--camera", "configs/cameras/realsense_d435_640x480_metres.yaml"});
     if (!wait_until([&] {
           return !node->running() || (rgb_pub.getNumSubscribers() && depth_pub.getNumSubscribers() &&

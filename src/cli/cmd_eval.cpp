@@ -28,7 +28,7 @@ struct EvalArgs {
   std::string data, dataset = "auto", split = "all", json, csv, vis, sheet, frame;
   std::string precision = "fp32";
   int top_k = 1, min_distance = 20, batch_size = 8, crop_size = 224;
-  double iou = 0.25, threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
+  double iou = 0.25, threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth, scale = 1.0;
   bool iou_sweep = false, smooth_angle = false;
 };
 
@@ -39,24 +39,23 @@ int eval_frames(const EvalArgs& a, const std::vector<std::shared_ptr<nn::GraspMo
                 const eval::EvalOptions& detect) {
   GRASP_CHECK(a.vis.empty() && a.sheet.empty() && a.csv.empty(), "--frame: --vis, --sheet and --csv are for the "
               "reference framing; with --frame use --json");
-  eval::FrameOptions options;
-  options.eval = detect;
-  options.crop = a.frame;
-  options.crop_size = a.crop_size;
-  options.min_valid_depth = 0;  // the dataset already refused or repaired its depth images
-  (void)eval::parse_crop_center(a.frame, 1 << 20, 1 << 20);  // the form, before any image
+  eval::Framing framing_mode = eval::parse_framing(a.frame, a.crop_size, "--frame");
+  GRASP_CHECK(a.scale > 0 && std::isfinite(a.scale), "--scale: expected a positive factor, got ", a.scale);
+  framing_mode.scale = a.scale;
+  const std::string framing =
+      eval::to_string(framing_mode) + (a.scale != 1.0 ? str_cat(", resized by ", a.scale) : std::string());
   nlohmann::ordered_json j = nlohmann::ordered_json::array();
   std::printf("| checkpoint | dataset | split | framing | images | correct | accuracy |\n|---|---|---|---|---:|---:|---:|\n");
   for (size_t m = 0; m < models.size(); ++m) {
-    const eval::FrameEvalResult r = eval::evaluate_frames(*models[m], dataset, split.test, options, a.iou);
+    const eval::FrameEvalResult r = eval::evaluate_frames(*models[m], dataset, split.test, framing_mode, detect, a.iou);
     const int n = static_cast<int>(r.images.size());
-    std::printf("| %s | %s | %s | crop %s, %s | %d | %d | %.2f %% |\n", labels[m].c_str(), dataset.name().c_str(),
-                a.split.c_str(), a.frame.c_str(), a.crop_size > 0 ? (std::to_string(a.crop_size) + " px").c_str() : "whole", n, r.correct(), 100.0 * r.correct() / std::max(n, 1));
+    std::printf("| %s | %s | %s | %s | %d | %d | %.2f %% |\n", labels[m].c_str(), dataset.name().c_str(),
+                a.split.c_str(), framing.c_str(), n, r.correct(), 100.0 * r.correct() / std::max(n, 1));
     nlohmann::ordered_json per_image = nlohmann::ordered_json::array();
     for (const auto& im : r.images)
       per_image.push_back({{"id", im.id}, {"success", im.success}, {"max_iou", im.max_iou},
                            {"crop_top_left", {im.crop_top, im.crop_left}}});
-    j.push_back({{"checkpoint", labels[m]}, {"framing", "crop " + a.frame}, {"images", n}, {"correct", r.correct()},
+    j.push_back({{"checkpoint", labels[m]}, {"framing", framing}, {"images", n}, {"correct", r.correct()},
                  {"per_image", per_image}});
   }
   if (!a.json.empty()) {
@@ -171,6 +170,8 @@ int run_eval(const EvalArgs& a) {
   run.eval.post.smooth_cos_sin = a.smooth_angle;
 
   const std::vector<std::string> labels = row_labels(a.checkpoints);
+  GRASP_CHECK(!a.frame.empty() || (a.scale == 1.0 && a.crop_size == 224), "--scale and --crop-size: expected with --frame "
+              "(the reference framing crops around the labels at the dataset's size)");
   if (!a.frame.empty()) return eval_frames(a, models, labels, *dataset, split, run.eval);
   std::vector<eval::EvalResult> results;
   for (size_t m = 0; m < models.size(); ++m) {
@@ -253,10 +254,12 @@ const bool registered = grasp::cli::register_command(
        sub.add_option("--vis", a->vis, "Write one PNG per image (crop, GT and predicted grasps, maps) here");
        sub.add_option("--frame", a->frame,
                       "Instead of the reference framing (a crop around the labels), frame each image as grasp predict "
-                      "--crop does (center, or x,y), at --crop-size: the accuracy on camera frames");
+                      "--crop does (tiles, whole, center, or x,y), at --crop-size: the accuracy on camera frames");
        sub.add_option("--crop-size", a->crop_size,
-                      "With --frame: the side of the square the network reads (224 as trained; 0 = the largest the "
-                      "frame holds, a multiple of 32)")
+                      "With --frame: the side of the square the network reads, and of the tiles (224 as trained; 0 "
+                      "with center or x,y = the largest the frame holds, a multiple of 32)")
+           ->capture_default_str();
+       sub.add_option("--scale", a->scale, "With --frame: resize each image by this factor first")
            ->capture_default_str();
        sub.add_option("--sheet", a->sheet,
                       "Write one contact sheet (.png or .jpg) of the whole split (crops, GT and predicted grasps, green/red "

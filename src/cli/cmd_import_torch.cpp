@@ -10,7 +10,7 @@
 #include "cli/command.h"
 #include "common/check.h"
 #include "common/safetensors.h"
-#include "common/torch_file.h"
+#include "torch/torch_file.h"
 #include "nn/checkpoint.h"
 #include "nn/models/factory.h"
 #include "nn/serialize.h"

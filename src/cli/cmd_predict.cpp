@@ -17,7 +17,7 @@
 #include "data/depth_validity.h"
 #include "data/image_io.h"
 #include "eval/eval_run.h"
-#include "eval/predict_plan.h"
+#include "app/predict_plan.h"
 #include "eval/visualize.h"
 #include "nn/checkpoint.h"
 #include "robot/camera.h"
@@ -53,7 +53,7 @@ nlohmann::ordered_json grasp_json(const Grasp& g) {
 
 // The plan on standard output: which grasp the arm executes, the stronger ones it cannot and why,
 // and the joint targets (radians, in the robot's joint order).
-void print_plan(const eval::FrameResult& fr) {
+void print_plan(const app::FrameResult& fr) {
   const robot::PlanResult& plan = fr.plan;
   if (fr.planned_rank > 0) {
     std::printf("plan: ok: grasp %d (quality %.3f), opening %.1f cm at %.3f m (gripper %.1f-%.1f cm)\n", fr.planned_rank,
@@ -80,7 +80,10 @@ void print_plan(const eval::FrameResult& fr) {
 int run_predict(const PredictArgs& a) {
   for (const auto& [flag, file] : {std::pair{"--checkpoint", a.model.checkpoint}, {"--rgb", a.rgb}, {"--depth", a.depth}})
     GRASP_CHECK(file.empty() || fs::is_regular_file(file), flag, ": expected an existing file, got '", file, "'", did_you_mean_path(file));
-  const eval::FrameOptions frame_options = a.detect.frame_options();
+  const app::FrameOptions frame_options = a.detect.frame_options();
+  GRASP_CHECK(a.save_input.empty() || frame_options.framing.mode != eval::FramingMode::kTiles,
+              "--save-input: with --crop tiles the network reads several windows, not one input; use --crop whole, "
+              "center or x,y");
   GRASP_CHECK(a.camera.empty() == a.robot.empty(), "--camera and --robot: expected both or neither, got only ",
               a.camera.empty() ? "--robot" : "--camera");
 
@@ -100,7 +103,7 @@ int run_predict(const PredictArgs& a) {
 
   std::vector<std::string> warnings;  // what decoding changed, on stderr and in the JSON
   std::string note;
-  eval::Frame frame;
+  app::Frame frame;
   frame.rgb_name = a.rgb;
   frame.depth_name = a.depth;
   frame.rgb = data::read_rgb_image(a.rgb, &note);
@@ -114,22 +117,22 @@ int run_predict(const PredictArgs& a) {
     if (robot_model) frame.plan_depth = robot::read_depth_image(a.depth);  // unchanged, times depth_scale
   }
   GRASP_CHECK(a.candidates >= 1, "--candidates: expected at least 1, got ", a.candidates);
-  std::optional<eval::FramePlanner> planner;
+  std::optional<app::FramePlanner> planner;
   if (robot_model)
-    planner.emplace(eval::FramePlanner{*robot_model, *camera, a.plan.plan_options(*robot_model), a.candidates});
-  const eval::FrameResult fr = eval::predict_and_plan(*model, frame, frame_options, planner ? &*planner : nullptr);
+    planner.emplace(app::FramePlanner{*robot_model, *camera, a.plan.plan_options(*robot_model), a.candidates});
+  const app::FrameResult fr = app::predict_and_plan(*model, frame, frame_options, planner ? &*planner : nullptr);
   warnings.insert(warnings.end(), fr.warnings.begin(), fr.warnings.end());
   for (const auto& w : warnings) std::fprintf(stderr, "predict: warning: %s\n", w.c_str());
   const eval::PredictResult& p = fr.predict;
 
   if (!a.save_input.empty()) {
-    const auto& x = p.crop.input;  // [C, S, S], what the network read
+    const auto& x = p.crop.input;  // [C, H, W], what the network read
     write_file_atomic(a.save_input, x.data(), x.size() * sizeof(float));
     std::printf("predict: wrote the network input [1, %d, %d, %d] (float32, little-endian, row-major) to %s\n",
-                p.crop.channels, p.crop.size, p.crop.size, a.save_input.c_str());
+                p.crop.channels, p.crop.rows, p.crop.cols, a.save_input.c_str());
   }
-  std::printf("%s: %d x %d, crop %d at top %d, left %d; %s forward %.1f ms\n", a.rgb.c_str(), rgb.cols, rgb.rows,
-              p.crop.size, p.crop.top, p.crop.left, model->config.arch.c_str(), p.forward_ms);
+  std::printf("%s: %d x %d, %s; %s forward %.1f ms\n", a.rgb.c_str(), rgb.cols, rgb.rows, fr.framing.c_str(),
+              model->config.arch.c_str(), p.forward_ms);
   if (p.grasps.empty()) {
     std::printf("no grasp: no quality peak above %.3g\n", a.detect.threshold);
   } else {
@@ -141,7 +144,7 @@ int run_predict(const PredictArgs& a) {
       const Grasp& g = p.grasps[i];
       std::string cm;
       if (metric) {
-        const double w = robot::measured_opening_m(*camera, frame.plan_depth, eval::image_grasp_of(g), planner->options);
+        const double w = robot::measured_opening_m(*camera, frame.plan_depth, app::image_grasp_of(g), planner->options);
         cm = std::isfinite(w) ? str_cat(" ", std::round(w * 1000.0) / 10.0, " |") : " n/a |";
       }
       std::printf("| %zu | %.0f | %.0f | %.1f | %.1f |%s %.1f | %.3f |\n", i + 1, g.center.c, g.center.r,
@@ -159,7 +162,8 @@ int run_predict(const PredictArgs& a) {
   j["rgb"] = a.rgb;
   j["depth"] = a.depth.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(a.depth);
   j["image_size"] = {{"rows", rgb.rows}, {"cols", rgb.cols}};
-  j["crop"] = {{"top", p.crop.top}, {"left", p.crop.left}, {"size", p.crop.size}};
+  j["framing"] = fr.framing;
+  j["crop"] = {{"top", p.crop.top}, {"left", p.crop.left}, {"rows", p.crop.rows}, {"cols", p.crop.cols}};
   j["forward_ms"] = p.forward_ms;
   if (!warnings.empty()) j["warnings"] = warnings;
   j["grasps"] = nlohmann::ordered_json::array();
@@ -185,12 +189,17 @@ int run_predict(const PredictArgs& a) {
     write_file_atomic(a.json, text.data(), text.size());
   }
   if (!a.vis.empty()) {
-    // The crop-frame panel: grasps shifted back into crop pixels.
+    // The panel of the window the grasps came from: grasps moved into its pixels.
     std::vector<Grasp> in_crop = p.grasps;
-    for (Grasp& g : in_crop) g.center = {g.center.r - p.crop.top, g.center.c - p.crop.left};
+    const double scale = frame_options.framing.scale;  // the crop is in resized pixels
+    for (Grasp& g : in_crop) {
+      g.center = {g.center.r * scale - p.crop.top, g.center.c * scale - p.crop.left};
+      g.length *= scale;
+      g.width *= scale;
+    }
     eval::PanelOptions panel;
-    panel.title = fs::path(a.rgb).filename().string() + "  crop top " + std::to_string(p.crop.top) + " left " +
-                  std::to_string(p.crop.left);
+    panel.scale = p.crop.rows <= 256 ? 2 : 1;  // a crop drawn large, a whole frame as it is
+    panel.title = fs::path(a.rgb).filename().string() + "  " + fr.framing;
     eval::write_panel_png(a.vis, p.crop.rgb, {}, in_crop, p.maps, panel);
   }
   if (!plan_failure.empty()) {

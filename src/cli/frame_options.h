@@ -2,12 +2,13 @@
 // detection (crop, peaks, depth repair) and the arm plan, each added to a CLI11 subcommand in one call.
 #pragma once
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <memory>
 #include <string>
 
 #include "common/check.h"
 #include "data/depth_validity.h"
-#include "eval/predict_plan.h"
+#include "app/predict_plan.h"
 #include "nn/checkpoint.h"
 #include "robot/grasp_plan.h"
 #include "robot/robot_model.h"
@@ -38,16 +39,23 @@ struct ModelArgs {
 
 // --crop, --top-k, --min-distance, --threshold, --min-valid-depth, --smooth-angle.
 struct DetectArgs {
-  std::string crop = "center";
+  std::string crop = "tiles";
   int top_k = 1, min_distance = 20, crop_size = 224;
-  double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth;
+  double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth, scale = 1.0;
   bool smooth_angle = false;
 
   void add_to(CLI::App& sub, bool with_top_k = true) {
-    sub.add_option("--crop", crop, "224 crop centred at the image centre ('center') or at pixel 'x,y'")
+    sub.add_option("--crop", crop,
+                   "How the network sees the frame: 'tiles' (crops overlapping by half, stitched: the object "
+                   "anywhere), 'whole' (the whole frame at once), 'center' or 'x,y' (one crop there)")
         ->capture_default_str();
     sub.add_option("--crop-size", crop_size,
-                   "Side of the square the network reads (224 as trained; 0 = the largest the frame holds, a multiple of 32)")
+                   "Side of the square crop and of the tiles (224 as trained; 0 with center or x,y = the largest the "
+                   "frame holds, a multiple of 32)")
+        ->capture_default_str();
+    sub.add_option("--scale", scale,
+                   "Resize the frame by this factor first, so that objects appear at the size the network was "
+                   "trained on (e.g. 0.5 for a camera twice as close or twice the resolution)")
         ->capture_default_str();
     if (with_top_k) sub.add_option("--top-k", top_k, "Number of grasps to report")->capture_default_str();
     sub.add_option("--min-distance", min_distance, "Peak search window half-size and border (px)")->capture_default_str();
@@ -59,16 +67,17 @@ struct DetectArgs {
     sub.add_flag("--smooth-angle", smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");
   }
   // Checks the values (grasp::Error naming the option) and returns the frame options.
-  eval::FrameOptions frame_options() const {
+  app::FrameOptions frame_options() const {
     GRASP_CHECK(top_k >= 1, "--top-k: expected at least 1, got ", top_k);
     GRASP_CHECK(min_distance >= 1, "--min-distance: expected at least 1 pixel, got ", min_distance);
-    eval::FrameOptions o;
+    app::FrameOptions o;
     o.eval.detect.peaks.num_peaks = top_k;
     o.eval.detect.peaks.min_distance = min_distance;
     o.eval.detect.peaks.threshold_abs = threshold;
     o.eval.post.smooth_cos_sin = smooth_angle;
-    o.crop = crop;
-    o.crop_size = crop_size;
+    o.framing = eval::parse_framing(crop, crop_size, "--crop");
+    GRASP_CHECK(scale > 0 && std::isfinite(scale), "--scale: expected a positive factor, got ", scale);
+    o.framing.scale = scale;
     o.min_valid_depth = min_valid_depth;
     return o;
   }

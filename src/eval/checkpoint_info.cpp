@@ -10,7 +10,7 @@
 
 #include "common/check.h"
 #include "common/safetensors.h"
-#include "common/torch_file.h"
+#include "torch/torch_file.h"
 #include "data/sample.h"
 #include "data/synth_random.h"
 #include "eval/eval_run.h"

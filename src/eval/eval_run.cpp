@@ -39,19 +39,19 @@ class EvalModeScope {
 
 // One forward pass on n stacked [C, S, S] inputs ([n, C, S, S]); returns the four [S, S] planes of each.
 std::vector<RawOutputs> forward_batch(nn::GraspModel& model, const std::vector<float>& input, int n, int channels,
-                                      int size, const std::function<void(const nn::GraspOutput&)>& seen) {
+                                      int rows, int cols, const std::function<void(const nn::GraspOutput&)>& seen) {
   GRASP_CHECK(channels == model.config.input_channels, "forward: model '", model.config.arch, "' expects ",
               model.config.input_channels, " input channels, got ", channels);
-  ag::Tensor x = ag::Tensor::from_vector({n, channels, size, size}, input);  // [n, C, S, S]
+  ag::Tensor x = ag::Tensor::from_vector({n, channels, rows, cols}, input);  // [n, C, H, W]
   const nn::GraspOutput y = model.forward(x);
   for (const auto& [t, name] : {std::pair{&y.pos, "pos"}, {&y.cos, "cos"}, {&y.sin, "sin"}, {&y.width, "width"}})
-    GRASP_CHECK(t->shape() == (ag::Shape{n, 1, size, size}), "forward: expected the ", name, " output [", n, ", 1, ",
-                size, ", ", size, "], got ", t->shape());
+    GRASP_CHECK(t->shape() == (ag::Shape{n, 1, rows, cols}), "forward: expected the ", name, " output [", n, ", 1, ",
+                rows, ", ", cols, "], got ", t->shape());
   if (seen) seen(y);
-  const size_t plane = size_t(size) * size;
+  const size_t plane = size_t(rows) * cols;
   std::vector<RawOutputs> out;
   for (int i = 0; i < n; ++i) {
-    auto at = [&](const ag::Tensor& t) { return Map::from(t.data() + i * plane, size, size); };
+    auto at = [&](const ag::Tensor& t) { return Map::from(t.data() + i * plane, rows, cols); };
     out.push_back({at(y.pos), at(y.cos), at(y.sin), at(y.width)});
   }
   return out;
@@ -102,7 +102,7 @@ EvalResult evaluate_model(nn::GraspModel& model, const data::Dataset& dataset, c
     Stopwatch forward;
     std::function<void(const nn::GraspOutput&)> seen;
     if (options.on_batch) seen = [&](const nn::GraspOutput& y) { options.on_batch(y, samples); };
-    const std::vector<RawOutputs> raw = forward_batch(model, input, int(n), channels, size, seen);
+    const std::vector<RawOutputs> raw = forward_batch(model, input, int(n), channels, size, size, seen);
     const double forward_ms = forward.ms() / double(n);  // the batch's forward time, shared equally
     for (size_t k = 0; k < n; ++k) {
       Stopwatch metric;
@@ -119,8 +119,7 @@ EvalResult evaluate_model(nn::GraspModel& model, const data::Dataset& dataset, c
   return result;
 }
 
-CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, PointRC center, int size,
-                        data::InputChannels channels) {
+CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, const cv::Rect& window, data::InputChannels channels) {
   GRASP_CHECK(rgb.type() == CV_8UC3, "crop_input: expected an 8-bit 3-channel RGB image, got OpenCV type ", rgb.type());
   const bool needs_depth = channels != data::InputChannels::kRgb;
   GRASP_CHECK(!needs_depth || !depth.empty(), "crop_input: a ", data::to_string(channels),
@@ -130,41 +129,41 @@ CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, PointRC center
     GRASP_CHECK(rgb.size() == depth.size(), "crop_input: expected RGB and depth of the same size, got ", rgb.cols, " x ",
                 rgb.rows, " and ", depth.cols, " x ", depth.rows);
   }
-  GRASP_CHECK(size > 0 && rgb.rows >= size && rgb.cols >= size, "crop_input: expected an image of at least ", size,
-              " x ", size, ", got ", rgb.cols, " x ", rgb.rows);
-  GRASP_CHECK(std::isfinite(center.r) && std::isfinite(center.c), "crop_input: expected a finite crop centre, got (",
-              center.r, ", ", center.c, ")");
+  GRASP_CHECK(window.width > 0 && window.height > 0 && window.x >= 0 && window.y >= 0 &&
+                  window.x + window.width <= rgb.cols && window.y + window.height <= rgb.rows,
+              "crop_input: expected a ", window.width, " x ", window.height, " window at (", window.x, ", ", window.y,
+              ") inside the ", rgb.cols, " x ", rgb.rows, " image");
   CroppedInput out;
-  out.size = size;
+  out.top = window.y;
+  out.left = window.x;
+  out.rows = window.height;
+  out.cols = window.width;
   out.channels = data::channel_count(channels);
-  const int cr = static_cast<int>(std::trunc(center.r)), cc = static_cast<int>(std::trunc(center.c));
-  out.left = std::max(0, std::min(cc - size / 2, rgb.cols - size));
-  out.top = std::max(0, std::min(cr - size / 2, rgb.rows - size));
-  const cv::Rect window(out.left, out.top, size, size);
   out.rgb = rgb(window).clone();
 
-  const size_t plane = static_cast<size_t>(size) * size;
+  const int rows = out.rows, cols = out.cols;
+  const size_t plane = static_cast<size_t>(rows) * cols;
   out.input.assign(out.channels * plane, 0.0f);
   size_t ch = 0;
   if (needs_depth) {  // depth - crop mean, clipped to [-1, 1]
     const cv::Mat d = depth(window);
     double sum = 0;
-    for (int r = 0; r < size; ++r)
-      for (int c = 0; c < size; ++c) sum += d.at<float>(r, c);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) sum += d.at<float>(r, c);
     const float mean = static_cast<float>(sum / static_cast<double>(plane));
-    for (int r = 0; r < size; ++r)
-      for (int c = 0; c < size; ++c) out.input[size_t(r) * size + c] = std::clamp(d.at<float>(r, c) - mean, -1.0f, 1.0f);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) out.input[size_t(r) * cols + c] = std::clamp(d.at<float>(r, c) - mean, -1.0f, 1.0f);
     ch = 1;
   }
   if (channels != data::InputChannels::kDepth) {  // RGB / 255 - scalar mean, channel-major
     float* dst = out.input.data() + ch * plane;
     double sum = 0;
-    for (int r = 0; r < size; ++r) {
+    for (int r = 0; r < rows; ++r) {
       const uint8_t* p = out.rgb.ptr<uint8_t>(r);
-      for (int c = 0; c < size; ++c)
+      for (int c = 0; c < cols; ++c)
         for (int k = 0; k < 3; ++k) {
           const float v = static_cast<float>(p[c * 3 + k]) / 255.0f;
-          dst[k * plane + size_t(r) * size + c] = v;
+          dst[k * plane + size_t(r) * cols + c] = v;
           sum += v;
         }
     }
@@ -174,14 +173,44 @@ CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, PointRC center
   return out;
 }
 
+cv::Rect square_window(PointRC center, int size, int rows, int cols) {
+  GRASP_CHECK(size > 0 && rows >= size && cols >= size, "crop_input: expected an image of at least ", size, " x ",
+              size, ", got ", cols, " x ", rows);
+  GRASP_CHECK(std::isfinite(center.r) && std::isfinite(center.c), "crop_input: expected a finite crop centre, got (",
+              center.r, ", ", center.c, ")");
+  const int cr = static_cast<int>(std::trunc(center.r)), cc = static_cast<int>(std::trunc(center.c));
+  return {std::max(0, std::min(cc - size / 2, cols - size)), std::max(0, std::min(cr - size / 2, rows - size)), size,
+          size};
+}
+
+CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, PointRC center, int size,
+                        data::InputChannels channels) {
+  GRASP_CHECK(rgb.type() == CV_8UC3, "crop_input: expected an 8-bit 3-channel RGB image, got OpenCV type ", rgb.type());
+  return crop_input(rgb, depth, square_window(center, size, rgb.rows, rgb.cols), channels);
+}
+
+std::vector<RawOutputs> forward_windows(nn::GraspModel& model, const std::vector<CroppedInput>& windows) {
+  GRASP_CHECK(!windows.empty(), "forward_windows: expected at least one window, got none");
+  const CroppedInput& first = windows.front();
+  std::vector<float> input;
+  input.reserve(first.input.size() * windows.size());
+  for (const CroppedInput& w : windows) {
+    GRASP_CHECK(w.rows == first.rows && w.cols == first.cols && w.channels == first.channels,
+                "forward_windows: expected windows of one shape [", first.channels, ", ", first.rows, ", ", first.cols,
+                "], got [", w.channels, ", ", w.rows, ", ", w.cols, "]");
+    input.insert(input.end(), w.input.begin(), w.input.end());
+  }
+  EvalModeScope eval_mode(model);
+  ag::NoGradGuard no_grad;
+  return forward_batch(model, input, int(windows.size()), first.channels, first.rows, first.cols, {});
+}
+
 PredictResult predict_grasps(nn::GraspModel& model, const cv::Mat& rgb, const cv::Mat& depth, PointRC center,
                              const EvalOptions& options, int size) {
   PredictResult out;
   out.crop = crop_input(rgb, depth, center, size, input_channels_for(model.config));
-  EvalModeScope eval_mode(model);
-  ag::NoGradGuard no_grad;
   Stopwatch forward;
-  const RawOutputs raw = forward_batch(model, out.crop.input, 1, out.crop.channels, size, {}).front();
+  const RawOutputs raw = forward_windows(model, {out.crop}).front();
   out.forward_ms = forward.ms();
   out.maps = post_process(raw.pos, raw.cos, raw.sin, raw.width, options.post);
   out.grasps = detect_grasps(out.maps, options.detect);

@@ -60,14 +60,22 @@ EvalResult evaluate_model(nn::GraspModel& model, const data::Dataset& dataset, c
 // left = max(0, min(c - size/2, cols - size)), top likewise; depth minus the crop mean clipped to
 // [-1, 1]; RGB / 255 minus the scalar mean over the crop's pixels and channels; depth first.
 struct CroppedInput {
-  int top = 0, left = 0, size = 0, channels = 0;
-  std::vector<float> input;  // [channels, size, size]
-  cv::Mat rgb;               // [size, size, 3] uint8 RGB crop (for figures)
+  int top = 0, left = 0, rows = 0, cols = 0, channels = 0;
+  std::vector<float> input;  // [channels, rows, cols]
+  cv::Mat rgb;               // [rows, cols, 3] uint8 RGB crop (for figures)
 };
 // rgb: CV_8UC3 RGB [H, W, 3]; depth: CV_32FC1 metres [H, W], the same size, at least size x size.
 // An RGB-only model (channels kRgb) needs no depth: pass an empty cv::Mat.
 CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, PointRC center, int size,
                         data::InputChannels channels);
+// The same normalisation on any window inside the image (rectangular windows: whole frames).
+CroppedInput crop_input(const cv::Mat& rgb, const cv::Mat& depth, const cv::Rect& window, data::InputChannels channels);
+// The size x size window centred at `center` as crop_input places it (clamped inside rows x cols).
+cv::Rect square_window(PointRC center, int size, int rows, int cols);
+
+// One forward pass (eval mode, no gradients, mode restored) on windows of one shape, stacked into
+// [N, C, H, W]; the four raw [H, W] planes of each.
+std::vector<RawOutputs> forward_windows(nn::GraspModel& model, const std::vector<CroppedInput>& windows);
 
 struct PredictResult {
   CroppedInput crop;

@@ -12,21 +12,26 @@ int FrameEvalResult::correct() const {
 }
 
 FrameEvalResult evaluate_frames(nn::GraspModel& model, const data::Dataset& dataset, const std::vector<size_t>& ids,
-                                const FrameOptions& options, double iou_threshold) {
+                                const Framing& framing, const EvalOptions& options, double iou_threshold) {
   FrameEvalResult out;
+  const bool reads_depth = model.config.input_channels != 3;
   for (size_t i : ids) {
     const auto images = dataset.images(i);
-    Frame frame;
-    frame.rgb = images->rgb;
-    frame.depth_m = images->depth.empty() ? cv::Mat() : images->depth.clone();
-    frame.rgb_name = dataset.entry(i).rgb.string();
-    frame.depth_name = dataset.entry(i).depth.string();
-    const FrameResult r = predict_and_plan(model, frame, options);
+    const cv::Mat depth = reads_depth ? images->depth : cv::Mat();
+    std::string note;
+    PredictResult p;
+    try {
+      p = predict_framed(model, images->rgb, depth, framing, options, &note);
+    } catch (const RuntimeFailure&) {
+      throw;
+    } catch (const Error& e) {  // name the image
+      throw Error(str_cat(dataset.entry(i).rgb.string(), ": ", e.what()));
+    }
     FrameImageResult ir;
     ir.id = dataset.id(i);
-    ir.crop_top = r.predict.crop.top;
-    ir.crop_left = r.predict.crop.left;
-    for (const Grasp& g : r.predict.grasps) ir.max_iou = std::max(ir.max_iou, max_iou(g.to_rect(), dataset.rects(i)));
+    ir.crop_top = p.crop.top;
+    ir.crop_left = p.crop.left;
+    for (const Grasp& g : p.grasps) ir.max_iou = std::max(ir.max_iou, max_iou(g.to_rect(), dataset.rects(i)));
     ir.success = ir.max_iou > iou_threshold;
     out.images.push_back(ir);
   }

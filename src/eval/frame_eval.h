@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "data/dataset.h"
-#include "eval/predict_plan.h"
+#include "eval/framing.h"
 
 namespace grasp::eval {
 
@@ -13,7 +13,7 @@ struct FrameImageResult {
   std::string id;
   bool success = false;   // some of the top-k grasps has IoU > threshold with a label (angle within 30 deg)
   double max_iou = 0;
-  int crop_top = 0, crop_left = 0;  // where the network's square was
+  int crop_top = 0, crop_left = 0;  // where the window the grasps came from was
 };
 
 struct FrameEvalResult {
@@ -21,9 +21,9 @@ struct FrameEvalResult {
   int correct() const;
 };
 
-// Every image `ids` of `dataset` through predict_and_plan with `options` (no planner), scored against
-// its labels in full-image pixels.
+// Every image `ids` of `dataset` (its depth already repaired by the dataset) through predict_framed,
+// scored against its labels in full-image pixels.
 FrameEvalResult evaluate_frames(nn::GraspModel& model, const data::Dataset& dataset, const std::vector<size_t>& ids,
-                                const FrameOptions& options, double iou_threshold);
+                                const Framing& framing, const EvalOptions& options, double iou_threshold);
 
 }  // namespace grasp::eval

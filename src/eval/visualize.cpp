@@ -100,7 +100,7 @@ cv::Mat render_panel(const cv::Mat& rgb, const std::vector<GraspRect>& gts, cons
   }
   constexpr int title_h = 28;
   std::vector<cv::Mat> tiles = {
-      with_title(photo, "RGB: GT green, predicted red", title_h),
+      with_title(photo, gts.empty() ? "RGB: predicted red" : "RGB: GT green, predicted red", title_h),
       with_title(colour_tile(maps.q, 0.0, 1.0, cv::COLORMAP_VIRIDIS, s), "quality [0, 1]", title_h),
       with_title(colour_tile(maps.angle, -M_PI / 2, M_PI / 2, cv::COLORMAP_HSV, s),
                  "angle [-pi/2, pi/2]", title_h),

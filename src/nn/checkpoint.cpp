@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "common/check.h"
-#include "common/torch_file.h"
+#include "torch/torch_file.h"
 #include "nn/models/factory.h"
 #include "nn/serialize.h"
 

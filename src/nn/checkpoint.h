@@ -45,7 +45,7 @@ std::string architecture_from_keys(const std::vector<std::string>& keys);
 
 // Builds the model described by a checkpoint (or by the overrides) and loads its weights strictly.
 // `path` is a safetensors file or a PyTorch file (zip archive or legacy torch.save stream, told by its
-// first bytes; common/torch_file.h): both give named tensors, the rest is the same.
+// first bytes; torch/torch_file.h): both give named tensors, the rest is the same.
 std::shared_ptr<GraspModel> load_model(const std::filesystem::path& path, const ModelOverrides& overrides = {},
                                        CheckpointMeta* meta_out = nullptr);
 std::shared_ptr<GraspModel> load_model(const SafeTensorsFile& file, const ModelOverrides& overrides = {},

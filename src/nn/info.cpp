@@ -8,7 +8,7 @@
 
 #include "common/check.h"
 #include "common/safetensors.h"
-#include "common/torch_file.h"
+#include "torch/torch_file.h"
 #include "nn/checkpoint.h"
 #include "nn/layers.h"
 #include "nn/models/factory.h"

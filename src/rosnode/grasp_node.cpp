@@ -11,7 +11,7 @@
 
 #include "common/check.h"
 #include "data/image_io.h"
-#include "eval/predict_plan.h"
+#include "app/predict_plan.h"
 #include "rosnode/image_convert.h"
 #include "rosnode/messages.h"
 
@@ -157,7 +157,7 @@ std::pair<bool, std::string> GraspNode::process(const Pair& pair, Clock::time_po
   bool ok = false;
   try {
     const auto t0 = Clock::now();
-    eval::Frame frame;
+    app::Frame frame;
     frame.rgb_name = rgb_topic_;
     frame.depth_name = depth_topic_;
     frame.rgb = colour_to_rgb(*pair.a.msg, rgb_topic_);
@@ -172,8 +172,8 @@ std::pair<bool, std::string> GraspNode::process(const Pair& pair, Clock::time_po
                 frame.rgb.rows);
     t.decode_ms = ms_between(t0, Clock::now());
 
-    const eval::FramePlanner planner{cfg_.robot, camera, cfg_.plan};
-    const eval::FrameResult r = eval::predict_and_plan(*cfg_.model, std::move(frame), cfg_.frame, &planner);
+    const app::FramePlanner planner{cfg_.robot, camera, cfg_.plan};
+    const app::FrameResult r = app::predict_and_plan(*cfg_.model, std::move(frame), cfg_.frame, &planner);
     t.prepare_ms = r.prepare_ms;
     t.network_ms = r.predict.forward_ms;
     t.plan_ms = r.plan_ms;

@@ -43,7 +43,7 @@ baxter_core_msgs::JointCommand joint_command_message(const robot::PlanResult& pl
   return m;
 }
 
-std::string status_word(const eval::FrameResult& r) {
+std::string status_word(const app::FrameResult& r) {
   if (!r.planned) return "no_grasp";
   return robot::to_string(r.plan.status);
 }
@@ -54,7 +54,7 @@ std::string stamp_text(double stamp) {
   return buf;
 }
 
-std::string status_line(const eval::FrameResult& r, double stamp, const FrameTiming& t) {
+std::string status_line(const app::FrameResult& r, double stamp, const FrameTiming& t) {
   char buf[512];
   std::string what;
   if (!r.planned) {

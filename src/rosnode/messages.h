@@ -10,7 +10,7 @@
 #include <sensor_msgs/JointState.h>
 #include <std_msgs/Header.h>
 
-#include "eval/predict_plan.h"
+#include "app/predict_plan.h"
 #include "robot/grasp_plan.h"
 
 namespace grasp::rosnode {
@@ -37,11 +37,11 @@ struct FrameTiming {
 };
 
 // The status word of a processed frame: "ok", a plan status (robot::to_string), or "no_grasp".
-std::string status_word(const eval::FrameResult& result);
+std::string status_word(const app::FrameResult& result);
 
 // "<word>: grasp (x, y) px angle A rad opening W px quality Q -> base (x, y, z) m, gripper O m[: reason];
 // stamp S; latency L ms (...)". One line.
-std::string status_line(const eval::FrameResult& result, double stamp, const FrameTiming& timing);
+std::string status_line(const app::FrameResult& result, double stamp, const FrameTiming& timing);
 
 // Seconds with nanosecond digits, as a ROS stamp prints (1700000000.123456789).
 std::string stamp_text(double stamp);

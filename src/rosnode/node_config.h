@@ -5,7 +5,7 @@
 #include <memory>
 #include <string>
 
-#include "eval/predict_plan.h"
+#include "app/predict_plan.h"
 #include "nn/models/grasp_model.h"
 #include "robot/camera.h"
 #include "robot/grasp_plan.h"
@@ -33,7 +33,7 @@ struct NodeConfig {
   std::shared_ptr<nn::GraspModel> model;
   robot::RobotModel robot;
   robot::Camera camera;
-  eval::FrameOptions frame;   // crop, detection, depth repair: `grasp predict`'s
+  app::FrameOptions frame;   // crop, detection, depth repair: `grasp predict`'s
   robot::PlanOptions plan;    // `grasp plan`'s
   Topics topics;
   double slop_s = 0.015;      // largest |stamp difference| of a colour/depth pair (approximate time)

@@ -260,7 +260,7 @@ TEST(EvalCli, FrameModeScoresWholeFramesAsPredictFramesThem) {
   const CliRun ok = run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() +
                                      " --split ids:" + (s.dir / "ids.txt").string() + " --frame center --json " + json.string());
   ASSERT_EQ(ok.code, 0) << ok.err;
-  EXPECT_NE(ok.out.find("| crop center, 224 px | 3 |"), std::string::npos) << ok.out;
+  EXPECT_NE(ok.out.find("| center, 224 px | 3 |"), std::string::npos) << ok.out;
   const auto j = nlohmann::json::parse(slurp(json));
   ASSERT_EQ(j.size(), 1u);
   ASSERT_EQ(j[0]["per_image"].size(), 3u);
@@ -269,10 +269,10 @@ TEST(EvalCli, FrameModeScoresWholeFramesAsPredictFramesThem) {
   const CliRun whole = run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() + " --split ids:" +
                                         (s.dir / "ids.txt").string() + " --frame center --crop-size 0 --json " + json.string());
   ASSERT_EQ(whole.code, 0) << whole.err;
-  EXPECT_NE(whole.out.find("| crop center, whole | 3 |"), std::string::npos) << whole.out;
+  EXPECT_NE(whole.out.find("| center, largest square | 3 |"), std::string::npos) << whole.out;
   EXPECT_EQ(nlohmann::json::parse(slurp(json))[0]["per_image"][0]["crop_top_left"][1], 80);  // (640 - 480) / 2
   expect_one_line_error(run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() + " --frame left"),
-                        "--crop: expected 'center' or 'x,y'");
+                        "--frame: expected 'tiles', 'whole', 'center' or 'x,y' (column,row), got 'left'");
   expect_one_line_error(run_grasp(s, "eval --checkpoint " + model.string() + " --data " + data.string() +
                                          " --frame center --crop-size 600"),
                         "expected a crop of 32 px up to the 640 x 480 frame, got 600");

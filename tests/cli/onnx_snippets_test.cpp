@@ -60,7 +60,7 @@ std::vector<float> prepare(const Scratch& s, const std::filesystem::path& rgb, c
                                       (s.dir / "model.onnx").string());
   EXPECT_EQ(e.code, 0) << e.err;
   const CliRun p = run_command(s, std::string(GRASP_BINARY) + " predict --checkpoint " + kModel + " --rgb " + rgb.string() +
-                                      " --depth " + depth.string() + " --save-input " + (s.dir / "x.f32").string());
+                                      " --depth " + depth.string() + " --crop center --save-input " + (s.dir / "x.f32").string());
   EXPECT_EQ(p.code, 0) << p.err;
   std::vector<float> x(4 * 224 * 224);
   std::ifstream in(s.dir / "x.f32", std::ios::binary);

@@ -81,10 +81,11 @@ TEST(PredictCli, Pcd0100CentreCropGivesFullImageGraspsOnTheObject) {
   Scratch s("centre");
   const fs::path json = s.dir / "p.json", vis = s.dir / "p.png";
   const CliRun r = run_grasp(s, "predict --checkpoint " + ginnet.string() + " --rgb " + rgb.string() + " --depth " +
-                                    depth.string() + " --top-k 3 --json " + json.string() + " --vis " + vis.string());
+                                    depth.string() + " --crop center --top-k 3 --json " + json.string() + " --vis " + vis.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(slurp(json));
   EXPECT_EQ(j["arch"], "ginnet");
+  EXPECT_EQ(j["framing"], "crop 224 px at top 128, left 208");
   EXPECT_EQ(j["image_size"]["rows"], 480);
   EXPECT_EQ(j["image_size"]["cols"], 640);
   EXPECT_EQ(j["crop"]["top"], 240 - 112);
@@ -142,7 +143,7 @@ TEST(PredictCli, CropAtTheGtCentreReproducesTheReferenceGrasp) {
   EXPECT_NEAR(j["grasps"][0]["opening_px"].get<double>(), want["length"].get<double>(), 1e-2);
 }
 
-// With --camera/--robot the best grasp is planned: "plan" in the JSON. On pcd0100 the best grasp
+// With --camera/--robot the best grasp is planned: "plan" in the JSON. On pcd0100 (centre crop) the best grasp
 // opens about 76 px at about 1.03 m: 76 x 1.03 / fx = 0.126 m (pinhole), wider than the Baxter
 // gripper's 0.058 m maximum, so the plan fails with opening_out_of_range (exit 2, one stderr line)
 // while both arm poses, straight down at the back-projected point, are reachable.
@@ -156,7 +157,7 @@ TEST(PredictCli, CameraAndRobotPlanTheBestGraspAndRejectItsOpening) {
   Scratch s("plan");
   const fs::path json = s.dir / "p.json";
   const CliRun r = run_grasp(s, "predict --checkpoint " + ginnet.string() + " --rgb " + rgb.string() + " --depth " +
-                                    depth.string() + " --camera " + camera.string() + " --robot " + robot.string() +
+                                    depth.string() + " --crop center --camera " + camera.string() + " --robot " + robot.string() +
                                     " --json " + json.string());
   EXPECT_EQ(r.code, 3) << r.err;  // a runtime failure: the grasp cannot be executed
   EXPECT_EQ(count_lines(r.err), 1u) << r.err;
@@ -258,7 +259,7 @@ TEST(PredictCli, MissingDepthIsRefusedOrFilledAndSaid) {
   EXPECT_EQ(ja["grasps"][0]["center_rc"], jb["grasps"][0]["center_rc"]);
 }
 
-// pcd0126 with the committed model: the strongest grasp opens wider than Baxter's gripper, the second
+// pcd0126 with the committed model, centre crop: the strongest grasp opens wider than Baxter's gripper, the second
 // fits and is reachable, so the answer is the second (its joint targets printed), the first listed
 // as refused; with --candidates 1 nothing can be executed (exit 3).
 TEST(PredictCli, WithARobotTheAnswerIsTheBestGraspTheArmCanExecute) {
@@ -270,7 +271,7 @@ TEST(PredictCli, WithARobotTheAnswerIsTheBestGraspTheArmCanExecute) {
   const std::string cmd = "predict --checkpoint " + (src / "models/ginnet_cornell75.safetensors").string() + " --rgb " +
                           rgb.string() + " --depth " + depth.string() + " --robot " +
                           (src / "configs/robots/baxter_left.yaml").string() + " --camera " +
-                          (src / "configs/cameras/realsense_d435_640x480_metres.yaml").string() + " --top-k 3";
+                          (src / "configs/cameras/realsense_d435_640x480_metres.yaml").string() + " --crop center --top-k 3";
   const CliRun r = run_grasp(s, cmd + " --json " + json.string());
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   EXPECT_NE(r.out.find("plan: ok: grasp 2 ("), std::string::npos) << r.out;

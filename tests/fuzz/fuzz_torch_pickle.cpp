@@ -4,10 +4,10 @@
 #include <vector>
 
 #include "common/check.h"
-#include "common/pickle.h"
+#include "torch/pickle.h"
 #include "common/safetensors.h"
-#include "common/torch_file.h"
-#include "common/torch_state.h"
+#include "torch/torch_file.h"
+#include "torch/torch_state.h"
 #include "fuzz/fuzz_util.h"
 
 namespace {

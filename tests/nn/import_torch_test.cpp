@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "common/safetensors.h"
-#include "common/torch_file.h"
+#include "torch/torch_file.h"
 #include "nn/checkpoint.h"
 #include "support/shared.h"
 

@@ -40,6 +40,8 @@ constexpr double kQuietS = 1.5;      // how long "nothing else arrives" is watch
 // The Cornell image whose best grasp (authors' GI-NNet) the Baxter can execute: of the 75 shared images
 // only this one's best grasp opens narrowly enough (28 px at about 1 m, inside the gripper's 0.016 to
 // 0.058 m) to plan `ok` with the nominal camera pose; the test checks that against `grasp plan` itself.
+// The node's mechanics are tested on one centre crop (--crop center: one window, the plan known);
+// the framing itself is tested in tests/eval/framing_test.cpp.
 const char* const kOkSample = "pcd0153";
 
 class RosEnvironment : public ::testing::Environment {
@@ -66,7 +68,7 @@ Reference reference_plan(const Scratch& s, const fs::path& weights, const fs::pa
   Reference ref;
   const fs::path pj = s.dir / (tag + "_predict.json"), plj = s.dir / (tag + "_plan.json");
   const CliRun p = run_grasp(s, "predict --checkpoint " + weights.string() + " --rgb " + rgb.string() + " --depth " +
-                                    depth.string() + " --json " + pj.string());
+                                    depth.string() + " --crop center --json " + pj.string());
   EXPECT_EQ(p.code, 0) << p.err;
   const json pr = json::parse(slurp(pj));
   EXPECT_FALSE(pr["grasps"].empty()) << pr.dump();
@@ -183,7 +185,7 @@ TEST(RosNode, RealCornellPairGivesTheJointTargetsOfGraspPlan) {
   Outputs out(nh, ns);
   Inputs in(nh, ns);
   NodeProcess node(ros_session, s.dir, ns,
-                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                   {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", camera.string(), "--command", "grasp"});
   wait_connected(node, in, out, /*with_command=*/true);
 
@@ -259,7 +261,7 @@ TEST(RosNode, UnsupportedEncodingAndOutOfReachDepthAreStatusesOnly) {
   Outputs out(nh, ns);
   Inputs in(nh, ns);
   NodeProcess node(ros_session, s.dir, ns,
-                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                   {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", mm_camera.string(), "--command", "grasp"});
   wait_connected(node, in, out, /*with_command=*/true);
 
@@ -337,7 +339,7 @@ TEST(RosNode, OnTriggerPlansOncePerCall) {
   Outputs out(nh, ns);
   Inputs in(nh, ns);
   NodeProcess node(ros_session, s.dir, ns,
-                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                   {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", camera.string(), "--on-trigger", "--trigger-timeout-s", "2", "--command", "pregrasp"});
   wait_connected(node, in, out, /*with_command=*/true);
   const std::string service = "/" + ns + "/grasp/plan";
@@ -417,7 +419,7 @@ TEST(RosNode, RateCapsThePlansPerSecond) {
   Outputs out(nh, ns);
   Inputs in(nh, ns);
   NodeProcess node(ros_session, s.dir, ns,
-                   {"--checkpoint", weights.string(), "--robot", repo("configs/robots/baxter_left.yaml").string(),
+                   {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", repo("configs/cameras/realsense_d435_640x480_metres.yaml").string(), "--rate", "2"});
   wait_connected(node, in, out, /*with_command=*/false);
   const cv::Mat rgb = read_rgb(rgb_file);

@@ -1,5 +1,5 @@
 // Zip central directory and local headers, every offset and length checked against the file.
-#include "common/zip.h"
+#include "torch/zip.h"
 
 #include <algorithm>
 

@@ -6,7 +6,7 @@
 #include <set>
 #include <string>
 
-#include "common/pickle.h"
+#include "torch/pickle.h"
 #include "common/safetensors.h"
 
 namespace grasp {

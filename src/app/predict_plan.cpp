@@ -1,5 +1,5 @@
 // The shared frame path: size checks, depth repair, crop, network, best grasp → arm plan.
-#include "eval/predict_plan.h"
+#include "app/predict_plan.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,7 +9,7 @@
 
 #include "common/check.h"
 
-namespace grasp::eval {
+namespace grasp::app {
 namespace {
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
@@ -17,20 +17,6 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 
 }  // namespace
-
-PointRC parse_crop_center(const std::string& text, int rows, int cols) {
-  if (text == "center" || text == "centre") return {double(rows / 2), double(cols / 2)};
-  const size_t comma = text.find(',');
-  GRASP_CHECK(comma != std::string::npos, "--crop: expected 'center' or 'x,y' (column,row), got '", text, "'");
-  const std::string xs = text.substr(0, comma), ys = text.substr(comma + 1);
-  char *x_end = nullptr, *y_end = nullptr;
-  const double x = std::strtod(xs.c_str(), &x_end), y = std::strtod(ys.c_str(), &y_end);
-  GRASP_CHECK(!xs.empty() && !ys.empty() && *x_end == 0 && *y_end == 0 && std::isfinite(x) && std::isfinite(y),
-              "--crop: expected 'center' or 'x,y' with two numbers, got '", text, "'");
-  GRASP_CHECK(x >= 0 && x < cols && y >= 0 && y < rows, "--crop: expected a pixel inside the ", cols, " x ", rows,
-              " image, got x=", x, ", y=", y);
-  return {y, x};
-}
 
 robot::ImageGrasp image_grasp_of(const Grasp& g) { return {g.center.c, g.center.r, g.angle, g.length}; }
 
@@ -44,7 +30,6 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
               frame.depth_m.cols, " x ", frame.depth_m.rows);
   GRASP_CHECK(!planner || !frame.plan_depth.empty(), "plan: planning the 3-D grasp needs depth, got none");
   FrameResult out;
-  const PointRC center = parse_crop_center(options.crop, frame.rgb.rows, frame.rgb.cols);
   if (model.config.input_channels == 3) {
     frame.depth_m = cv::Mat();  // an RGB-only network reads no depth (the plan reads plan_depth)
   } else {
@@ -57,15 +42,16 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
   out.prepare_ms = ms_since(t0);
 
   // With a planner, more detections than the top-k shown: the executable one may rank lower.
-  EvalOptions detect = options.eval;
+  eval::EvalOptions detect = options.eval;
   const int top_k = options.eval.detect.peaks.num_peaks;
   if (planner) detect.detect.peaks.num_peaks = std::max(top_k, planner->candidates);
-  // crop_size 0: the largest square the frame holds (the network is fully convolutional; the
-  // objects keep the scale it was trained at), a multiple of 32 so every stride divides it.
-  const int side = options.crop_size > 0 ? options.crop_size : std::min(frame.rgb.rows, frame.rgb.cols) / 32 * 32;
-  GRASP_CHECK(side >= 32 && side <= std::min(frame.rgb.rows, frame.rgb.cols), frame.rgb_name, ": expected a crop of 32 px up to the ",
-              frame.rgb.cols, " x ", frame.rgb.rows, " frame, got ", side);
-  out.predict = predict_grasps(model, frame.rgb, frame.depth_m, center, detect, side);
+  try {
+    out.predict = eval::predict_framed(model, frame.rgb, frame.depth_m, options.framing, detect, &out.framing);
+  } catch (const RuntimeFailure&) {
+    throw;
+  } catch (const Error& e) {  // a frame that cannot be framed so: name the image
+    throw Error(str_cat(frame.rgb_name, ": ", e.what()));
+  }
   const std::vector<Grasp> candidates = out.predict.grasps;
   if (static_cast<int>(out.predict.grasps.size()) > top_k) out.predict.grasps.resize(static_cast<size_t>(top_k));
 
@@ -100,4 +86,4 @@ FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOpti
   return out;
 }
 
-}  // namespace grasp::eval
+}  // namespace grasp::app

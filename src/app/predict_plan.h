@@ -1,5 +1,6 @@
-// One RGB-D frame through the network and the arm planner: the path `grasp predict` (with --robot),
-// `grasp plan` and `grasp ros-node` share, from decoded images to grasps and joint targets.
+// One RGB-D frame through the network and the arm planner: the application path `grasp predict`
+// (with --robot) and `grasp ros-node` share, from decoded images to grasps and joint targets. It
+// sits above eval (the network) and robot (the arm), which do not know each other.
 #pragma once
 #include <optional>
 #include <string>
@@ -10,16 +11,13 @@
 #include "common/grasp.h"
 #include "data/depth_validity.h"
 #include "eval/eval_run.h"
+#include "eval/framing.h"
 #include "nn/models/grasp_model.h"
 #include "robot/camera.h"
 #include "robot/grasp_plan.h"
 #include "robot/robot_model.h"
 
-namespace grasp::eval {
-
-// --crop: "center" (the image centre) or "x,y" (column, row in full-image pixels) → (row, col).
-// Throws grasp::Error for anything else or a pixel outside the rows x cols image.
-PointRC parse_crop_center(const std::string& text, int rows, int cols);
+namespace grasp::app {
 
 // The planner's view of a detected grasp: centre x = column, y = row; angle; opening (Grasp::length).
 robot::ImageGrasp image_grasp_of(const Grasp& g);
@@ -34,10 +32,9 @@ struct Frame {
 };
 
 struct FrameOptions {
-  EvalOptions eval;                 // detection: top-k (num_peaks), min distance, threshold, smoothing
-  std::string crop = "center";      // see parse_crop_center
+  eval::EvalOptions eval;                 // detection: top-k (num_peaks), min distance, threshold, smoothing
+  eval::Framing framing;                  // how the frame is shown to the network (default: tiles)
   double min_valid_depth = data::kDefaultMinValidDepth;  // data::repair_depth's refusal threshold
-  int crop_size = 224;              // side of the square the network reads; 0 = the largest the frame holds
 };
 
 // The arm side (`grasp plan`'s options). The answer is the best grasp the arm can execute: the
@@ -60,7 +57,8 @@ struct RefusedGrasp {
 };
 
 struct FrameResult {
-  PredictResult predict;              // grasps in full-image pixels, strongest first (options' top-k)
+  eval::PredictResult predict;              // grasps in full-image pixels, strongest first (options' top-k)
+  std::string framing;                // how the network saw the frame (one line, see eval::predict_framed)
   std::vector<std::string> warnings;  // what decoding or depth repair changed (one line each)
   bool planned = false;               // a planner was given and a grasp found
   robot::PlanResult plan;             // when planned: the executed grasp's plan (none: the strongest's)
@@ -72,9 +70,9 @@ struct FrameResult {
 };
 
 // Checks the sizes, repairs the network's depth (data::repair_depth; an RGB-only model reads none),
-// crops at options.crop, runs the network and, with a planner, plans the best executable grasp. Throws
+// frames it as options.framing says, runs the network and, with a planner, plans the best executable grasp. Throws
 // grasp::Error for unusable input (sizes that differ, too little valid depth, a crop outside).
 FrameResult predict_and_plan(nn::GraspModel& model, Frame frame, const FrameOptions& options,
                              const FramePlanner* planner = nullptr);
 
-}  // namespace grasp::eval
+}  // namespace grasp::app

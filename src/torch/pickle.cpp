@@ -1,5 +1,5 @@
 // The inert pickle machine: each opcode checked against the bytes and the stack, nothing imported or called.
-#include "common/pickle.h"
+#include "torch/pickle.h"
 
 #include <cstring>
 #include <initializer_list>

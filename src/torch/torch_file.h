@@ -28,7 +28,7 @@ bool looks_like_torch_file(const uint8_t* data, size_t size);
 // as <folder>/data/<key>, stored entries) or the legacy stream (the pickles of the magic number, the
 // protocol version 1001, the system info, the object and the storage keys; then per key an 8-byte
 // little-endian element count and the raw data). The object pickle runs on the inert pickle machine
-// (common/pickle.h) and its state dict is taken as torch_state_dict describes; storages at any location
+// (torch/pickle.h) and its state dict is taken as torch_state_dict describes; storages at any location
 // (cuda:0 ...) load on the CPU. Every error is a grasp::Error naming the file: not a PyTorch file, a
 // truncated or corrupt container, a storage whose data is shorter or longer than declared, big-endian
 // data, and the pickle's and the state walk's own errors. Tensors may total at most 4x the file size

@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include "common/zip.h"
+#include "torch/zip.h"
 
 namespace grasp::testing {
 

@@ -1,15 +1,15 @@
 // The two torch.save containers: the zip archive and the legacy stream, and the detection by first bytes.
-#include "common/torch_file.h"
+#include "torch/torch_file.h"
 
 #include <cstring>
 #include <fstream>
 
 #include "common/check.h"
 #include "common/file_type.h"
-#include "common/pickle.h"
+#include "torch/pickle.h"
 #include "common/suggest.h"
-#include "common/torch_state.h"
-#include "common/zip.h"
+#include "torch/torch_state.h"
+#include "torch/zip.h"
 
 namespace grasp {
 

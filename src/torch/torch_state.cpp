@@ -1,5 +1,5 @@
 // The PyTorch allowlist (storage types, tensor rebuild functions) and the module walk that names tensors.
-#include "common/torch_state.h"
+#include "torch/torch_state.h"
 
 #include <cstring>
 

@@ -6,10 +6,10 @@
 #include <filesystem>
 
 #include "common/check.h"
-#include "common/pickle.h"
-#include "common/torch_file.h"
-#include "common/torch_state.h"
-#include "common/torch_bytes.h"
+#include "torch/pickle.h"
+#include "torch/torch_file.h"
+#include "torch/torch_state.h"
+#include "torch/torch_bytes.h"
 #include "support/error_of.h"
 #include "support/scratch.h"
 
