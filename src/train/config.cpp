@@ -53,6 +53,11 @@ class Section {
     get(key, out);
     for (auto& p : out) p = resolve(key, p, base);
   }
+  // A split or label spec: the FILE of ids:FILE is a path like the others.
+  void get_spec(const char* key, std::string& out, const std::filesystem::path& base) {
+    get(key, out);
+    if (out.rfind("ids:", 0) == 0 && out.size() > 4) out = "ids:" + resolve(key, out.substr(4), base);
+  }
 
   // A string key whose value must be one of `names`, stored as its enum.
   template <typename E>
@@ -148,8 +153,8 @@ void visit_keys(C& c, Visitor& v) {
   v.section("data");
   v.path("root", c.data.root);
   v.key("dataset", c.data.dataset);
-  v.key("split", c.data.split);
-  v.key("labels", c.data.labels);
+  v.spec("split", c.data.split);
+  v.spec("labels", c.data.labels);
   v.key("val_fraction", c.data.val_fraction);
   v.key("val_seed", c.data.val_seed);
   v.key("jacquard_depth", c.data.jacquard_depth);
@@ -223,6 +228,8 @@ struct SectionNames {
   void path(const char*, const T&) {}
   template <typename T>
   void paths(const char*, const T&) {}
+  template <typename T>
+  void spec(const char*, const T&) {}
   template <typename E, typename N>
   void choice(const char*, const E&, const N&) {}
 };
@@ -244,6 +251,7 @@ struct Reader {
   }
   void path(const char* key, std::string& out) { current->get_path(key, out, base); }
   void paths(const char* key, std::vector<std::string>& out) { current->get_paths(key, out, base); }
+  void spec(const char* key, std::string& out) { current->get_spec(key, out, base); }
   template <typename E>
   void choice(const char* key, E& out, const std::vector<std::pair<std::string, E>>& names) {
     current->choose(key, out, names);
@@ -290,6 +298,9 @@ struct Writer {
     std::vector<std::string> out;
     for (const auto& p : values) out.push_back(portable(p));
     key(name, out);
+  }
+  void spec(const char* name, const std::string& value) {
+    key(name, value.rfind("ids:", 0) == 0 && value.size() > 4 ? "ids:" + portable(value.substr(4)) : value);
   }
   void augment(const data::AugmentOptions& a) {
     section("augment");
@@ -503,6 +514,14 @@ void check_paths(const TrainConfig& c) {
   if (c.model.arch == "rginnet" && !c.model.vqvae_checkpoint.empty())
     need("model.vqvae_checkpoint", c.model.vqvae_checkpoint, false);
   if (!c.init.checkpoint.empty()) need("model.init_checkpoint", c.init.checkpoint, false);
+  for (const auto& [key, spec] : {std::pair{"data.split", c.data.split}, {"data.labels", c.data.labels}})
+    if (spec.rfind("ids:", 0) == 0 && spec.size() > 4) {
+      const std::string file = spec.substr(4);
+      std::error_code ec;
+      if (!fs::is_regular_file(file, ec))
+        missing.push_back(str_cat("key '", key, "': ids file ", file, fs::exists(file, ec) ? " is not a file" : " does not exist",
+                                  did_you_mean_path(file)));
+    }
   if (missing.empty()) return;
   std::string text;
   for (const auto& m : missing) {

@@ -108,5 +108,35 @@ TEST(ConfigPathRules, CheckPathsNamesEveryMissingPathWithItsKey) {
   EXPECT_NE(error_of([&] { check_paths(file_root); }).find("is a file, expected a dataset folder"), std::string::npos);
 }
 
+// The FILE of an ids:FILE split or label spec is a path like the others: relative to the config's
+// folder (a --set one to the working directory), written portable into a run folder, and checked.
+TEST(ConfigPathRules, IdsFilesOfSplitAndLabelSpecsFollowThePathRules) {
+  Scratch s("cfg_ids");
+  write(s / "project/configs/ids/test.txt", "test pcd0100\n");
+  write(s / "project/configs/ids/labelled.txt", "labelled pcd0101\n");
+  fs::create_directories(s / "project/data");
+  write(s / "project/configs/run.yaml",
+        "data: {root: ../data, split: 'ids:ids/test.txt', labels: 'ids:ids/labelled.txt'}\n");
+  const TrainConfig c = load_config(s / "project/configs/run.yaml");
+  EXPECT_EQ(c.data.split, "ids:" + (s / "project/configs/ids/test.txt").string());
+  EXPECT_EQ(c.data.labels, "ids:" + (s / "project/configs/ids/labelled.txt").string());
+  EXPECT_NO_THROW(check_paths(c));
+  // Written into a run folder elsewhere and read back from there: the same files.
+  const fs::path run = s / "runs/r1";
+  write(run / "config.yaml", to_yaml(c, run));
+  const TrainConfig back = load_config(run / "config.yaml");
+  EXPECT_EQ(fs::weakly_canonical(back.data.split.substr(4)), fs::weakly_canonical(c.data.split.substr(4)));
+  EXPECT_EQ(fs::weakly_canonical(back.data.labels.substr(4)), fs::weakly_canonical(c.data.labels.substr(4)));
+  // --set: the working directory's; a missing file is named with its key before anything runs.
+  const TrainConfig set = load_config(s / "project/configs/run.yaml", {"data.split=ids:nowhere/ids.txt"});
+  EXPECT_EQ(set.data.split, "ids:nowhere/ids.txt");
+  EXPECT_NE(error_of([&] { check_paths(set); }).find("key 'data.split': ids file nowhere/ids.txt does not exist"),
+            std::string::npos);
+  // Other specs are not paths.
+  const TrainConfig plain = load_config(s / "project/configs/run.yaml", {"data.split=fold:1/5:1", "data.labels=train:0.1:1"});
+  EXPECT_EQ(plain.data.split, "fold:1/5:1");
+  EXPECT_EQ(plain.data.labels, "train:0.1:1");
+}
+
 }  // namespace
 }  // namespace grasp::train
