@@ -3,7 +3,7 @@
 # K folds and S label draws, so that every image is tested once per (method, fraction, seed).
 #
 #   scripts/sweep_splits.sh CONFIG OUT [--folds 5] [--seeds 1] [--fractions 0.1,0.3,0.5,0.7,0.9]
-#       [--methods rginnet,ginnet_rgb,ginnet_rgbd] [--protocol honest|paper] [--jobs J]
+#       [--methods rginnet,ginnet_rgb,ginnet_rgbd,mean_teacher] [--protocol honest|paper] [--jobs J]
 #       [--sshloginfile FILE] [--slurm] [--vqvae-config FILE] [-- grasp train options]
 #
 # CONFIG is a grasp config (configs/rginnet_cornell.yaml): its data, schedule and loss serve every
@@ -71,7 +71,8 @@ grid_check_counts seeds="$seeds" jobs="$jobs" folds="$folds"
 IFS=, read -r -a fraction_list <<< "$fractions"
 IFS=, read -r -a method_list <<< "$methods"
 for m in "${method_list[@]}"; do
-  case $m in rginnet|ginnet_rgb|ginnet_rgbd) ;; *) grid_die "unknown method '$m' (known: rginnet, ginnet_rgb, ginnet_rgbd)" ;; esac
+  case $m in rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher) ;;
+    *) grid_die "unknown method '$m' (known: rginnet, ginnet_rgb, ginnet_rgbd, mean_teacher)" ;; esac
 done
 for f in "${fraction_list[@]}"; do
   awk -v f="$f" 'BEGIN { exit !(f ~ /^[0-9.]+$/ && f > 0 && f <= 1) }' ||
@@ -124,7 +125,7 @@ train_vq() {
 set_cell_args() {
   local name=$1 k f m s
   local -a arch select=()
-  [[ $name =~ ^k([1-9][0-9]*)_f([^_]+)_(rginnet|ginnet_rgb|ginnet_rgbd)_s([1-9][0-9]*)$ ]] ||
+  [[ $name =~ ^k([1-9][0-9]*)_f([^_]+)_(rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher)_s([1-9][0-9]*)$ ]] ||
     grid_die "unknown cell '$name' (kK_fF_METHOD_sS, e.g. k1_f0.1_rginnet_s1, or vqvae_kK, vqvae_all)"
   k=${BASH_REMATCH[1]} f=${BASH_REMATCH[2]} m=${BASH_REMATCH[3]} s=${BASH_REMATCH[4]}
   ((k <= folds)) || grid_die "cell '$name': fold $k is not within 1..$folds"
@@ -133,6 +134,8 @@ set_cell_args() {
                    --set "model.vqvae_checkpoint=$(vq_dir "$k")/checkpoints/best.safetensors") ;;
     ginnet_rgb) arch=(--set model.arch=ginnet --set model.input_channels=3) ;;
     ginnet_rgbd) arch=(--set model.arch=ginnet --set model.input_channels=4) ;;
+    # GI-NNet RGB-D with the equivariant mean teacher on the fold's unlabelled training images (semi section).
+    mean_teacher) arch=(--set model.arch=ginnet --set model.input_channels=4 --set train.objective=mean_teacher) ;;
   esac
   [[ $protocol == paper ]] && select=(--set train.select_on=test)
   cell_fold=$k

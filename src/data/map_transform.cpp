@@ -15,6 +15,15 @@ struct Centred {
   double x, y;
 };
 
+// The source of output pixel (r, c): the inverse of transform_point (unmirror, unshift, unscale, unrotate).
+PointRC source_of(const PlaneTransform& t, int r, int c, int size) {
+  const double mid = (size - 1) / 2.0, co = std::cos(t.rotation), si = std::sin(t.rotation);
+  const double cc = t.flip ? (size - 1) - c : c;
+  const Centred b{(cc - t.shift_c - mid) / t.scale, (mid - (r - t.shift_r)) / t.scale};
+  const Centred a{b.x * co + b.y * si, -b.x * si + b.y * co};
+  return {mid - a.y, a.x + mid};
+}
+
 }  // namespace
 
 PointRC transform_point(const PlaneTransform& t, PointRC p, int size) {
@@ -38,7 +47,6 @@ std::vector<float> transform_grasp_maps(const std::vector<float>& maps, int size
   GRASP_CHECK(size > 0 && maps.size() == 4 * plane, "transform_grasp_maps: expected [4, ", size, ", ", size, "] = ",
               4 * plane, " values, got ", maps.size());
   GRASP_CHECK(t.scale > 0, "transform_grasp_maps: expected a positive scale, got ", t.scale);
-  const double mid = (size - 1) / 2.0, co = std::cos(t.rotation), si = std::sin(t.rotation);
   // The angle law: 2θ' = 2θ + 2φ, then a mirror negates sin 2θ'.
   const double c2 = std::cos(2 * t.rotation), s2 = std::sin(2 * t.rotation), mirror = t.flip ? -1.0 : 1.0;
   // Outside every grasp (and outside the plane) the maps hold what draw_targets leaves there:
@@ -48,11 +56,8 @@ std::vector<float> transform_grasp_maps(const std::vector<float>& maps, int size
   if (valid) valid->assign(plane, 0.0f);
   for (int r = 0; r < size; ++r)
     for (int c = 0; c < size; ++c) {
-      // The inverse of transform_point: unmirror, unshift, unscale, unrotate.
-      const double cc = t.flip ? (size - 1) - c : c;
-      const Centred b{(cc - t.shift_c - mid) / t.scale, (mid - (r - t.shift_r)) / t.scale};
-      const Centred a{b.x * co + b.y * si, -b.x * si + b.y * co};
-      const long sr = std::lround(mid - a.y), sc = std::lround(a.x + mid);
+      const PointRC from = source_of(t, r, c, size);
+      const long sr = std::lround(from.r), sc = std::lround(from.c);
       if (sr < 0 || sc < 0 || sr >= size || sc >= size) continue;
       const size_t src = static_cast<size_t>(sr) * size + sc, dst = static_cast<size_t>(r) * size + c;
       const float pos = maps[src], cos2 = maps[plane + src], sin2 = maps[2 * plane + src], w = maps[3 * plane + src];
@@ -63,6 +68,32 @@ std::vector<float> transform_grasp_maps(const std::vector<float>& maps, int size
         out[3 * plane + dst] = static_cast<float>(std::min(1.0, w * t.scale));
       }
       if (valid) (*valid)[dst] = 1.0f;
+    }
+  return out;
+}
+
+std::vector<float> transform_planes(const std::vector<float>& planes, int channels, int size, const PlaneTransform& t) {
+  const size_t plane = static_cast<size_t>(size) * size;
+  GRASP_CHECK(size > 0 && channels > 0 && planes.size() == channels * plane, "transform_planes: expected [", channels,
+              ", ", size, ", ", size, "] = ", channels * plane, " values, got ", planes.size());
+  GRASP_CHECK(t.scale > 0, "transform_planes: expected a positive scale, got ", t.scale);
+  std::vector<float> out(planes.size(), 0.0f);
+  for (int r = 0; r < size; ++r)
+    for (int c = 0; c < size; ++c) {
+      const PointRC from = source_of(t, r, c, size);
+      const double fr = std::floor(from.r), fc = std::floor(from.c);
+      const double wr = from.r - fr, wc = from.c - fc;
+      const long r0 = static_cast<long>(fr), c0 = static_cast<long>(fc);
+      const size_t dst = static_cast<size_t>(r) * size + c;
+      for (int k = 0; k < channels; ++k) {
+        const float* src = planes.data() + k * plane;
+        auto at = [&](long rr, long cc) -> double {
+          return rr < 0 || cc < 0 || rr >= size || cc >= size ? 0.0 : src[static_cast<size_t>(rr) * size + cc];
+        };
+        const double v = (1 - wr) * ((1 - wc) * at(r0, c0) + wc * at(r0, c0 + 1)) +
+                         wr * ((1 - wc) * at(r0 + 1, c0) + wc * at(r0 + 1, c0 + 1));
+        out[k * plane + dst] = static_cast<float>(v);
+      }
     }
   return out;
 }

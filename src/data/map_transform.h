@@ -33,4 +33,9 @@ GraspRect transform_rect(const PlaneTransform& t, const GraspRect& rect, int siz
 std::vector<float> transform_grasp_maps(const std::vector<float>& maps, int size, const PlaneTransform& t,
                                         std::vector<float>* valid = nullptr);
 
+// The network input [channels, size, size] of the transformed image (the same geometry as
+// transform_point): every output pixel reads its source bilinearly; a source outside the plane reads
+// 0 (the normalised input's mean).
+std::vector<float> transform_planes(const std::vector<float>& planes, int channels, int size, const PlaneTransform& t);
+
 }  // namespace grasp::data

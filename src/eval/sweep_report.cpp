@@ -45,22 +45,38 @@ const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>
   return lines;
 }
 
-// Methods in the order of the tables: RGI-NNet first, then the supervised baselines.
-int method_rank(const std::string& m) { return m == "rginnet" ? 0 : m == "ginnet_rgb" ? 1 : m == "ginnet_rgbd" ? 2 : 3; }
-bool supervised(const std::string& m) { return m == "ginnet_rgb" || m == "ginnet_rgbd"; }
-
-std::string method_label(const std::string& m) {
-  if (m == "rginnet") return "RGI-NNet";
-  if (m == "ginnet_rgb") return "GI-NNet RGB";
-  if (m == "ginnet_rgbd") return "GI-NNet RGB-D";
+// The methods a sweep trains (scripts/sweep_splits.sh --methods), in the order of the tables:
+// RGI-NNet first, then the supervised baselines, then the semi-supervised methods.
+struct MethodInfo {
+  std::string name, label;
+  cv::Scalar colour;
+  bool supervised;
+};
+const std::vector<MethodInfo>& methods() {
+  static const std::vector<MethodInfo> m = {{"rginnet", "RGI-NNet", {30, 30, 200}, false},
+                                            {"ginnet_rgb", "GI-NNet RGB", {200, 110, 30}, true},
+                                            {"ginnet_rgbd", "GI-NNet RGB-D", {40, 150, 40}, true},
+                                            {"mean_teacher", "Mean teacher RGB-D", {160, 40, 160}, false}};
   return m;
 }
-
-cv::Scalar method_colour(const std::string& m) {
-  if (m == "rginnet") return {30, 30, 200};
-  if (m == "ginnet_rgb") return {200, 110, 30};
-  if (m == "ginnet_rgbd") return {40, 150, 40};
-  return {90, 90, 90};
+int method_rank(const std::string& m) {
+  for (size_t i = 0; i < methods().size(); ++i)
+    if (methods()[i].name == m) return static_cast<int>(i);
+  return static_cast<int>(methods().size());
+}
+const MethodInfo* method_info(const std::string& m) {
+  const int r = method_rank(m);
+  return r < static_cast<int>(methods().size()) ? &methods()[static_cast<size_t>(r)] : nullptr;
+}
+bool supervised(const std::string& m) { return method_info(m) && method_info(m)->supervised; }
+std::string method_label(const std::string& m) { return method_info(m) ? method_info(m)->label : m; }
+cv::Scalar method_colour(const std::string& m) { return method_info(m) ? method_info(m)->colour : cv::Scalar(90, 90, 90); }
+// "rginnet|ginnet_rgb|..." and "rginnet, ginnet_rgb, ... or mean_teacher".
+std::string method_names(const std::string& sep, const std::string& last_sep) {
+  std::string out;
+  for (size_t i = 0; i < methods().size(); ++i)
+    out += (i == 0 ? "" : i + 1 == methods().size() ? last_sep : sep) + methods()[i].name;
+  return out;
 }
 
 // The (start, end) of each training session of a run folder: wall.txt's "START END" lines (seconds).
@@ -421,13 +437,13 @@ Sweep read_sweep(const fs::path& given) {
                 ": expected 'protocol honest|paper, ...', got '", s.stamp, "'");
     s.protocol = m[1];
   }
-  const std::regex name_re(R"(k([1-9][0-9]*)_f([0-9]*\.?[0-9]+)_(rginnet|ginnet_rgb|ginnet_rgbd)_s([1-9][0-9]*))");
+  const std::regex name_re("k([1-9][0-9]*)_f([0-9]*\\.?[0-9]+)_(" + method_names("|", "|") + ")_s([1-9][0-9]*)");
   for (const auto& e : fs::directory_iterator(dir)) {
     if (!e.is_directory()) continue;
     const std::string name = e.path().filename().string();
     std::smatch m;
     GRASP_CHECK(std::regex_match(name, m, name_re), "sweep-report: ", e.path().string(), ": a cell folder is named ",
-                "kK_fF_METHOD_sS (fold K, labelled fraction F, METHOD rginnet, ginnet_rgb or ginnet_rgbd, seed S), ",
+                "kK_fF_METHOD_sS (fold K, labelled fraction F, METHOD ", method_names(", ", " or "), ", seed S), ",
                 "e.g. k1_f0.1_rginnet_s1");
     if (!fs::exists(e.path() / "test_eval.json")) continue;  // still training
     s.cells.push_back(read_cell(e.path(), m));

@@ -11,7 +11,7 @@ struct SweepCell {
   std::string name;      // kK_fF_METHOD_sS
   int fold = 0;          // 1-based
   double fraction = 0;
-  std::string method;    // rginnet | ginnet_rgb | ginnet_rgbd
+  std::string method;    // rginnet | ginnet_rgb | ginnet_rgbd | mean_teacher
   int seed = 0;
   int labelled = 0;      // labelled training images (split.txt)
   int correct = 0, images = 0;

@@ -67,11 +67,17 @@ ModelConfig model_config_from_json(const std::string& text, const std::string& s
 }
 
 void save_checkpoint(const std::filesystem::path& path, const Module& model, const Optimizer* optimizer,
-                     const CheckpointMeta& meta) {
+                     const CheckpointMeta& meta, const std::map<std::string, StoredTensor>* training_state) {
   SafeTensorsFile file;
   file.tensors = stored_state(model);
   if (optimizer)
     for (auto& [k, v] : optimizer->state_dict("optim.")) file.tensors.emplace(k, std::move(v));
+  if (training_state)
+    for (const auto& [k, v] : *training_state) {
+      GRASP_CHECK(k.rfind("optim.", 0) == 0 && !file.tensors.count(k), "save_checkpoint: expected training state "
+                  "under 'optim.' not named by the optimizer, got '", k, "'");
+      file.tensors.emplace(k, v);
+    }
   std::ostringstream rng;
   rng << generator();
   set_checkpoint_meta(file, meta);

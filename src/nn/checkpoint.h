@@ -21,9 +21,10 @@ struct CheckpointMeta {
 };
 
 // Writes model tensors under their state-dict names, the optimizer state under "optim.", the
-// nn::generator() state and the metadata; atomically (temporary file, fsync, rename).
+// nn::generator() state and the metadata; atomically (temporary file, fsync, rename). `training_state`:
+// more tensors only a resume reads (names under "optim.", e.g. a training hook's).
 void save_checkpoint(const std::filesystem::path& path, const Module& model, const Optimizer* optimizer,
-                     const CheckpointMeta& meta);
+                     const CheckpointMeta& meta, const std::map<std::string, StoredTensor>* training_state = nullptr);
 
 // Metadata of a checkpoint written here; std::nullopt for foreign files (e.g. converted PyTorch weights).
 std::optional<CheckpointMeta> read_checkpoint_meta(const SafeTensorsFile& file);

@@ -137,6 +137,8 @@ class Section {
 
 // Every section and key of a config file in file order: the one list that parsing and to_yaml
 // (the resolved config a resumed run reads back) share. C is TrainConfig or const TrainConfig.
+struct Writer;
+
 template <typename C, typename Visitor>
 void visit_keys(C& c, Visitor& v) {
   v.section("model");
@@ -215,6 +217,22 @@ void visit_keys(C& c, Visitor& v) {
   v.key("epsilon", c.model.vqvae.epsilon);
   v.key("restart_dead_codes", c.vqvae.restart_dead_codes);
   v.key("dead_code_threshold", c.vqvae.dead_code_threshold);
+  // Written only for the objective that reads it (older resolved configs stay as they were).
+  if constexpr (std::is_same_v<std::decay_t<Visitor>, Writer>)
+    if (c.train.objective != ObjectiveKind::kMeanTeacher) return;
+  v.section("semi");
+  v.key("ema_decay", c.semi.ema_decay);
+  v.key("consistency_weight", c.semi.consistency_weight);
+  v.key("rampup_steps", c.semi.rampup_steps);
+  v.key("unlabelled_batch", c.semi.unlabelled_batch);
+  v.key("confidence", c.semi.confidence);
+  v.key("rotate_deg", c.semi.rotate_deg);
+  v.key("translate_px", c.semi.translate_px);
+  v.key("scale_min", c.semi.scale_min);
+  v.key("scale_max", c.semi.scale_max);
+  v.key("flip", c.semi.flip);
+  v.key("brightness", c.semi.brightness);
+  v.key("contrast", c.semi.contrast);
 }
 
 // Collects the section names in file order.
@@ -347,7 +365,26 @@ void check(bool ok, const TrainConfig& c, const std::string& key, const std::str
   GRASP_CHECK(ok, c.source, ": key '", key, "': expected ", expected);
 }
 
+void validate_semi(const TrainConfig& c) {
+  const SemiConfig& m = c.semi;
+  check(m.ema_decay >= 0 && m.ema_decay <= 1, c, "semi.ema_decay", "a value in [0, 1]");
+  check(m.consistency_weight >= 0 && std::isfinite(m.consistency_weight), c, "semi.consistency_weight", "a number >= 0");
+  check(m.rampup_steps >= 0, c, "semi.rampup_steps", "0 or more steps");
+  check(m.unlabelled_batch >= 1, c, "semi.unlabelled_batch", "at least 1 crop");
+  check(m.confidence > 0 && m.confidence < 1, c, "semi.confidence", "a quality threshold in (0, 1)");
+  check(m.rotate_deg >= 0 && m.rotate_deg <= 180, c, "semi.rotate_deg", "degrees in [0, 180]");
+  check(m.translate_px >= 0, c, "semi.translate_px", "0 or more pixels");
+  check(m.scale_min > 0 && m.scale_min <= m.scale_max && std::isfinite(m.scale_max), c, "semi.scale_min",
+        "0 < scale_min <= scale_max");
+  check(m.brightness >= 0 && m.brightness < 1, c, "semi.brightness", "a fraction in [0, 1)");
+  check(m.contrast >= 0 && m.contrast < 1, c, "semi.contrast", "a fraction in [0, 1)");
+  check(c.data.labels != "all", c, "data.labels",
+        "a subset of the training images (e.g. train:0.1:1): the mean teacher learns from the ones left unlabelled, "
+        "and with 'all' there are none");
+}
+
 void validate(const TrainConfig& c) {
+  if (c.train.objective == ObjectiveKind::kMeanTeacher) validate_semi(c);
   check(c.model.input_channels == 1 || c.model.input_channels == 3 || c.model.input_channels == 4, c,
         "model.input_channels", "1 (depth), 3 (RGB) or 4 (RGB-D)");
   check(c.model.channel_size > 0, c, "model.channel_size", "a positive integer");
@@ -360,7 +397,7 @@ void validate(const TrainConfig& c) {
           "with model.arch: vqvae, e.g. configs/vqvae_cornell.yaml)");
   if (c.model.uses_vqvae())
     check(c.model.input_channels == 3, c, "model.input_channels", "3 for " + c.model.arch + " (the VQ-VAE reads RGB)");
-  check(c.init.checkpoint.empty() || c.train.objective == ObjectiveKind::kGrasp, c, "model.init_checkpoint",
+  check(c.init.checkpoint.empty() || trains_grasp_model(c.train.objective), c, "model.init_checkpoint",
         "a grasp model's checkpoint (only grasp objectives start from one)");
   check(!c.init.checkpoint.empty() || (c.init.reinit.empty() && c.init.freeze.empty()), c, "model.init_reinit",
         "model.init_checkpoint as well (init_reinit and init_freeze name layers of that checkpoint's model)");
@@ -419,9 +456,14 @@ void validate(const TrainConfig& c) {
 
 const std::vector<std::pair<std::string, ObjectiveKind>>& objective_names() {
   static const std::vector<std::pair<std::string, ObjectiveKind>> names = {
-      {"auto", ObjectiveKind::kAuto}, {"grasp", ObjectiveKind::kGrasp}, {"vqvae", ObjectiveKind::kVqvae}};
+      {"auto", ObjectiveKind::kAuto},
+      {"grasp", ObjectiveKind::kGrasp},
+      {"vqvae", ObjectiveKind::kVqvae},
+      {"mean_teacher", ObjectiveKind::kMeanTeacher}};
   return names;
 }
+
+bool trains_grasp_model(ObjectiveKind kind) { return kind == ObjectiveKind::kGrasp || kind == ObjectiveKind::kMeanTeacher; }
 
 std::string to_string(ObjectiveKind kind) {
   for (const auto& [n, k] : objective_names())

@@ -46,10 +46,14 @@ struct VQVAETrainConfig {
 
 // What a run optimises (train.objective), resolved once where the config is read. auto (the
 // default) resolves by model.arch: vqvae trains a VQ-VAE, every other architecture the grasp loss.
-enum class ObjectiveKind { kAuto, kGrasp, kVqvae };
+// mean_teacher: the grasp loss on labelled images plus consistency with an EMA teacher on the
+// unlabelled ones (the semi section).
+enum class ObjectiveKind { kAuto, kGrasp, kVqvae, kMeanTeacher };
 // The names the config uses, in the order error messages list them ("auto" included).
 const std::vector<std::pair<std::string, ObjectiveKind>>& objective_names();
 std::string to_string(ObjectiveKind kind);
+// Whether the objective trains a grasp model (grasp, mean_teacher), as opposed to a VQ-VAE.
+bool trains_grasp_model(ObjectiveKind kind);
 
 struct TrainLoopConfig {
   ObjectiveKind objective = ObjectiveKind::kAuto;  // never kAuto once a config is loaded
@@ -113,6 +117,24 @@ struct ModelInitConfig {
   std::vector<std::string> freeze;      // layers that take no gradient (requires_grad false)
 };
 
+// The semi section (train.objective mean_teacher): each step adds, to the labelled batch's grasp
+// loss, consistency_weight x ramp(step) x the grasp loss between the student's maps of a strong view
+// (a random similarity transform T of the unlabelled crop, photometric jitter on RGB) and T applied
+// to the EMA teacher's maps of the plain crop, where the teacher's quality is above confidence.
+struct SemiConfig {
+  double ema_decay = 0.99;          // teacher = decay teacher + (1 - decay) student, after every step
+  double consistency_weight = 1.0;  // 0: supervised training exactly
+  int rampup_steps = 200;           // weight x exp(-5 (1 - step / rampup)^2) before, 1 after
+  int unlabelled_batch = 4;         // unlabelled crops per step
+  double confidence = 0.5;          // teacher quality threshold in (0, 1)
+  double rotate_deg = 30;           // T: rotation uniform in [-rotate_deg, rotate_deg]
+  int translate_px = 16;            // T: shift uniform in [-translate_px, translate_px] per axis
+  double scale_min = 0.9, scale_max = 1.1;  // T: scale uniform in [scale_min, scale_max]
+  bool flip = true;                 // T: mirror with probability 1/2
+  double brightness = 0.1;          // strong view: RGB offset in [-b, b]
+  double contrast = 0.2;            // strong view: RGB scaled by [1 - c, 1 + c] about its mean
+};
+
 struct TrainConfig {
   nn::ModelConfig model;
   ModelInitConfig init;  // YAML: model.init_checkpoint, model.init_reinit, model.init_freeze
@@ -124,6 +146,7 @@ struct TrainConfig {
   LossConfig loss;
   EvalConfig eval;
   VQVAETrainConfig vqvae;
+  SemiConfig semi;
   std::string source;  // file it came from
 };
 

@@ -2,6 +2,7 @@
 #include "train/hooks.h"
 
 #include "common/check.h"
+#include "nn/serialize.h"
 
 namespace grasp::train {
 
@@ -32,6 +33,28 @@ nlohmann::json HookList::state() const {
 void HookList::load_state(const nlohmann::json& states) {
   for (const auto& h : hooks_)
     if (states.contains(h->name())) h->load_state(states.at(h->name()));
+}
+
+std::map<std::string, StoredTensor> HookList::stored_tensors() const {
+  std::map<std::string, StoredTensor> out;
+  for (const auto& h : hooks_)
+    for (const auto& [key, t] : h->tensors()) out.emplace("optim.hook." + h->name() + "." + key, nn::to_stored(t));
+  return out;
+}
+
+void HookList::load_tensors(const SafeTensorsFile& file) const {
+  for (const auto& h : hooks_)
+    for (const auto& [key, t] : h->tensors()) {
+      const std::string name = "optim.hook." + h->name() + "." + key;
+      const auto it = file.tensors.find(name);
+      GRASP_CHECK(it != file.tensors.end(), file.source, ": cannot resume: the checkpoint lacks ", name,
+                  " (written by a run without the hook '", h->name(), "')");
+      ag::Tensor stored = nn::to_tensor(it->second);
+      GRASP_CHECK(stored.shape() == t.shape(), file.source, ": cannot resume: ", name, " has shape ", stored.shape(),
+                  ", expected ", t.shape());
+      ag::Tensor live = t;
+      live.copy_(stored);
+    }
 }
 
 namespace {

@@ -2,10 +2,14 @@
 // what happens after an optimizer step or an epoch besides the step itself, with its own resumable state.
 #pragma once
 #include <functional>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
+
+#include "common/safetensors.h"
+#include "nn/module.h"
 
 namespace grasp::train {
 
@@ -29,6 +33,10 @@ class TrainHook {
   // back to load_state on --resume.
   virtual nlohmann::json state() const { return nullptr; }
   virtual void load_state(const nlohmann::json& /*state*/) {}
+  // Tensors an exact resume needs (e.g. a teacher's weights), live: saved in every checkpoint under
+  // "optim.hook.NAME." (training state, which weight loaders and export leave out), copied back into
+  // these same tensors on --resume.
+  virtual nn::NamedTensors tensors() const { return {}; }
 };
 
 // The hooks of one run, called in order.
@@ -39,6 +47,9 @@ class HookList {
   void after_epoch(int epoch) const;
   nlohmann::json state() const;                   // {name: state} of the hooks that have one
   void load_state(const nlohmann::json& states);  // each hook its own entry (absent: left as it is)
+  // Every hook's tensors under "optim.hook.NAME.", and back from a checkpoint (each must be there).
+  std::map<std::string, StoredTensor> stored_tensors() const;
+  void load_tensors(const SafeTensorsFile& file) const;
   size_t size() const { return hooks_.size(); }
 
  private:

@@ -5,6 +5,7 @@
 #include "data/open_dataset.h"
 #include "nn/info.h"
 #include "train/grasp_objective.h"
+#include "train/mean_teacher_objective.h"
 #include "train/vqvae_objective.h"
 
 namespace grasp::train {
@@ -39,7 +40,9 @@ std::unique_ptr<Objective> make_objective(const TrainConfig& cfg) {
   // The registered objectives, by the kind the config resolved (train.objective).
   using Factory = std::unique_ptr<Objective> (*)(const TrainConfig&);
   static const std::vector<std::pair<ObjectiveKind, Factory>> registry = {
-      {ObjectiveKind::kGrasp, make_grasp_objective}, {ObjectiveKind::kVqvae, make_vqvae_objective}};
+      {ObjectiveKind::kGrasp, make_grasp_objective},
+      {ObjectiveKind::kVqvae, make_vqvae_objective},
+      {ObjectiveKind::kMeanTeacher, make_mean_teacher_objective}};
   for (const auto& [kind, make] : registry)
     if (kind == cfg.train.objective) return make(cfg);
   GRASP_FAIL(cfg.source, ": train.objective '", to_string(cfg.train.objective), "' has no registered objective");

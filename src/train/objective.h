@@ -58,6 +58,12 @@ class Objective {
   virtual bool writes_labelled() const { return false; }
   virtual std::string describe();  // for train.log, e.g. "ginnet (592300 trainable parameters)"
 
+  // Once before training, with the run's images: `train` (labelled, validation carved out), `val`,
+  // and the number of data-parallel ranks. An objective that also reads the split's other images
+  // (the unlabelled ones) keeps what it needs here. Default: nothing.
+  virtual void prepare(const data::Dataset& /*dataset*/, const data::Split& /*split*/,
+                       const std::vector<size_t>& /*train*/, const std::vector<size_t>& /*val*/, int /*ranks*/) {}
+
   // What the batch's loss terms are means over (default: {images}; the grasp loss: its pixel
   // weights' sums). A data-parallel loop sums them over the ranks into the global batch's.
   virtual std::vector<double> loss_denominators(const data::Batch& batch) const;

@@ -131,8 +131,9 @@ void RunFiles::write_metrics(const MetricSchema& schema, const std::vector<Epoch
 }
 
 void RunFiles::save_checkpoint(const std::string& name, const nn::Module& model, const nn::Optimizer* optimizer,
-                               const nn::CheckpointMeta& meta) const {
-  if (writes_) nn::save_checkpoint(checkpoint(name), model, optimizer, meta);
+                               const nn::CheckpointMeta& meta,
+                               const std::map<std::string, StoredTensor>* training_state) const {
+  if (writes_) nn::save_checkpoint(checkpoint(name), model, optimizer, meta, training_state);
 }
 
 }  // namespace grasp::train

@@ -53,7 +53,8 @@ class RunFiles {
   void write_metrics(const MetricSchema& schema, const std::vector<EpochMetrics>& history, int best_epoch) const;
   // The checkpoint run_dir/checkpoints/NAME.safetensors (nn::save_checkpoint stamps the grasp version).
   void save_checkpoint(const std::string& name, const nn::Module& model, const nn::Optimizer* optimizer,
-                       const nn::CheckpointMeta& meta) const;
+                       const nn::CheckpointMeta& meta,
+                       const std::map<std::string, StoredTensor>* training_state = nullptr) const;
 
  private:
   void append_log(const std::string& line);

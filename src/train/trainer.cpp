@@ -245,6 +245,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     val_idx.resize(static_cast<size_t>(cfg.train.max_val_images));
   GRASP_CHECK(!train_idx.empty(), "train: split '", cfg.data.split, "' with labels '", cfg.data.labels,
               "' leaves no training image");
+  objective->prepare(*dataset, split, train_idx, val_idx, group.size());
   const std::string protocol = objective->reference_protocol();
   {
     data::Split fit = split;
@@ -352,7 +353,10 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   if (opt.after_step)
     hooks.add(after_step_hook("run_options.after_step", [&](const StepInfo& i) { opt.after_step(i.epoch, i.batches_done); }));
   hooks.add(after_step_hook("fault_point", [](const StepInfo& i) { fault_point_after_step(i.step); }));
-  if (opt.resume) hooks.load_state(st.hooks);
+  if (opt.resume) {
+    hooks.load_state(st.hooks);
+    hooks.load_tensors(read_safetensors(last_ckpt));
+  }
 
   bool have_last = opt.resume;  // last.safetensors holds this run's state
   auto save = [&](const std::string& name) {
@@ -363,7 +367,8 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     meta.config_yaml = resolved;
     st.hooks = hooks.state();
     meta.extra_json = st.to_json_text();
-    files.save_checkpoint(name, model, optimizer.get(), meta);
+    const auto hook_tensors = hooks.stored_tensors();
+    files.save_checkpoint(name, model, optimizer.get(), meta, &hook_tensors);
     if (name == "last") have_last = true;
   };
   // A non-finite step that ends the run: one line (train.log and the error), the last checkpoint untouched.

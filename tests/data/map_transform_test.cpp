@@ -112,3 +112,38 @@ TEST(MapTransform, PixelsFromOutsideThePlaneAreBackgroundAndInvalid) {
   EXPECT_THROW(transform_grasp_maps(std::vector<float>(10), kSize, {}), Error);
   EXPECT_THROW(transform_grasp_maps(maps, kSize, {0, 0, 0, 0, false}), Error);
 }
+
+// The input planes move with the same geometry: a blob at p in every channel lands at
+// transform_point(p) (its centre of mass, bilinear sampling), sources outside read 0.
+TEST(MapTransform, InputPlanesMoveWhereTransformPointSays) {
+  const int channels = 2;
+  std::vector<float> planes(static_cast<size_t>(channels) * kSize * kSize, 0.0f);
+  const PointRC p{40, 90};
+  for (int k = 0; k < channels; ++k)
+    for (int dr = -2; dr <= 2; ++dr)
+      for (int dc = -2; dc <= 2; ++dc)
+        planes[static_cast<size_t>(k) * kSize * kSize + static_cast<size_t>(p.r + dr) * kSize + (p.c + dc)] = k + 1.0f;
+  for (const PlaneTransform& t : {PlaneTransform{0.6, 1.0, 0, 0, false}, PlaneTransform{-0.3, 1.1, 5, -7, true},
+                                  PlaneTransform{M_PI / 2, 0.9, -3, 4, false}}) {
+    const std::vector<float> out = transform_planes(planes, channels, kSize, t);
+    const PointRC want = transform_point(t, p, kSize);
+    for (int k = 0; k < channels; ++k) {
+      double sum = 0, sr = 0, sc = 0;
+      for (int r = 0; r < kSize; ++r)
+        for (int c = 0; c < kSize; ++c) {
+          const double v = out[static_cast<size_t>(k) * kSize * kSize + static_cast<size_t>(r) * kSize + c];
+          sum += v, sr += v * r, sc += v * c;
+        }
+      ASSERT_GT(sum, 0);
+      EXPECT_NEAR(sr / sum, want.r, 0.3) << "rotation " << t.rotation << " channel " << k;
+      EXPECT_NEAR(sc / sum, want.c, 0.3) << "rotation " << t.rotation << " channel " << k;
+      EXPECT_NEAR(sum / (25.0 * (k + 1)), t.scale * t.scale, 0.08);  // the blob's area scales with scale^2
+    }
+  }
+  // A shift past the edge: what comes in from outside is 0.
+  const std::vector<float> ones(static_cast<size_t>(kSize) * kSize, 1.0f);
+  const std::vector<float> shifted = transform_planes(ones, 1, kSize, {0, 1.0, 0, 10, false});
+  EXPECT_EQ(shifted[5], 0.0f);           // row 0, column 5: its source is column -5
+  EXPECT_EQ(shifted[kSize / 2], 1.0f);   // inside
+  EXPECT_THROW(transform_planes(ones, 2, kSize, {}), Error);
+}

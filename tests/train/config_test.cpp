@@ -245,7 +245,8 @@ TEST(TrainObjective, ResolvedOnceFromTheArchitectureOrNamedAndCheckedAgainstIt) 
     return std::string("no error");
   };
   EXPECT_NE(error_of("ginnet", {"train.objective=meanteacher"})
-                .find("key 'train.objective': expected one of auto, grasp, vqvae, got 'meanteacher'"),
+                .find("key 'train.objective': expected one of auto, grasp, vqvae, mean_teacher, got 'meanteacher' "
+                      "(did you mean 'mean_teacher'?)"),
             std::string::npos);
   EXPECT_NE(error_of("vqvae", {"model.input_channels=3", "train.objective=grasp"})
                 .find("key 'train.objective': grasp does not train a 'vqvae'"),
