@@ -2,8 +2,8 @@
 # scenes made by `grasp synth` (Cornell file layout). scripts/demo.sh sets data.root.
 # The loss and augmentation of configs/ginnet_cornell75.yaml (see there): a few hundred steps learn
 # grasp regions, angles and widths instead of the background. 600 steps on 200 scenes (160 train
-# and validation, 40 test) scored 21/40 on the test images, 559 s wall on one thread while two other
-# trainings shared the 2 cores (`grasp synth --n 200 --seed 1`, then this config).
+# and validation, 40 test; `grasp synth --n 200 --seed 1`): 19/40 on the test scenes with seed 1,
+# 19, 22 and 17 with seeds 1, 2, 3 (docs/measured.md), whatever the thread count.
 model:
   arch: ginnet
   input_channels: 4
