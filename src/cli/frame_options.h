@@ -8,6 +8,7 @@
 
 #include "common/check.h"
 #include "data/depth_validity.h"
+#include "app/frame_settings.h"
 #include "app/predict_plan.h"
 #include "nn/checkpoint.h"
 #include "robot/grasp_plan.h"
@@ -37,13 +38,8 @@ struct ModelArgs {
   }
 };
 
-// --crop, --top-k, --min-distance, --threshold, --min-valid-depth, --smooth-angle.
-struct DetectArgs {
-  std::string crop = "tiles";
-  int top_k = 1, min_distance = 20, crop_size = 224;
-  double threshold = 0.2, min_valid_depth = data::kDefaultMinValidDepth, scale = 1.0;
-  bool smooth_angle = false;
-
+// --crop, --top-k, --min-distance, --threshold, --min-valid-depth, --smooth-angle: app::FrameSettings as flags.
+struct DetectArgs : app::FrameSettings {
   void add_to(CLI::App& sub, bool with_top_k = true) {
     sub.add_option("--crop", crop,
                    "How the network sees the frame: 'tiles' (crops overlapping by half, stitched: the object "
@@ -67,20 +63,7 @@ struct DetectArgs {
     sub.add_flag("--smooth-angle", smooth_angle, "Blur cos/sin before atan2 (no wrap-around artefact)");
   }
   // Checks the values (grasp::Error naming the option) and returns the frame options.
-  app::FrameOptions frame_options() const {
-    GRASP_CHECK(top_k >= 1, "--top-k: expected at least 1, got ", top_k);
-    GRASP_CHECK(min_distance >= 1, "--min-distance: expected at least 1 pixel, got ", min_distance);
-    app::FrameOptions o;
-    o.eval.detect.peaks.num_peaks = top_k;
-    o.eval.detect.peaks.min_distance = min_distance;
-    o.eval.detect.peaks.threshold_abs = threshold;
-    o.eval.post.smooth_cos_sin = smooth_angle;
-    o.framing = eval::parse_framing(crop, crop_size, "--crop");
-    GRASP_CHECK(scale > 0 && std::isfinite(scale), "--scale: expected a positive factor, got ", scale);
-    o.framing.scale = scale;
-    o.min_valid_depth = min_valid_depth;
-    return o;
-  }
+  app::FrameOptions frame_options() const { return app::frame_options(*this); }
 };
 
 // --pregrasp-m, --depth-offset-m, --window-px, --budget-ms, --seed.
