@@ -99,6 +99,8 @@ function(grasp_area name)
     set(srcs ${PROJECT_SOURCE_DIR}/cmake/empty.cpp)
   endif()
   add_library(grasp_${name} STATIC ${srcs})
+  # Position-independent code: the Python extension (src/python) is a shared object linking these.
+  set_target_properties(grasp_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_include_directories(grasp_${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(grasp_${name} PUBLIC ${A_DEPS})
 endfunction()
@@ -133,6 +135,15 @@ file(GLOB cli_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 configure_file(${PROJECT_SOURCE_DIR}/scripts/ort_run.js ${CMAKE_BINARY_DIR}/ort_run.js COPYONLY)
 add_executable(grasp ${cli_srcs})
 target_link_libraries(grasp PRIVATE grasp_bench grasp_train grasp_app grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
+
+# The Python module `ginnet` (src/python, python/ginnet): built when pybind11 (Debian pybind11-dev) and
+# Python's headers are found, into build/python/ginnet (PYTHONPATH=build/python); skipped otherwise.
+option(GRASP_WITH_PYTHON "Build the Python module ginnet when pybind11 is found" ON)
+if(GRASP_WITH_PYTHON)
+  include(cmake/python.cmake)
+else()
+  message(STATUS "Python module off (GRASP_WITH_PYTHON=OFF): ginnet is not built")
+endif()
 
 if(GRASP_ROS_FOUND)
   # C++ message headers in build/generated, which comes before /usr/include:

@@ -9,6 +9,7 @@ PACKAGES=(
   libcli11-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   liborocos-kdl-dev libonnx-dev libprotobuf-dev python3-onnx python3-opencv
   libopenmpi-dev openmpi-bin parallel
+  pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module ginnet (optional at build time) and its tests
   libdnnl-dev ocl-icd-opencl-dev  # bench/onednn_ginnet only (the oneDNN anchor); the product does not link it
   # ROS 1 for `grasp ros-node` (optional at build time; CMake skips the node without them): roscpp, the
   # messages it speaks (headers and .msg definitions: the build regenerates the headers for C++20),

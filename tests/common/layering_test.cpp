@@ -31,6 +31,7 @@ const std::map<std::string, std::set<std::string>>& allowed() {
       {"app", {"common", "autograd", "nn", "data", "eval", "robot"}},
       {"rosnode", {"common", "autograd", "nn", "data", "eval", "robot", "app"}},
       {"cli", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "bench", "app", "rosnode"}},
+      {"python", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "app"}},  // the ginnet module
   };
   return a;
 }

@@ -1,0 +1,16 @@
+"""ginnet: the ginnet.cpp grasp engine from Python and numpy.
+
+The same C++ code as the `grasp` command line, built as the extension ``ginnet._ginnet``::
+
+    import cv2, ginnet
+    model = ginnet.load("models/ginnet_cornell75.safetensors")
+    rgb, depth = ginnet.read_rgb("pcd0100r.png"), ginnet.read_depth("pcd0100d.tiff")
+    best = model.predict(rgb, depth)[0]          # a ginnet.Grasp in full-image pixels
+    print(best.center, best.angle_deg, best.length, best.corners())
+
+Errors are the engine's one-line messages: ValueError for unusable input (a wrong dtype or shape names
+the expected one), FileNotFoundError for a missing file, RuntimeError when valid work fails.
+"""
+from ._ginnet import Grasp, Model, __version__, load, read_depth, read_rgb, shared_dir
+
+__all__ = ["Grasp", "Model", "__version__", "load", "read_depth", "read_rgb", "shared_dir"]

@@ -1,0 +1,18 @@
+// The parts of the _ginnet extension, each registered on the module by one function (module.cpp).
+#pragma once
+#include <string>
+
+#include <pybind11/pybind11.h>
+
+namespace grasp::python {
+
+void bind_errors(pybind11::module_& m);  // grasp::Error -> ValueError, RuntimeFailure -> RuntimeError
+void bind_grasp(pybind11::module_& m);   // ginnet.Grasp
+void bind_images(pybind11::module_& m);  // ginnet.read_rgb / read_depth: the CLI's decoding
+void bind_model(pybind11::module_& m);   // ginnet.load, ginnet.Model (predict, forward, info)
+
+// Raises FileNotFoundError ("what: expected an existing file, got 'path'", with a "did you mean") unless
+// `path` is a regular file.
+void require_file(const std::string& path, const std::string& what);
+
+}  // namespace grasp::python

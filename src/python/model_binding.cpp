@@ -1,0 +1,173 @@
+// ginnet.load and ginnet.Model: a grasp model from a checkpoint, its predict (app::predict_and_plan, the
+// frame path of `grasp predict`), its raw forward (as `grasp forward`) and its description (`grasp info`).
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "app/frame_settings.h"
+#include "app/predict_plan.h"
+#include "autograd/grad_mode.h"
+#include "common/check.h"
+#include "eval/checkpoint_info.h"
+#include "nn/checkpoint.h"
+#include "nn/info.h"
+#include "python/arrays.h"
+#include "python/bindings.h"
+
+namespace py = pybind11;
+
+namespace grasp::python {
+namespace {
+
+// A loaded model. Calls on one Model run one at a time (predict switches it to eval mode and back);
+// different Models run in parallel. The GIL is released while the engine works.
+struct Model {
+  std::shared_ptr<nn::GraspModel> net;
+  std::string path;
+  std::mutex mu;
+};
+
+const char* channels_text(int c) { return c == 1 ? "depth" : c == 3 ? "RGB" : "RGB-D, depth first"; }
+
+std::shared_ptr<Model> load(const std::string& path) {
+  require_file(path, "load");
+  auto m = std::make_shared<Model>();
+  m->path = path;
+  {
+    py::gil_scoped_release nogil;
+    m->net = nn::load_model(path);
+    m->net->eval();
+  }
+  return m;
+}
+
+py::list predict(Model& m, const py::array& rgb, const py::object& depth, int top_k, bool bgr, const std::string& crop,
+                 int crop_size, double scale, double threshold, int min_distance, double min_valid_depth,
+                 bool smooth_angle) {
+  app::FrameSettings s;
+  s.crop = crop;
+  s.top_k = top_k;
+  s.min_distance = min_distance;
+  s.crop_size = crop_size;
+  s.threshold = threshold;
+  s.min_valid_depth = min_valid_depth;
+  s.scale = scale;
+  s.smooth_angle = smooth_angle;
+  const app::FrameOptions options = app::frame_options(s, {"crop", "top_k", "min_distance", "scale"});
+  app::Frame frame;
+  frame.rgb = rgb_from_array(rgb, bgr, "rgb");
+  if (!depth.is_none()) {
+    GRASP_CHECK(py::isinstance<py::array>(depth), "depth: expected a numpy array or None, got ",
+                std::string(py::str(py::type::of(depth))));
+    frame.depth_m = depth_from_array(depth.cast<py::array>(), "depth");
+  }
+  app::FrameResult r;
+  {
+    py::gil_scoped_release nogil;
+    std::lock_guard<std::mutex> lock(m.mu);
+    r = app::predict_and_plan(*m.net, std::move(frame), options);
+  }
+  for (const std::string& w : r.warnings)  // what depth repair changed, as `grasp predict` warns on stderr
+    if (PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1) < 0) throw py::error_already_set();
+  py::list out;
+  for (const Grasp& g : r.predict.grasps) out.append(py::cast(g));
+  return out;
+}
+
+py::dict forward(Model& m, const py::array& x) {
+  const int c = m.net->config.input_channels;
+  GRASP_CHECK(py::isinstance<py::array_t<float>>(x) && (x.ndim() == 4 || x.ndim() == 3) && x.shape(x.ndim() - 3) == c,
+              "x: expected a float32 array N x ", c, " x H x W (or ", c, " x H x W; ", channels_text(c), ") for ",
+              m.net->config.arch, ", got a ", describe(x));
+  const bool batched = x.ndim() == 4;
+  ag::Tensor in = tensor_from_array(x);
+  if (!batched) in = in.reshape({1, in.size(0), in.size(1), in.size(2)});
+  nn::GraspOutput y;
+  {
+    py::gil_scoped_release nogil;
+    std::lock_guard<std::mutex> lock(m.mu);
+    ag::NoGradGuard no_grad;
+    y = m.net->forward(in);
+  }
+  py::dict out;
+  for (const auto& [name, t] : {std::pair{"pos", y.pos}, {"cos", y.cos}, {"sin", y.sin}, {"width", y.width}}) {
+    std::vector<py::ssize_t> shape{py::ssize_t(t.size(2)), py::ssize_t(t.size(3))};
+    if (batched) shape.insert(shape.begin(), py::ssize_t(t.size(0)));
+    out[name] = array_view(t, shape);  // [N, 1, H, W] seen as [N, H, W], as grasp forward writes it
+  }
+  return out;
+}
+
+py::object info(Model& m, bool text) {
+  nn::InfoOptions o;
+  o.checkpoint = m.path;
+  std::string s;
+  {
+    py::gil_scoped_release nogil;
+    const nn::ModelInfo info = nn::model_info(o);
+    const eval::CheckpointInfo meta = eval::checkpoint_info(m.path, info.arch, int(info.input_shape[1]));
+    if (text) {
+      s = eval::format_checkpoint_info(meta) + nn::format_table(info);
+    } else {  // grasp info --checkpoint --json
+      nlohmann::json j = nlohmann::json::parse(nn::format_json(info));
+      j["checkpoint"] = eval::checkpoint_info_json(meta);
+      s = j.dump();
+    }
+  }
+  if (text) return py::str(s);
+  return py::module_::import("json").attr("loads")(s);
+}
+
+}  // namespace
+
+void bind_model(py::module_& m) {
+  py::class_<Model, std::shared_ptr<Model>>(
+      m, "Model",
+      "A grasp model (GI-NNet, GR-ConvNet, GG-CNN, RGI-NNet) loaded by ginnet.load, in eval mode. Calls on one "
+      "Model run one at a time; the GIL is released while the engine works, so other Python threads (and other "
+      "Models) run meanwhile.")
+      .def_property_readonly("arch", [](const Model& x) { return x.net->config.arch; },
+                             "Architecture: ginnet, grconvnet, ggcnn or rginnet")
+      .def_property_readonly("input_channels", [](const Model& x) { return x.net->config.input_channels; },
+                             "1 (depth), 3 (RGB) or 4 (RGB-D, depth first)")
+      .def_property_readonly("channel_size", [](const Model& x) { return x.net->config.channel_size; },
+                             "Base channel count")
+      .def_property_readonly("path", [](const Model& x) { return x.path; }, "The checkpoint it was loaded from")
+      .def("predict", &predict, py::arg("rgb"), py::arg("depth") = py::none(), py::arg("top_k") = 1, py::kw_only(),
+           py::arg("bgr") = false, py::arg("crop") = "tiles", py::arg("crop_size") = 224, py::arg("scale") = 1.0,
+           py::arg("threshold") = 0.2, py::arg("min_distance") = 20,
+           py::arg("min_valid_depth") = data::kDefaultMinValidDepth, py::arg("smooth_angle") = false,
+           "The strongest grasps (at most top_k, strongest first) on one frame, in full-image pixels: the same\n"
+           "as `grasp predict --json` with the same options.\n\n"
+           "rgb: H x W x 3 uint8, RGB order (bgr=True for cv2.imread's BGR); any strides (non-contiguous arrays\n"
+           "  are copied). depth: H x W float32 metres or uint16 millimetres (0 = no return), or None for an\n"
+           "  RGB-only model (input_channels 3); missing pixels are filled (a UserWarning says so).\n"
+           "crop: 'tiles' (overlapping crop_size tiles: the object anywhere), 'whole', 'center' or 'x,y'.\n"
+           "scale: resize the frame by this first. threshold: quality peak threshold (strict).\n"
+           "min_distance: peak window half-size and border (px). Returns a list of ginnet.Grasp.")
+      .def("forward", &forward, py::arg("x"),
+           "The raw network on x, an N x C x H x W float32 array (or C x H x W), C = input_channels (RGB-D: depth\n"
+           "first), normalised as the data pipeline does: a dict of 'pos', 'cos', 'sin', 'width' float32 arrays\n"
+           "N x H x W (or H x W), bit for bit what `grasp forward` writes. x is copied into the engine once (any\n"
+           "strides); the results are views of the engine's output buffers (no copy), kept alive by the arrays.")
+      .def("info", &info, py::arg("text") = false,
+           "What `grasp info --checkpoint` says: a dict as its --json (layers, parameter counts, and under\n"
+           "'checkpoint' the source, epoch, split and expected input), or with text=True its table.")
+      .def("__repr__", [](const Model& x) {
+        return str_cat("<ginnet.Model ", x.net->config.arch, ", ", x.net->config.input_channels, " input channels (",
+                       channels_text(x.net->config.input_channels), "), from '", x.path, "'>");
+      });
+  m.def("load", &load, py::arg("path"),
+        "A grasp model from a checkpoint: a safetensors file written by grasp (train, export, import-torch) or a\n"
+        "PyTorch file (torch.save zip or legacy), read without Python's torch. The architecture comes from the\n"
+        "file's metadata, else from its parameter names. FileNotFoundError for a missing file, ValueError for\n"
+        "one that is no grasp model (e.g. a VQ-VAE).");
+}
+
+}  // namespace grasp::python
