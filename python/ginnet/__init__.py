@@ -7,10 +7,15 @@ The same C++ code as the `grasp` command line, built as the extension ``ginnet._
     rgb, depth = ginnet.read_rgb("pcd0100r.png"), ginnet.read_depth("pcd0100d.tiff")
     best = model.predict(rgb, depth)[0]          # a ginnet.Grasp in full-image pixels
     print(best.center, best.angle_deg, best.length, best.corners())
+    arm = ginnet.robot.Robot("configs/robots/baxter_left.yaml")
+    camera = ginnet.robot.Camera("configs/cameras/realsense_d435_640x480_metres.yaml")
+    print(ginnet.plan(best, depth, camera, arm)["targets"]["grasp"]["joints"])  # as `grasp plan --json`
 
 Errors are the engine's one-line messages: ValueError for unusable input (a wrong dtype or shape names
 the expected one), FileNotFoundError for a missing file, RuntimeError when valid work fails.
 """
-from ._ginnet import Grasp, Model, __version__, load, read_depth, read_rgb, shared_dir
+from ._ginnet import Camera, Grasp, Model, Robot, __version__, load, plan, read_depth, read_rgb, shared_dir
+from . import robot
 
-__all__ = ["Grasp", "Model", "__version__", "load", "read_depth", "read_rgb", "shared_dir"]
+__all__ = ["Camera", "Grasp", "Model", "Robot", "__version__", "load", "plan", "read_depth", "read_rgb", "robot",
+           "shared_dir"]

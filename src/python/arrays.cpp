@@ -37,17 +37,22 @@ cv::Mat rgb_from_array(const py::array& a, bool bgr, const std::string& what) {
   return out;
 }
 
-cv::Mat depth_from_array(const py::array& a, const std::string& what) {
+cv::Mat raw_depth_from_array(const py::array& a, const std::string& what, const std::string& units) {
   int type = -1;
   if (py::isinstance<py::array_t<float>>(a)) type = CV_32FC1;
   if (py::isinstance<py::array_t<double>>(a)) type = CV_64FC1;
   if (py::isinstance<py::array_t<uint16_t>>(a)) type = CV_16UC1;
-  GRASP_CHECK(type >= 0 && a.ndim() == 2, what,
-              ": expected an H x W float32 array (metres) or uint16 array (millimetres, 0 = no return), got a ", describe(a));
+  GRASP_CHECK(type >= 0 && a.ndim() == 2, what, ": expected an H x W ", units, ", got a ", describe(a));
   const py::array c = py::array::ensure(a, py::array::c_style);
   GRASP_CHECK(c, what, ": could not read the array as C-contiguous");
   const cv::Mat view(int(c.shape(0)), int(c.shape(1)), type, const_cast<void*>(c.data()));
-  return data::depth_to_metres(view, what);  // a new CV_32FC1 buffer: depth repair never writes the caller's
+  return c.ptr() == a.ptr() ? view : view.clone();  // a copy of a strided array outlives its temporary
+}
+
+cv::Mat depth_from_array(const py::array& a, const std::string& what) {
+  const cv::Mat raw =
+      raw_depth_from_array(a, what, "float32 array (metres) or uint16 array (millimetres, 0 = no return)");
+  return data::depth_to_metres(raw, what);  // a new CV_32FC1 buffer: depth repair never writes the caller's
 }
 
 ag::Tensor tensor_from_array(const py::array& a) {

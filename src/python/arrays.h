@@ -17,6 +17,9 @@ std::string describe(const pybind11::array& a);
 // An H x W x 3 uint8 array as CV_8UC3 RGB: a view of a C-contiguous RGB array (any other strides are
 // copied first), converted when `bgr` (cv2.imread's order). Throws grasp::Error naming `what` otherwise.
 cv::Mat rgb_from_array(const pybind11::array& a, bool bgr, const std::string& what);
+// An H x W float32, float64 or uint16 depth array as a cv::Mat of that type, values unchanged: a view of a
+// C-contiguous array (others copied). Throws grasp::Error naming `what` for any other array.
+cv::Mat raw_depth_from_array(const pybind11::array& a, const std::string& what, const std::string& units);
 // An H x W depth array (float32 / float64 metres, uint16 millimetres with 0 = missing) as CV_32FC1 metres,
 // a new buffer (data::depth_to_metres, the CLI's decoding of a depth file).
 cv::Mat depth_from_array(const pybind11::array& a, const std::string& what);

@@ -10,6 +10,7 @@ void bind_errors(pybind11::module_& m);  // grasp::Error -> ValueError, RuntimeF
 void bind_grasp(pybind11::module_& m);   // ginnet.Grasp
 void bind_images(pybind11::module_& m);  // ginnet.read_rgb / read_depth: the CLI's decoding
 void bind_model(pybind11::module_& m);   // ginnet.load, ginnet.Model (predict, forward, info)
+void bind_robot(pybind11::module_& m);   // ginnet.Robot, ginnet.Camera, ginnet.plan
 
 // Raises FileNotFoundError ("what: expected an existing file, got 'path'", with a "did you mean") unless
 // `path` is a regular file.
