@@ -10,12 +10,14 @@ The same C++ code as the `grasp` command line, built as the extension ``ginnet._
     arm = ginnet.robot.Robot("configs/robots/baxter_left.yaml")
     camera = ginnet.robot.Camera("configs/cameras/realsense_d435_640x480_metres.yaml")
     print(ginnet.plan(best, depth, camera, arm)["targets"]["grasp"]["joints"])  # as `grasp plan --json`
+    print(ginnet.evaluate(model, ginnet.Dataset("../shared/data/cornell"), "fold:1/5")["accuracy"])  # grasp eval
 
 Errors are the engine's one-line messages: ValueError for unusable input (a wrong dtype or shape names
 the expected one), FileNotFoundError for a missing file, RuntimeError when valid work fails.
 """
-from ._ginnet import Camera, Grasp, Model, Robot, __version__, load, plan, read_depth, read_rgb, shared_dir
+from ._ginnet import (Camera, Dataset, Grasp, Model, Robot, __version__, evaluate, load, plan, read_depth, read_rgb,
+                      shared_dir)
 from . import robot
 
-__all__ = ["Camera", "Grasp", "Model", "Robot", "__version__", "load", "plan", "read_depth", "read_rgb", "robot",
-           "shared_dir"]
+__all__ = ["Camera", "Dataset", "Grasp", "Model", "Robot", "__version__", "evaluate", "load", "plan", "read_depth",
+           "read_rgb", "robot", "shared_dir"]

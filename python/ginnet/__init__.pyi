@@ -3,3 +3,4 @@ from ._ginnet import Grasp as Grasp, Model as Model, __version__ as __version__,
 from ._ginnet import read_depth as read_depth, read_rgb as read_rgb, shared_dir as shared_dir
 from ._ginnet import Camera as Camera, Robot as Robot, plan as plan
 from . import robot as robot
+from ._ginnet import Dataset as Dataset, evaluate as evaluate

@@ -11,6 +11,7 @@ void bind_grasp(pybind11::module_& m);   // ginnet.Grasp
 void bind_images(pybind11::module_& m);  // ginnet.read_rgb / read_depth: the CLI's decoding
 void bind_model(pybind11::module_& m);   // ginnet.load, ginnet.Model (predict, forward, info)
 void bind_robot(pybind11::module_& m);   // ginnet.Robot, ginnet.Camera, ginnet.plan
+void bind_dataset(pybind11::module_& m);  // ginnet.Dataset, ginnet.evaluate (after bind_model)
 
 // Raises FileNotFoundError ("what: expected an existing file, got 'path'", with a "did you mean") unless
 // `path` is a regular file.

@@ -19,19 +19,12 @@
 #include "nn/info.h"
 #include "python/arrays.h"
 #include "python/bindings.h"
+#include "python/model.h"
 
 namespace py = pybind11;
 
 namespace grasp::python {
 namespace {
-
-// A loaded model. Calls on one Model run one at a time (predict switches it to eval mode and back);
-// different Models run in parallel. The GIL is released while the engine works.
-struct Model {
-  std::shared_ptr<nn::GraspModel> net;
-  std::string path;
-  std::mutex mu;
-};
 
 const char* channels_text(int c) { return c == 1 ? "depth" : c == 3 ? "RGB" : "RGB-D, depth first"; }
 

@@ -19,4 +19,5 @@ PYBIND11_MODULE(_ginnet, m) {
   grasp::python::bind_images(m);
   grasp::python::bind_model(m);
   grasp::python::bind_robot(m);
+  grasp::python::bind_dataset(m);
 }
