@@ -55,7 +55,7 @@ if(GRASP_BUILD_TESTS)
   # tests/python through pytest (test_examples runs examples/*.py); shared data as the C++ tests read it (GRASP_SHARED_DIR,
   # GRASP_REQUIRE_SHARED pass through the environment). GRASP_BINARY: the CLI the parity tests compare with.
   set(grasp_py_env "PYTHONPATH=${GRASP_PYTHON_DIR}" "GRASP_BINARY=$<TARGET_FILE:grasp>"
-      "GRASP_SOURCE_DIR=${PROJECT_SOURCE_DIR}" "OMP_WAIT_POLICY=passive")
+      "GRASP_SOURCE_DIR=${PROJECT_SOURCE_DIR}" "GRASP_BUILD_DIR=${CMAKE_BINARY_DIR}" "OMP_WAIT_POLICY=passive")
   file(GLOB grasp_py_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/python/test_*.py)
   foreach(t ${grasp_py_tests})
     get_filename_component(suite ${t} NAME_WE)

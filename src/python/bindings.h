@@ -4,6 +4,9 @@
 
 #include <pybind11/pybind11.h>
 
+#include "robot/grasp_plan.h"
+#include "robot/robot_model.h"
+
 namespace grasp::python {
 
 void bind_errors(pybind11::module_& m);  // grasp::Error -> ValueError, RuntimeFailure -> RuntimeError
@@ -12,6 +15,11 @@ void bind_images(pybind11::module_& m);  // ginnet.read_rgb / read_depth: the CL
 void bind_model(pybind11::module_& m);   // ginnet.load, ginnet.Model (predict, forward, info)
 void bind_robot(pybind11::module_& m);   // ginnet.Robot, ginnet.Camera, ginnet.plan
 void bind_dataset(pybind11::module_& m);  // ginnet.Dataset, ginnet.evaluate (after bind_model)
+
+// `grasp plan`'s --pregrasp-m, --depth-offset-m, --window-px, --budget-ms and --seed (None: the neutral pose)
+// as the planner's options (ginnet.plan, Model.predict_and_plan).
+robot::PlanOptions plan_options(const robot::RobotModel& model, double pregrasp_m, double depth_offset_m, int window_px,
+                                double budget_ms, const pybind11::object& seed);
 
 // Raises FileNotFoundError ("what: expected an existing file, got 'path'", with a "did you mean") unless
 // `path` is a regular file.

@@ -20,6 +20,9 @@
 #include "python/arrays.h"
 #include "python/bindings.h"
 #include "python/model.h"
+#include "robot/camera.h"
+#include "robot/grasp_plan.h"
+#include "robot/robot_model.h"
 
 namespace py = pybind11;
 
@@ -40,9 +43,9 @@ std::shared_ptr<Model> load(const std::string& path) {
   return m;
 }
 
-py::list predict(Model& m, const py::array& rgb, const py::object& depth, int top_k, bool bgr, const std::string& crop,
-                 int crop_size, double scale, double threshold, int min_distance, double min_valid_depth,
-                 bool smooth_angle) {
+// The frame settings of predict / predict_and_plan, named as Python's keyword arguments.
+app::FrameOptions frame_options(int top_k, const std::string& crop, int crop_size, double scale, double threshold,
+                                int min_distance, double min_valid_depth, bool smooth_angle) {
   app::FrameSettings s;
   s.crop = crop;
   s.top_k = top_k;
@@ -52,24 +55,75 @@ py::list predict(Model& m, const py::array& rgb, const py::object& depth, int to
   s.min_valid_depth = min_valid_depth;
   s.scale = scale;
   s.smooth_angle = smooth_angle;
-  const app::FrameOptions options = app::frame_options(s, {"crop", "top_k", "min_distance", "scale"});
+  return app::frame_options(s, {"crop", "top_k", "min_distance", "scale"});
+}
+
+// One frame through app::predict_and_plan (with a planner when given); its warnings as UserWarnings.
+app::FrameResult run_frame(Model& m, const py::array& rgb, const py::object& depth, bool bgr,
+                           const app::FrameOptions& options, const app::FramePlanner* planner) {
   app::Frame frame;
   frame.rgb = rgb_from_array(rgb, bgr, "rgb");
   if (!depth.is_none()) {
     GRASP_CHECK(py::isinstance<py::array>(depth), "depth: expected a numpy array or None, got ",
                 std::string(py::str(py::type::of(depth))));
     frame.depth_m = depth_from_array(depth.cast<py::array>(), "depth");
+    // The planner reads the depth unchanged, in units of the camera's depth_scale (as grasp predict --robot).
+    if (planner) frame.plan_depth = raw_depth_from_array(depth.cast<py::array>(), "depth", "depth array");
   }
   app::FrameResult r;
   {
     py::gil_scoped_release nogil;
     std::lock_guard<std::mutex> lock(m.mu);
-    r = app::predict_and_plan(*m.net, std::move(frame), options);
+    r = app::predict_and_plan(*m.net, std::move(frame), options, planner);
   }
   for (const std::string& w : r.warnings)  // what depth repair changed, as `grasp predict` warns on stderr
     if (PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1) < 0) throw py::error_already_set();
+  return r;
+}
+
+py::list grasp_list(const std::vector<Grasp>& grasps) {
   py::list out;
-  for (const Grasp& g : r.predict.grasps) out.append(py::cast(g));
+  for (const Grasp& g : grasps) out.append(py::cast(g));
+  return out;
+}
+
+py::list predict(Model& m, const py::array& rgb, const py::object& depth, int top_k, bool bgr, const std::string& crop,
+                 int crop_size, double scale, double threshold, int min_distance, double min_valid_depth,
+                 bool smooth_angle) {
+  const app::FrameOptions options =
+      frame_options(top_k, crop, crop_size, scale, threshold, min_distance, min_valid_depth, smooth_angle);
+  return grasp_list(run_frame(m, rgb, depth, bgr, options, nullptr).predict.grasps);
+}
+
+py::dict predict_and_plan(Model& m, const py::array& rgb, const py::array& depth, const robot::RobotModel& robot_model,
+                          const robot::Camera& camera, int candidates, int top_k, bool bgr, const std::string& crop,
+                          int crop_size, double scale, double threshold, int min_distance, double min_valid_depth,
+                          bool smooth_angle, double pregrasp_m, double depth_offset_m, int window_px, double budget_ms,
+                          const py::object& seed) {
+  const app::FrameOptions options =
+      frame_options(top_k, crop, crop_size, scale, threshold, min_distance, min_valid_depth, smooth_angle);
+  GRASP_CHECK(candidates >= 1, "candidates: expected at least 1, got ", candidates);
+  const app::FramePlanner planner{robot_model, camera,
+                                  plan_options(robot_model, pregrasp_m, depth_offset_m, window_px, budget_ms, seed),
+                                  candidates};
+  const app::FrameResult r = run_frame(m, rgb, depth, bgr, options, &planner);
+  const py::object loads = py::module_::import("json").attr("loads");
+  py::dict out;  // the keys of grasp predict --robot --json
+  out["grasps"] = grasp_list(r.predict.grasps);
+  out["plan"] = r.planned ? loads(robot::to_json(r.plan).dump()) : py::object(py::none());
+  out["plan_rank"] = r.planned_rank > 0 ? py::object(py::int_(r.planned_rank)) : py::object(py::none());
+  out["planned_grasp"] = r.planned_rank > 0 ? py::cast(r.planned_grasp) : py::object(py::none());
+  py::list refused;
+  for (const app::RefusedGrasp& f : r.refused) {
+    py::dict d;
+    d["rank"] = f.rank;
+    d["status"] = robot::to_string(f.status);
+    d["reason"] = f.reason;
+    d["object_width_m"] = f.object_width_m;
+    d["grasp"] = py::cast(f.grasp);
+    refused.append(d);
+  }
+  out["refused"] = refused;
   return out;
 }
 
@@ -144,6 +198,18 @@ void bind_model(py::module_& m) {
            "crop: 'tiles' (overlapping crop_size tiles: the object anywhere), 'whole', 'center' or 'x,y'.\n"
            "scale: resize the frame by this first. threshold: quality peak threshold (strict).\n"
            "min_distance: peak window half-size and border (px). Returns a list of ginnet.Grasp.")
+      .def("predict_and_plan", &predict_and_plan, py::arg("rgb"), py::arg("depth"), py::arg("robot"),
+           py::arg("camera"), py::kw_only(), py::arg("candidates") = 5, py::arg("top_k") = 1, py::arg("bgr") = false,
+           py::arg("crop") = "tiles", py::arg("crop_size") = 224, py::arg("scale") = 1.0, py::arg("threshold") = 0.2,
+           py::arg("min_distance") = 20, py::arg("min_valid_depth") = data::kDefaultMinValidDepth,
+           py::arg("smooth_angle") = false, py::arg("pregrasp_m") = 0.10, py::arg("depth_offset_m") = 0.0,
+           py::arg("window_px") = 5, py::arg("budget_ms") = 5.0, py::arg("seed") = py::none(),
+           "predict, then the best grasp the arm can execute, as `grasp predict --robot --camera --json`: the\n"
+           "`candidates` strongest grasps are planned in quality order until one is executable. depth is read\n"
+           "by the network as in predict and by the planner unchanged, times the camera's depth_scale. A dict:\n"
+           "grasps (top_k), plan (the grasp plan dict of the executed grasp, or of the strongest when none is;\n"
+           "None without detections), plan_rank (1-based, None when none is executable), planned_grasp, and\n"
+           "refused (the stronger grasps the arm cannot execute: rank, status, reason, object_width_m, grasp).")
       .def("forward", &forward, py::arg("x"),
            "The raw network on x, an N x C x H x W float32 array (or C x H x W), C = input_channels (RGB-D: depth\n"
            "first), normalised as the data pipeline does: a dict of 'pos', 'cos', 'sin', 'width' float32 arrays\n"

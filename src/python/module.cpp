@@ -17,7 +17,7 @@ PYBIND11_MODULE(_ginnet, m) {
   grasp::python::bind_errors(m);
   grasp::python::bind_grasp(m);
   grasp::python::bind_images(m);
+  grasp::python::bind_robot(m);  // before the model: predict_and_plan's signature names Robot and Camera
   grasp::python::bind_model(m);
-  grasp::python::bind_robot(m);
   grasp::python::bind_dataset(m);
 }

@@ -66,6 +66,17 @@ py::object json_object(const nlohmann::ordered_json& j) { return py::module_::im
 
 }  // namespace
 
+robot::PlanOptions plan_options(const RobotModel& model, double pregrasp_m, double depth_offset_m, int window_px,
+                                double budget_ms, const py::object& seed) {
+  robot::PlanOptions opt;  // as cli::PlanArgs::plan_options
+  opt.pregrasp_distance_m = pregrasp_m;
+  opt.grasp_depth_offset_m = depth_offset_m;
+  opt.depth_window_radius_px = window_px;
+  opt.ik.time_budget_ms = budget_ms;
+  if (!seed.is_none()) opt.seed = joints_from(model, seed, "seed");
+  return opt;
+}
+
 void bind_robot(py::module_& m) {
   py::class_<RobotModel, std::shared_ptr<RobotModel>>(
       m, "Robot", "A serial arm from the project's robot YAML (configs/robots/baxter_left.yaml): FK and joint-limited IK.")
@@ -150,12 +161,7 @@ void bind_robot(py::module_& m) {
       "plan",
       [](const Grasp& g, const py::array& depth, const robot::Camera& camera, const RobotModel& robot_model,
          double pregrasp_m, double depth_offset_m, int window_px, double budget_ms, const py::object& seed) {
-        robot::PlanOptions opt;  // `grasp plan`'s --pregrasp-m, --depth-offset-m, --window-px, --budget-ms, --seed
-        opt.pregrasp_distance_m = pregrasp_m;
-        opt.grasp_depth_offset_m = depth_offset_m;
-        opt.depth_window_radius_px = window_px;
-        opt.ik.time_budget_ms = budget_ms;
-        if (!seed.is_none()) opt.seed = joints_from(robot_model, seed, "seed");
+        const robot::PlanOptions opt = plan_options(robot_model, pregrasp_m, depth_offset_m, window_px, budget_ms, seed);
         const cv::Mat d = raw_depth_from_array(
             depth, "depth", "float32, float64 or uint16 array (in units of the camera's depth_scale)");
         nlohmann::ordered_json j;

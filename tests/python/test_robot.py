@@ -2,12 +2,13 @@
 # for a grasp Model.predict found on a shared Cornell frame; bad input named.
 import json
 import math
+import subprocess
 
 import numpy as np
 import pytest
 
 import ginnet
-from conftest import MODEL_RGBD, SOURCE, cornell, run_grasp
+from conftest import GRASP, MODEL_RGBD, SOURCE, cornell, run_grasp
 
 ROBOT = str(SOURCE / "configs" / "robots" / "baxter_left.yaml")
 CAMERA = str(SOURCE / "configs" / "cameras" / "realsense_d435_640x480_metres.yaml")
@@ -118,3 +119,34 @@ def test_bad_robot_input_is_named(tmp_path):
     with pytest.raises(ValueError):  # the camera's image size
         ginnet.plan(ginnet.Grasp(x=1, y=1, angle=math.pi, length=1.0), np.zeros((48, 64), np.float32),
                     ginnet.robot.Camera(CAMERA), r)
+
+
+def grasp_close(g, c):
+    assert g.center == pytest.approx(tuple(c["center_xy"]), abs=1e-5)
+    assert g.angle == pytest.approx(c["angle_rad"], abs=1e-5) and g.length == pytest.approx(c["opening_px"], abs=1e-5)
+    assert g.quality == pytest.approx(c["quality"], abs=1e-5)
+
+
+@pytest.mark.parametrize("n,candidates", [(129, 5), (100, 2)])
+def test_predict_and_plan_equals_cli(tmp_path, n, candidates):
+    rgb, depth = cornell(n)
+    out = tmp_path / "predict.json"
+    r = subprocess.run([GRASP, "predict", "--checkpoint", str(MODEL_RGBD), "--rgb", str(rgb), "--depth", str(depth),
+                        "--robot", ROBOT, "--camera", CAMERA, "--candidates", str(candidates), "--top-k", "2",
+                        "--json", str(out)], capture_output=True, text=True)
+    assert r.returncode in (0, 3), r.stderr  # 3: no candidate executable (the JSON says so too)
+    cli = json.loads(out.read_text())
+    model = ginnet.load(str(MODEL_RGBD))
+    got = model.predict_and_plan(ginnet.read_rgb(str(rgb)), ginnet.read_depth(str(depth)), ginnet.robot.Robot(ROBOT),
+                                 ginnet.robot.Camera(CAMERA), candidates=candidates, top_k=2)
+    assert len(got["grasps"]) == len(cli["grasps"])
+    for g, c in zip(got["grasps"], cli["grasps"]):
+        grasp_close(g, c)
+    assert got["plan_rank"] == cli["plan_rank"]
+    assert_close(got["plan"], cli["plan"])
+    assert [(f["rank"], f["status"], f["reason"]) for f in got["refused"]] == \
+        [(f["rank"], f["status"], f["reason"]) for f in cli["refused"]]
+    for f, c in zip(got["refused"], cli["refused"]):
+        grasp_close(f["grasp"], c["grasp"])
+    if got["plan_rank"]:
+        assert got["planned_grasp"].quality <= got["grasps"][0].quality
