@@ -35,6 +35,7 @@ class Model:
     def channel_size(self) -> int: ...
     @property
     def path(self) -> str: ...
+    precision: str  # "fp32" | "bf16"
     def predict(self, rgb: npt.NDArray[np.uint8],
                 depth: Optional[Union[npt.NDArray[np.float32], npt.NDArray[np.uint16]]] = None, top_k: int = 1, *,
                 bgr: bool = False, crop: str = "tiles", crop_size: int = 224, scale: float = 1.0,

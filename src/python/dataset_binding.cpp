@@ -94,6 +94,7 @@ py::object evaluate(Model& m, Dataset& d, const std::string& split, int top_k, d
   {
     py::gil_scoped_release nogil;
     std::lock_guard<std::mutex> lock(m.mu);
+    const kernels::ThreadConvPrecision precision(m.precision);
     text = eval::to_json(eval::evaluate_model(*m.net, *d.data, s.test, run)).dump();
   }
   return py::module_::import("json").attr("loads")(text);

@@ -74,6 +74,7 @@ app::FrameResult run_frame(Model& m, const py::array& rgb, const py::object& dep
   {
     py::gil_scoped_release nogil;
     std::lock_guard<std::mutex> lock(m.mu);
+    const kernels::ThreadConvPrecision precision(m.precision);
     r = app::predict_and_plan(*m.net, std::move(frame), options, planner);
   }
   for (const std::string& w : r.warnings)  // what depth repair changed, as `grasp predict` warns on stderr
@@ -139,6 +140,7 @@ py::dict forward(Model& m, const py::array& x) {
   {
     py::gil_scoped_release nogil;
     std::lock_guard<std::mutex> lock(m.mu);
+    const kernels::ThreadConvPrecision precision(m.precision);
     ag::NoGradGuard no_grad;
     y = m.net->forward(in);
   }
@@ -186,6 +188,15 @@ void bind_model(py::module_& m) {
       .def_property_readonly("channel_size", [](const Model& x) { return x.net->config.channel_size; },
                              "Base channel count")
       .def_property_readonly("path", [](const Model& x) { return x.path; }, "The checkpoint it was loaded from")
+      .def_property(
+          "precision", [](const Model& x) { return std::string(kernels::conv_precision_name(x.precision)); },
+          [](Model& x, const std::string& name) {
+            const kernels::ConvPrecision p = kernels::conv_precision_from_name(name, "precision");
+            { const kernels::ThreadConvPrecision check(p); }  // bf16 without AVX512_BF16: ValueError now
+            x.precision = p;
+          },
+          "Convolution arithmetic of this model's calls: 'fp32' (default) or 'bf16' (bfloat16 products, float32 "
+          "sums; needs AVX512_BF16), as grasp --precision; other models and threads are not affected")
       .def("predict", &predict, py::arg("rgb"), py::arg("depth") = py::none(), py::arg("top_k") = 1, py::kw_only(),
            py::arg("bgr") = false, py::arg("crop") = "tiles", py::arg("crop_size") = 224, py::arg("scale") = 1.0,
            py::arg("threshold") = 0.2, py::arg("min_distance") = 20,
@@ -220,7 +231,8 @@ void bind_model(py::module_& m) {
            "'checkpoint' the source, epoch, split and expected input), or with text=True its table.")
       .def("__repr__", [](const Model& x) {
         return str_cat("<ginnet.Model ", x.net->config.arch, ", ", x.net->config.input_channels, " input channels (",
-                       channels_text(x.net->config.input_channels), "), from '", x.path, "'>");
+                       channels_text(x.net->config.input_channels), "), ", kernels::conv_precision_name(x.precision),
+                       ", from '", x.path, "'>");
       });
   m.def("load", &load, py::arg("path"),
         "A grasp model from a checkpoint: a safetensors file written by grasp (train, export, import-torch) or a\n"

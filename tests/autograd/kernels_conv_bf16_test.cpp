@@ -7,6 +7,7 @@
 #include <cstring>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "autograd/kernels/bgemm.h"
@@ -286,6 +287,52 @@ TEST_F(ConvBf16, SwitchingBackRestoresFp32BitIdentically) {
   EXPECT_EQ(0, std::memcmp(before.data(), after_scope.data(), before.size() * sizeof(float)));
   EXPECT_EQ(0, std::memcmp(before.data(), after_set.data(), before.size() * sizeof(float)));
   EXPECT_NE(0, std::memcmp(before.data(), during.data(), before.size() * sizeof(float))) << "bf16 ran";
+}
+
+// A ThreadConvPrecision changes this thread's convolutions only: a thread running meanwhile keeps the
+// process-wide fp32, bit for bit; the override ends with its scope.
+TEST_F(ConvBf16, ThreadPrecisionLeavesOtherThreadsAtTheProcessPrecision) {
+  SKIP_WITHOUT_BF16();
+  const ConvGeom g = geom(3, 16, 15, 15, 33, 4, 2, 2);
+  std::mt19937 rng(6);
+  const size_t nx = size_t(g.N) * g.C_in * g.H * g.W, ny = size_t(g.N) * g.C_out * g.H_out() * g.W_out();
+  const size_t nw = size_t(g.C_out) * g.C_in * g.kH * g.kW;
+  const auto x = random_values(nx, rng), w = random_values(nw, rng);
+  auto run = [&] {
+    std::vector<float> y(ny);
+    conv2d_forward(g, x.data(), w.data(), nullptr, y.data());
+    return y;
+  };
+  const auto fp32 = run();
+  std::vector<float> bf16;
+  {
+    ScopedConvPrecision scoped(ConvPrecision::bf16);
+    bf16 = run();
+  }
+  ASSERT_NE(0, std::memcmp(fp32.data(), bf16.data(), ny * sizeof(float))) << "bf16 ran";
+  std::vector<std::vector<float>> in_bf16_thread, in_other_thread;
+  std::thread a([&] {
+    ThreadConvPrecision mine(ConvPrecision::bf16);
+    for (int i = 0; i < 20; ++i) in_bf16_thread.push_back(run());
+    EXPECT_EQ(conv_precision(), ConvPrecision::bf16);
+  });
+  std::thread b([&] {
+    for (int i = 0; i < 20; ++i) in_other_thread.push_back(run());
+  });
+  a.join();
+  b.join();
+  for (const auto& y : in_bf16_thread) EXPECT_EQ(0, std::memcmp(bf16.data(), y.data(), ny * sizeof(float)));
+  for (const auto& y : in_other_thread) EXPECT_EQ(0, std::memcmp(fp32.data(), y.data(), ny * sizeof(float)));
+  EXPECT_EQ(conv_precision(), ConvPrecision::fp32);
+  {
+    ThreadConvPrecision outer(ConvPrecision::bf16);
+    {
+      ThreadConvPrecision inner(ConvPrecision::fp32);
+      EXPECT_EQ(conv_precision(), ConvPrecision::fp32);
+    }
+    EXPECT_EQ(conv_precision(), ConvPrecision::bf16) << "the inner scope restores the outer one";
+  }
+  EXPECT_EQ(conv_precision(), ConvPrecision::fp32);
 }
 
 // Without AVX512_BF16 asking for bf16 is one clear line naming the instruction set; fp32 still works.

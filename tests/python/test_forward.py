@@ -89,3 +89,49 @@ def test_forward_accepts_non_contiguous_input():
     a, b = model.forward(x), model.forward(np.ascontiguousarray(x))
     for k in a:
         assert np.array_equal(bits(a[k]), bits(b[k]))
+
+
+def has_bf16():
+    with open("/proc/cpuinfo") as f:
+        return "avx512_bf16" in f.read()
+
+
+def test_precision_is_per_model(tmp_path):
+    # model.precision = "bf16" is grasp forward --precision bf16, bit for bit, while another model in
+    # another thread keeps fp32 (the engine's precision is set per thread, not for the process).
+    import threading
+    fp32_model, bf16_model = ginnet.load(str(MODEL_RGBD)), ginnet.load(str(MODEL_RGBD))
+    assert fp32_model.precision == "fp32"
+    with pytest.raises(ValueError, match="precision: expected fp32 or bf16, got 'fp16'"):
+        bf16_model.precision = "fp16"
+    if not has_bf16():
+        with pytest.raises(ValueError, match="AVX512_BF16"):
+            bf16_model.precision = "bf16"
+        pytest.skip("this CPU has no AVX512_BF16")
+    bf16_model.precision = "bf16"
+    assert bf16_model.precision == "bf16" and "bf16" in repr(bf16_model)
+    x = np.random.default_rng(7).standard_normal((1, 4, 64, 64)).astype(np.float32)
+    write_safetensors(tmp_path / "x.safetensors", {"input": x})
+    cli = {}
+    for p in ("fp32", "bf16"):
+        run_grasp("forward", "--checkpoint", MODEL_RGBD, "--input", tmp_path / "x.safetensors", "--out",
+                  tmp_path / f"{p}.safetensors", "--precision", p)
+        cli[p] = read_safetensors(tmp_path / f"{p}.safetensors")
+    assert not np.array_equal(bits(cli["fp32"]["pos"]), bits(cli["bf16"]["pos"]))  # bf16 changes the bits
+    results = {"fp32": [], "bf16": []}
+
+    def work(name, model):
+        for _ in range(5):
+            results[name].append(model.forward(x))
+
+    threads = [threading.Thread(target=work, args=("fp32", fp32_model)),
+               threading.Thread(target=work, args=("bf16", bf16_model))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for p in ("fp32", "bf16"):
+        assert len(results[p]) == 5
+        for y in results[p]:
+            for k in y:
+                assert np.array_equal(bits(y[k]), bits(cli[p][k])), (p, k)

@@ -81,11 +81,13 @@ enum class ConvPrecision { fp32, bf16 };
 // Process-wide, like set_conv_algo. bf16 on a CPU without AVX512_BF16 (cpu_has_bf16) throws
 // grasp::Error with one line naming the instruction set; fp32 always succeeds.
 void set_conv_precision(ConvPrecision precision);
+// The precision of the calling thread's convolutions: its ThreadConvPrecision if one is alive, else the
+// process-wide one. The kernels read it before their OpenMP regions, so their worker threads follow it.
 ConvPrecision conv_precision();
 // "fp32" or "bf16"; conv_precision_from_name throws grasp::Error naming `what` for anything else.
 const char* conv_precision_name(ConvPrecision precision);
 ConvPrecision conv_precision_from_name(const std::string& name, const std::string& what);
-// Sets a precision for a scope and restores the previous one.
+// Sets the process-wide precision for a scope and restores the previous one.
 class ScopedConvPrecision {
  public:
   explicit ScopedConvPrecision(ConvPrecision precision);
@@ -95,6 +97,19 @@ class ScopedConvPrecision {
 
  private:
   ConvPrecision previous_;
+};
+// This thread's convolutions at `precision` for a scope, whatever the process-wide precision other
+// threads keep using (a model with its own precision in a multi-threaded host, e.g. Python); the
+// thread's previous setting is restored. bf16 without AVX512_BF16 throws as set_conv_precision does.
+class ThreadConvPrecision {
+ public:
+  explicit ThreadConvPrecision(ConvPrecision precision);
+  ~ThreadConvPrecision();
+  ThreadConvPrecision(const ThreadConvPrecision&) = delete;
+  ThreadConvPrecision& operator=(const ThreadConvPrecision&) = delete;
+
+ private:
+  int previous_;  // the thread's override before, -1 for none
 };
 // Direct-convolution FLOPs (ConvGeom::flops) of every call of the three kernels above since the
 // process started, whatever algorithm ran them: benchmarks read it before and after a step, so a

@@ -12,6 +12,7 @@ namespace {
 
 std::atomic<ConvAlgo> g_forced{ConvAlgo::Auto};
 std::atomic<ConvPrecision> g_precision{ConvPrecision::fp32};
+thread_local int t_precision = -1;  // this thread's ThreadConvPrecision (a ConvPrecision), -1 for none
 std::atomic<double> g_flops{0.0};
 
 void count(const ConvGeom& g) { g_flops.fetch_add(g.flops(), std::memory_order_relaxed); }
@@ -47,14 +48,22 @@ bool fft_supports(const ConvGeom& g) { return g.stride_h == 1 && g.stride_w == 1
 
 void set_conv_algo(ConvAlgo algo) { g_forced.store(algo); }
 
-void set_conv_precision(ConvPrecision precision) {
+namespace {
+void check_precision_supported(ConvPrecision precision) {
   GRASP_CHECK(precision != ConvPrecision::bf16 || cpu_has_bf16(),
               "precision bf16: this CPU has no AVX512_BF16 (the vdpbf16ps instruction bf16 convolutions run on); "
               "use precision fp32");
+}
+}  // namespace
+
+void set_conv_precision(ConvPrecision precision) {
+  check_precision_supported(precision);
   g_precision.store(precision);
 }
 
-ConvPrecision conv_precision() { return g_precision.load(std::memory_order_relaxed); }
+ConvPrecision conv_precision() {
+  return t_precision >= 0 ? static_cast<ConvPrecision>(t_precision) : g_precision.load(std::memory_order_relaxed);
+}
 
 const char* conv_precision_name(ConvPrecision precision) {
   return precision == ConvPrecision::bf16 ? "bf16" : "fp32";
@@ -66,10 +75,16 @@ ConvPrecision conv_precision_from_name(const std::string& name, const std::strin
   GRASP_FAIL(what, ": expected fp32 or bf16, got '", name, "'");
 }
 
-ScopedConvPrecision::ScopedConvPrecision(ConvPrecision precision) : previous_(conv_precision()) {
+ScopedConvPrecision::ScopedConvPrecision(ConvPrecision precision) : previous_(g_precision.load()) {
   set_conv_precision(precision);
 }
 ScopedConvPrecision::~ScopedConvPrecision() { g_precision.store(previous_); }
+
+ThreadConvPrecision::ThreadConvPrecision(ConvPrecision precision) : previous_(t_precision) {
+  check_precision_supported(precision);
+  t_precision = static_cast<int>(precision);
+}
+ThreadConvPrecision::~ThreadConvPrecision() { t_precision = previous_; }
 
 double conv_flops_dispatched() { return g_flops.load(std::memory_order_relaxed); }
 
