@@ -14,6 +14,9 @@
 #   built without oneDNN (mkldnn), so it is far slower than a PyTorch wheel; the oneDNN column is what
 #   a PyTorch CPU build with oneDNN calls for its convolutions.
 #
+# Python column: scripts/bench_python.py (the ginnet module in build/python, PYTHON's numpy) when the
+#   module is built: Model.predict at batch 1 (crop center, 224 px) and Model.forward beside grasp's own
+#   inference case, same thread count; "not built" otherwise. Keys python_predict_ms, python_forward_ms.
 # Writes into OUT_DIR (default runs/bench_compare): grasp.json (`grasp bench --json`), onednn.json
 # (Google Benchmark JSON), torch.json, bench.json (grasp's flat keys plus onednn_ginnet_train_step_s and
 # onednn_ginnet_infer_ms: `grasp bench --json` itself never links oneDNN, so the two keys are merged
@@ -55,11 +58,20 @@ else
   torch_note="PyTorch: not installed (apt-get install python3-torch)"
   echo "bench_compare: $torch_note" >&2
 fi
+python_note=""
+rm -f "$out/python.json"
+if compgen -G "build/python/ginnet/_ginnet*.so" > /dev/null; then
+  echo "bench_compare: Python module ($threads threads)" >&2
+  OMP_NUM_THREADS=$threads OMP_WAIT_POLICY=passive PYTHONPATH=build/python "$PYTHON" scripts/bench_python.py > "$out/python.json"
+else
+  python_note="Python: the ginnet module is not built (build/python/ginnet; needs pybind11-dev)"
+  echo "bench_compare: $python_note" >&2
+fi
 load_after=$(cut -d' ' -f1-3 /proc/loadavg)
 
-"$PYTHON" - "$out" "$load_before" "$load_after" "$onednn_note" "$torch_note" <<'PY'
+"$PYTHON" - "$out" "$load_before" "$load_after" "$onednn_note" "$torch_note" "$python_note" <<'PY'
 import json, os, sys
-out, load_before, load_after, onednn_note, torch_note = sys.argv[1:6]
+out, load_before, load_after, onednn_note, torch_note, python_note = sys.argv[1:7]
 g = json.load(open(f"{out}/grasp.json"))
 
 def load(name):
@@ -94,6 +106,10 @@ if "ginnet_train_step_s" in o:
     merged["onednn_ginnet_train_step_s"] = o["ginnet_train_step_s"]
 if "ginnet_infer_ms" in o:
     merged["onednn_ginnet_infer_ms"] = o["ginnet_infer_ms"]
+py = load("python.json") or {}
+for k in ("python_predict_ms", "python_forward_ms"):
+    if k in py:
+        merged[k] = py[k]
 json.dump(merged, open(f"{out}/bench.json", "w"), indent=2)
 
 rows = [("GI-NNet training step, batch 8 (s)", "ginnet_train_step_s", "{:.3f}"),
@@ -115,7 +131,7 @@ if o.get("library"):
     lines.append(f"oneDNN: {o['library']}")
 if t.get("torch_version"):
     lines.append(f"PyTorch: {t['torch_version']}, {t['threads']} threads")
-for note in (onednn_note, torch_note):
+for note in (onednn_note, torch_note, python_note):
     if note:
         lines.append(note)
 lines += ["", "| case | ours | oneDNN | PyTorch | oneDNN / ours | PyTorch / ours |", "|---|---:|---:|---:|---:|---:|"]
@@ -125,9 +141,13 @@ for name, key, fmt in rows:
     lines.append(f"| {name} | {fmt.format(g[key])} | {cell(o, key, fmt)} | {cell(t, key, fmt)} | {ratio(o, key)} | {ratio(t, key)} |")
 lines.append("")
 lines.append("Ratios above 1 mean ours is faster (or smaller).")
+if py and "ginnet_infer_ms" in g:
+    lines += ["", "| from Python, GI-NNet batch 1 | ms | / grasp bench inference |", "|---|---:|---:|"]
+    for name, key in (("Model.predict, crop center 224 px", "python_predict_ms"), ("Model.forward [1, 4, 224, 224]", "python_forward_ms")):
+        lines.append(f"| {name} | {py[key]:.1f} | {py[key] / g['ginnet_infer_ms']:.3f} |")
 text = "\n".join(lines) + "\n"
 open(f"{out}/bench_compare.md", "w").write(text)
-json.dump({"grasp": g, "onednn": d, "torch": t or None, "load_average": [load_before, load_after]},
+json.dump({"grasp": g, "onednn": d, "torch": t or None, "python": py or None, "load_average": [load_before, load_after]},
           open(f"{out}/bench_compare.json", "w"), indent=2)
 print(text)
 PY
