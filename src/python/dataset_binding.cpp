@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl/filesystem.h>
 #include <pybind11/stl.h>
 
 #include "common/check.h"
@@ -110,7 +111,7 @@ void bind_dataset(py::module_& m) {
       "'input' (C x S x S float32, depth first), 'target' (pos, cos, sin, width: S x S float32 maps; cos/sin of\n"
       "twice the angle, width / (S / 2)), 'rects' (N x 4 x 2 GT corners, (x, y) crop pixels), 'rgb' (S x S x 3\n"
       "uint8 crop) and 'crop_top_left'. input and target view the sample's buffers (no copy).")
-      .def(py::init([](const std::string& root, const std::string& kind, const std::string& channels, int output_size,
+      .def(py::init([](const std::filesystem::path& root, const std::string& kind, const std::string& channels, int output_size,
                        double min_valid_depth) {
              data::DatasetSpec spec;
              spec.root = root;

@@ -1,8 +1,10 @@
 // ginnet.read_rgb / ginnet.read_depth: image files decoded exactly as `grasp predict` decodes them.
+#include <filesystem>
 #include <string>
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl/filesystem.h>
 
 #include "data/image_io.h"
 #include "python/arrays.h"
@@ -15,7 +17,8 @@ namespace grasp::python {
 void bind_images(py::module_& m) {
   m.def(
       "read_rgb",
-      [](const std::string& path) {
+      [](const std::filesystem::path& file) {
+        const std::string path = file.string();
         require_file(path, "read_rgb");
         std::string note;
         const cv::Mat rgb = data::read_rgb_image(path, &note);
@@ -26,7 +29,8 @@ void bind_images(py::module_& m) {
       "An 8-bit colour image file (PNG, JPEG...) as an H x W x 3 uint8 array in RGB order (grey and BGRA "
       "images converted, with a warning). FileNotFoundError for a missing file, ValueError for an unreadable one.");
   m.def(
-      "read_depth", [](const std::string& path) {
+      "read_depth", [](const std::filesystem::path& file) {
+        const std::string path = file.string();
         require_file(path, "read_depth");
         return array_copy(data::read_depth_image(path));
       }, py::arg("path"),

@@ -2,12 +2,14 @@
 // frame path of `grasp predict`), its raw forward (as `grasp forward`) and its description (`grasp info`).
 #include <memory>
 #include <mutex>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl/filesystem.h>
 #include <pybind11/stl.h>
 
 #include "app/frame_settings.h"
@@ -31,7 +33,8 @@ namespace {
 
 const char* channels_text(int c) { return c == 1 ? "depth" : c == 3 ? "RGB" : "RGB-D, depth first"; }
 
-std::shared_ptr<Model> load(const std::string& path) {
+std::shared_ptr<Model> load(const std::filesystem::path& file) {
+  const std::string path = file.string();
   require_file(path, "load");
   auto m = std::make_shared<Model>();
   m->path = path;

@@ -3,11 +3,13 @@
 #include <array>
 #include <memory>
 #include <optional>
+#include <filesystem>
 #include <string>
 
 #include <nlohmann/json.hpp>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl/filesystem.h>
 #include <pybind11/stl.h>
 
 #include "app/predict_plan.h"
@@ -80,7 +82,8 @@ robot::PlanOptions plan_options(const RobotModel& model, double pregrasp_m, doub
 void bind_robot(py::module_& m) {
   py::class_<RobotModel, std::shared_ptr<RobotModel>>(
       m, "Robot", "A serial arm from the project's robot YAML (configs/robots/baxter_left.yaml): FK and joint-limited IK.")
-      .def(py::init([](const std::string& path) {
+      .def(py::init([](const std::filesystem::path& file) {
+             const std::string path = file.string();
              require_file(path, "Robot");
              return std::make_shared<RobotModel>(RobotModel::load(path));
            }),
@@ -138,7 +141,8 @@ void bind_robot(py::module_& m) {
 
   py::class_<robot::Camera>(m, "Camera",
                             "A camera from the project's camera YAML: intrinsics, depth_scale and T_base_camera.")
-      .def(py::init([](const std::string& path) {
+      .def(py::init([](const std::filesystem::path& file) {
+             const std::string path = file.string();
              require_file(path, "Camera");
              return robot::Camera::load(path);
            }),

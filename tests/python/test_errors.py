@@ -24,6 +24,14 @@ def test_missing_file_is_file_not_found(tmp_path):
         ginnet.read_depth(str(tmp_path / "x.tiff"))
 
 
+def test_paths_may_be_pathlib_paths(tmp_path):
+    assert ginnet.load(MODEL_RGBD).arch == "ginnet"  # a pathlib.Path, as str
+    with pytest.raises(FileNotFoundError):
+        ginnet.read_rgb(tmp_path / "x.png")
+    with pytest.raises(TypeError):
+        ginnet.load(42)
+
+
 def test_missing_file_suggests_a_close_name():
     with pytest.raises(FileNotFoundError, match="did you mean"):
         ginnet.load(str(MODEL_RGBD).replace("cornell75", "cornel75"))
