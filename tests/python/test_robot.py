@@ -150,3 +150,23 @@ def test_predict_and_plan_equals_cli(tmp_path, n, candidates):
         grasp_close(f["grasp"], c["grasp"])
     if got["plan_rank"]:
         assert got["planned_grasp"].quality <= got["grasps"][0].quality
+
+
+def test_predict_and_plan_on_uint16_millimetres_equals_cli(tmp_path):
+    # A RealSense-style frame: 16-bit millimetres, which the network reads as metres and the planner unchanged
+    # times the camera's depth_scale (0.001).
+    import cv2
+    rgb, depth = cornell(129)
+    mm = np.nan_to_num(np.round(ginnet.read_depth(str(depth)) * 1000.0), nan=0.0).astype(np.uint16)
+    png = tmp_path / "depth_mm.png"
+    assert cv2.imwrite(str(png), mm)
+    camera = str(SOURCE / "configs" / "cameras" / "realsense_d435_640x480.yaml")
+    out = tmp_path / "predict.json"
+    r = subprocess.run([GRASP, "predict", "--checkpoint", str(MODEL_RGBD), "--rgb", str(rgb), "--depth", str(png),
+                        "--robot", ROBOT, "--camera", camera, "--json", str(out)], capture_output=True, text=True)
+    assert r.returncode in (0, 3), r.stderr
+    cli = json.loads(out.read_text())
+    got = ginnet.load(str(MODEL_RGBD)).predict_and_plan(ginnet.read_rgb(str(rgb)), mm, ginnet.robot.Robot(ROBOT),
+                                                        ginnet.robot.Camera(camera))
+    assert got["plan_rank"] == cli["plan_rank"] == 1
+    assert_close(got["plan"], cli["plan"])
