@@ -1,6 +1,6 @@
 # Type stub of the extension ginnet._ginnet (src/python); tests/python/test_errors.py checks it names what the module has.
 import os
-from typing import Any, Optional, Tuple, Union, overload
+from typing import Any, Callable, Optional, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -110,4 +110,4 @@ class Dataset:
 
 def evaluate(model: Model, dataset: Dataset, split: str = "all", *, top_k: int = 1, iou: float = 0.25,
              batch_size: int = 8, threshold: float = 0.2, min_distance: int = 20, smooth_angle: bool = False,
-             label: str = "") -> dict[str, Any]: ...
+             label: str = "", progress: Optional[Callable[[dict[str, Any]], Any]] = None) -> dict[str, Any]: ...

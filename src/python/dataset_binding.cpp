@@ -73,8 +73,13 @@ py::dict sample_dict(const Dataset& d, size_t index) {
   return out;
 }
 
+// Thrown through the engine when a Python error is pending in this thread (Ctrl-C, or raised by a
+// callback); turned back into that error once the GIL is held again.
+struct PythonErrorPending {};
+
 py::object evaluate(Model& m, Dataset& d, const std::string& split, int top_k, double iou, int batch_size,
-                    double threshold, int min_distance, bool smooth_angle, const std::string& label) {
+                    double threshold, int min_distance, bool smooth_angle, const std::string& label,
+                    const py::object& progress) {
   GRASP_CHECK(top_k >= 1, "top_k: expected at least 1, got ", top_k);
   GRASP_CHECK(iou > 0 && iou < 1, "iou: expected a threshold in (0, 1), got ", iou);
   GRASP_CHECK(batch_size >= 1, "batch_size: expected at least 1, got ", batch_size);
@@ -91,12 +96,33 @@ py::object evaluate(Model& m, Dataset& d, const std::string& split, int top_k, d
   run.eval.post.smooth_cos_sin = smooth_angle;
   const std::filesystem::path p(m.path);
   run.label = !label.empty() ? label : p.extension() == ".safetensors" ? p.stem().string() : p.filename().string();
+  // After each image, with the GIL: Ctrl-C stops the run (KeyboardInterrupt), then the progress callback.
+  const auto on_image = [&](const eval::EvalImageEvent& e) {
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) throw PythonErrorPending{};
+    if (progress.is_none()) return;
+    try {
+      py::dict event;
+      event["position"] = e.position;
+      event["total"] = e.total;
+      event["id"] = e.result.id;
+      event["success"] = e.result.success;
+      event["max_iou"] = e.result.max_iou;
+      event["correct_so_far"] = e.correct_so_far;
+      progress(event);
+    } catch (py::error_already_set& err) {
+      err.restore();
+      throw PythonErrorPending{};
+    }
+  };
   std::string text;
-  {
+  try {
     py::gil_scoped_release nogil;
     std::lock_guard<std::mutex> lock(m.mu);
     const kernels::ThreadConvPrecision precision(m.precision);
-    text = eval::to_json(eval::evaluate_model(*m.net, *d.data, s.test, run)).dump();
+    text = eval::to_json(eval::evaluate_model(*m.net, *d.data, s.test, run, on_image)).dump();
+  } catch (const PythonErrorPending&) {
+    throw py::error_already_set();
   }
   return py::module_::import("json").attr("loads")(text);
 }
@@ -146,9 +172,12 @@ void bind_dataset(py::module_& m) {
   m.def("evaluate", &evaluate, py::arg("model"), py::arg("dataset"), py::arg("split") = "all", py::kw_only(),
         py::arg("top_k") = 1, py::arg("iou") = 0.25, py::arg("batch_size") = 8, py::arg("threshold") = 0.2,
         py::arg("min_distance") = 20, py::arg("smooth_angle") = false, py::arg("label") = "",
+        py::arg("progress") = py::none(),
         "The accuracy of `model` on the test images of `split` (all, seq:F, shuffle:F:SEED, fold:K/N, ids:FILE)\n"
         "with the rectangle metric, as `grasp eval --json` writes it: a dict of checkpoint (label, default the\n"
-        "file's stem), dataset, split, images, correct, accuracy, timing and per_image decisions.");
+        "file's stem), dataset, split, images, correct, accuracy, timing and per_image decisions.\n"
+        "progress: called after each image with a dict {position, total, id, success, max_iou, correct_so_far};\n"
+        "an exception it raises, or Ctrl-C (KeyboardInterrupt), stops the run and propagates.");
 }
 
 }  // namespace grasp::python

@@ -93,3 +93,39 @@ def test_evaluate_checks_its_options(dataset):
         ginnet.evaluate(model, dataset, "bogus:1")
     with pytest.raises(ValueError, match="iou: expected a threshold in"):
         ginnet.evaluate(model, dataset, iou=1.5)
+
+
+def test_evaluate_reports_progress_and_stops_on_an_exception_or_ctrl_c(dataset):
+    import os
+    import signal
+    import threading
+    import time
+    model = ginnet.load(str(MODEL_RGBD))
+    seen = []
+    r = ginnet.evaluate(model, dataset, "fold:1/15", progress=seen.append)
+    assert [e["position"] for e in seen] == list(range(1, r["images"] + 1)) and seen[-1]["total"] == r["images"]
+    assert [e["id"] for e in seen] == [im["id"] for im in r["per_image"]]
+    assert seen[-1]["correct_so_far"] == r["correct"]
+
+    class Stop(Exception):
+        pass
+
+    def stop_at_3(e):
+        if e["position"] == 3:
+            raise Stop("enough")
+
+    with pytest.raises(Stop, match="enough"):
+        ginnet.evaluate(model, dataset, "all", progress=stop_at_3)
+    # Ctrl-C: SIGINT while the engine works stops at the next image with KeyboardInterrupt.
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    t = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        ginnet.evaluate(model, dataset, "all", batch_size=1)
+    stopped = time.perf_counter() - t
+    timer.join()
+    full = time.perf_counter()
+    after = ginnet.evaluate(model, dataset, "fold:1/15")  # the model still works, in the same mode
+    per_image = (time.perf_counter() - full) / after["images"]
+    assert stopped < 0.5 + 20 * per_image < 75 * per_image, (stopped, per_image)
+    assert after == r or strip_timing(after) == strip_timing(r)
