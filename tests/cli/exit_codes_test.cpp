@@ -84,6 +84,7 @@ TEST(ExitCodes, EverySubcommandExitsTwoOnBadInput) {
       {"info", "info --arch nosuchnet"},
       {"plan", "plan --robot " + robot + " --camera " + camera + " --grasp 1,2 --depth " + none},
       {"predict", "predict --checkpoint " + none + ".safetensors --rgb " + none},
+      {"pseudo-label", "pseudo-label --checkpoint " + model + " --data " + none + " --out " + (s.dir / "pl").string()},
       // Built with ROS: the missing checkpoint; built without: the command says so. Both exit 2.
       {"ros-node", "ros-node --checkpoint " + none + ".safetensors --robot " + robot + " --camera " + camera},
       {"reconstruct", "reconstruct --checkpoint " + none + ".safetensors --data " + none + " --out " + none + ".jpg"},

@@ -1,0 +1,28 @@
+// Pseudo-labels: a trained model's confident grasps on unlabelled images, as rectangles in the
+// Cornell format, so that they can be inspected, corrected and trained on like real labels.
+#pragma once
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "common/grasp.h"
+#include "eval/framing.h"
+
+namespace grasp::eval {
+
+struct PseudoLabelOptions {
+  Framing framing;     // how each image is read (grasp predict's default: tiles)
+  EvalOptions detect;  // peaks: num_peaks = at most this many per image, min_distance, and
+                       // threshold_abs = the quality a grasp must exceed
+};
+
+// The grasps of one image (rgb CV_8UC3 RGB; depth CV_32FC1 metres, empty for an RGB-only model)
+// whose quality exceeds the threshold, strongest first, as rectangles in full-image pixels.
+std::vector<GraspRect> pseudo_label_image(nn::GraspModel& model, const cv::Mat& rgb, const cv::Mat& depth,
+                                          const PseudoLabelOptions& options);
+
+// Cornell's cpos text: four "x y" lines per rectangle (x = column, y = row), two decimals.
+std::string cornell_rect_text(const std::vector<GraspRect>& rects);
+
+}  // namespace grasp::eval
