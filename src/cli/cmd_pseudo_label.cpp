@@ -13,6 +13,7 @@
 #include "common/suggest.h"
 #include "data/open_dataset.h"
 #include "data/split.h"
+#include "data/synth_writer.h"
 #include "eval/pseudo_label.h"
 
 namespace fs = std::filesystem;
@@ -65,7 +66,7 @@ int run_pseudo_label(PseudoLabelArgs a) {
     const data::DatasetEntry& e = dataset->entry(i);
     const fs::path folder = fs::path(a.out) / e.rgb.parent_path().filename();
     fs::create_directories(folder);
-    const std::string text = eval::cornell_rect_text(found);
+    const std::string text = data::format_cornell_rects(found);
     write_file_atomic(folder / (e.id + "cpos.txt"), text.data(), text.size());
     write_file_atomic(folder / (e.id + "cneg.txt"), "", 0);  // no negatives: nothing was said to be wrong
     for (const fs::path& src : {e.rgb, e.depth}) fs::create_symlink(fs::weakly_canonical(fs::absolute(src)), folder / src.filename());

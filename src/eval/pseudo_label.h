@@ -1,5 +1,5 @@
-// Pseudo-labels: a trained model's confident grasps on unlabelled images, as rectangles in the
-// Cornell format, so that they can be inspected, corrected and trained on like real labels.
+// Pseudo-labels: a trained model's confident grasps on unlabelled images, as rectangles (written in
+// the Cornell format by data::format_cornell_rects), so that they can be inspected, corrected and trained on like real labels.
 #pragma once
 #include <string>
 #include <vector>
@@ -21,8 +21,5 @@ struct PseudoLabelOptions {
 // whose quality exceeds the threshold, strongest first, as rectangles in full-image pixels.
 std::vector<GraspRect> pseudo_label_image(nn::GraspModel& model, const cv::Mat& rgb, const cv::Mat& depth,
                                           const PseudoLabelOptions& options);
-
-// Cornell's cpos text: four "x y" lines per rectangle (x = column, y = row), two decimals.
-std::string cornell_rect_text(const std::vector<GraspRect>& rects);
 
 }  // namespace grasp::eval
