@@ -110,15 +110,16 @@ target_compile_definitions(grasp_common PUBLIC GRASP_VERSION="${PROJECT_VERSION}
 target_compile_definitions(grasp_common PRIVATE GRASP_DEFAULT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
 grasp_area(torch DEPS grasp_common)  # PyTorch files read without Python (zip, pickle, state dicts)
 grasp_area(autograd DEPS grasp_common)
-grasp_area(nn DEPS grasp_autograd grasp_torch onnx)
+grasp_area(nn DEPS grasp_autograd grasp_torch)
 grasp_area(data DEPS grasp_autograd ${CHOLMOD_LIB} yaml-cpp)
 target_include_directories(grasp_data PUBLIC ${CHOLMOD_INCLUDE})
-grasp_area(robot DEPS grasp_common ${orocos_kdl_LIBRARIES} yaml-cpp)
-target_include_directories(grasp_robot PUBLIC ${orocos_kdl_INCLUDE_DIRS})
+grasp_area(robot DEPS grasp_common yaml-cpp)
 grasp_area(eval DEPS grasp_nn grasp_data)
 grasp_area(app DEPS grasp_eval grasp_robot)  # app/predict_plan: the network, then the arm plan
 grasp_area(train DEPS grasp_nn grasp_data grasp_eval yaml-cpp)
-grasp_area(bench DEPS grasp_nn grasp_robot)  # grasp bench / ik-bench: speed of the engine and the IK, no training code
+grasp_area(interop DEPS grasp_nn onnx)  # ONNX export: the only user of libonnx / protobuf
+grasp_area(bench DEPS grasp_nn grasp_robot grasp_interop ${orocos_kdl_LIBRARIES})  # grasp bench / ik-bench: speed of the engine and the IK (against KDL, its only user), no training code
+target_include_directories(grasp_bench PUBLIC ${orocos_kdl_INCLUDE_DIRS})
 if(GRASP_MPI)
   set(MPI_CXX_SKIP_MPICXX ON)  # MPI's C API from C++, not the removed C++ bindings
   find_package(MPI COMPONENTS CXX)  # Debian's OpenMPI (libopenmpi-dev); without it: one process only
@@ -134,7 +135,7 @@ file(GLOB cli_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 # `grasp bench --onnx` runs ONNX Runtime through this script, found beside the binary.
 configure_file(${PROJECT_SOURCE_DIR}/scripts/ort_run.js ${CMAKE_BINARY_DIR}/ort_run.js COPYONLY)
 add_executable(grasp ${cli_srcs})
-target_link_libraries(grasp PRIVATE grasp_bench grasp_train grasp_app grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
+target_link_libraries(grasp PRIVATE grasp_bench grasp_interop grasp_train grasp_app grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
 
 # The Python module `ginnet` (src/python, python/ginnet): built when pybind11 (Debian pybind11-dev) and
 # Python's headers are found, into build/python/ginnet (PYTHONPATH=build/python); skipped otherwise.
@@ -206,7 +207,7 @@ if(GRASP_BUILD_TESTS)
   add_library(grasp_test_support STATIC ${support_srcs} ${PROJECT_SOURCE_DIR}/cmake/empty.cpp)
   target_include_directories(grasp_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(grasp_test_support PUBLIC GTest::gtest grasp_common)
-  set(grasp_test_areas common torch autograd nn data eval robot app train cli)
+  set(grasp_test_areas common torch autograd nn interop data eval robot app train bench cli)
   if(GRASP_ROS_FOUND)
     list(APPEND grasp_test_areas rosnode)  # tests/rosnode: its own rosmaster on a free loopback port
   endif()
@@ -215,6 +216,9 @@ if(GRASP_BUILD_TESTS)
     if(tsrcs)
       add_executable(test_${area} ${tsrcs})
       target_link_libraries(test_${area} PRIVATE grasp_test_support grasp_train grasp_app grasp_eval grasp_robot GTest::gtest_main)
+      if(area STREQUAL "interop" OR area STREQUAL "bench")
+        target_link_libraries(test_${area} PRIVATE grasp_${area})  # libonnx / KDL only where they are used
+      endif()
       if(area STREQUAL "rosnode")
         target_link_libraries(test_${area} PRIVATE grasp_rosnode)
         add_dependencies(test_${area} grasp_ros_msgs)

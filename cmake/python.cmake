@@ -28,7 +28,7 @@ message(STATUS "Python module: ginnet for ${Python_EXECUTABLE} ${Python_VERSION}
 set(GRASP_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)  # PYTHONPATH=build/python
 file(GLOB grasp_py_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/python/*.cpp)
 pybind11_add_module(_ginnet ${grasp_py_srcs})
-target_link_libraries(_ginnet PRIVATE grasp_app grasp_eval grasp_nn)
+target_link_libraries(_ginnet PRIVATE grasp_train grasp_app grasp_eval grasp_nn)
 set_target_properties(_ginnet PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${GRASP_PYTHON_DIR}/ginnet)
 
 # The pure-Python files beside the extension, copied at build time (an edit is picked up by the next build).

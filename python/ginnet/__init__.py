@@ -11,13 +11,15 @@ The same C++ code as the `grasp` command line, built as the extension ``ginnet._
     camera = ginnet.robot.Camera("configs/cameras/realsense_d435_640x480_metres.yaml")
     print(ginnet.plan(best, depth, camera, arm)["targets"]["grasp"]["joints"])  # as `grasp plan --json`
     print(ginnet.evaluate(model, ginnet.Dataset("../shared/data/cornell"), "fold:1/5")["accuracy"])  # grasp eval
+    ginnet.train("configs/ginnet_cornell.yaml", "runs/mine", {"train.epochs": 5},
+                 on_epoch=lambda m: print(m["epoch"], m["loss"]))  # grasp train, a callback per epoch
 
 Errors are the engine's one-line messages: ValueError for unusable input (a wrong dtype or shape names
 the expected one), FileNotFoundError for a missing file, RuntimeError when valid work fails.
 """
 from ._ginnet import (Camera, Dataset, Grasp, Model, Robot, __version__, evaluate, load, plan, read_depth, read_rgb,
-                      shared_dir)
+                      shared_dir, train)
 from . import robot
 
 __all__ = ["Camera", "Dataset", "Grasp", "Model", "Robot", "__version__", "evaluate", "load", "plan", "read_depth",
-           "read_rgb", "robot", "shared_dir"]
+           "read_rgb", "robot", "shared_dir", "train"]

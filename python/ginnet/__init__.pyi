@@ -4,3 +4,4 @@ from ._ginnet import read_depth as read_depth, read_rgb as read_rgb, shared_dir 
 from ._ginnet import Camera as Camera, Robot as Robot, plan as plan
 from . import robot as robot
 from ._ginnet import Dataset as Dataset, evaluate as evaluate
+from ._ginnet import train as train

@@ -111,3 +111,7 @@ class Dataset:
 def evaluate(model: Model, dataset: Dataset, split: str = "all", *, top_k: int = 1, iou: float = 0.25,
              batch_size: int = 8, threshold: float = 0.2, min_distance: int = 20, smooth_angle: bool = False,
              label: str = "", progress: Optional[Callable[[dict[str, Any]], Any]] = None) -> dict[str, Any]: ...
+
+def train(config: Union[Path, dict[str, Any], None], out: Path, overrides: Optional[dict[str, Any]] = None, *,
+          resume: bool = False, on_epoch: Optional[Callable[[dict[str, Any]], Optional[bool]]] = None,
+          verbose: bool = False) -> dict[str, Any]: ...

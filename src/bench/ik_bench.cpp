@@ -14,7 +14,7 @@
 
 #include "common/check.h"
 #include "robot/ik_solver.h"
-#include "robot/kdl_chain.h"
+#include "bench/kdl_chain.h"
 #include "robot/pose_math.h"
 
 namespace grasp::bench {

@@ -22,7 +22,7 @@
 #include "common/safetensors.h"
 #include "nn/checkpoint.h"
 #include "nn/models/factory.h"
-#include "nn/onnx_export.h"
+#include "interop/onnx_export.h"
 #include "bench/speed_bench.h"
 
 namespace grasp::bench {
@@ -118,10 +118,10 @@ OnnxBenchResult run_onnx_bench(const OnnxBenchOptions& o) {
   const std::string script = pick(o.ort_script, "GRASP_ORT_SCRIPT", "ort_run.js");
   const std::string modules = pick(o.node_modules, "GRASP_NODE_MODULES", "npm/node_modules");
 
-  nn::OnnxExportOptions eo;
+  interop::OnnxExportOptions eo;
   eo.dynamic_batch = true;
   eo.height = eo.width = o.size;
-  const nn::OnnxExportSummary onnx = nn::export_onnx(*model, eo);
+  const interop::OnnxExportSummary onnx = interop::export_onnx(*model, eo);
   const fs::path dir = fs::temp_directory_path() / ("grasp_bench_onnx." + std::to_string(::getpid()));
   fs::create_directories(dir);
   write_file_atomic(dir / "model.onnx", onnx.bytes.data(), onnx.bytes.size());

@@ -8,7 +8,7 @@
 #include "common/check.h"
 #include "common/safetensors.h"
 #include "nn/checkpoint.h"
-#include "nn/onnx_export.h"
+#include "interop/onnx_export.h"
 
 namespace {
 
@@ -16,7 +16,7 @@ using namespace grasp;
 
 struct ExportArgs {
   std::string checkpoint, weights, onnx;
-  nn::OnnxExportOptions onnx_options;
+  interop::OnnxExportOptions onnx_options;
 };
 
 // Keeps the model tensors and the metadata (architecture, resolved config, step, epoch, metrics);
@@ -48,9 +48,9 @@ int run_weights(const ExportArgs& a) {
 int run_onnx(const ExportArgs& a) {
   GRASP_CHECK(a.onnx != a.checkpoint, "--onnx: expected a file other than --checkpoint, got the same '", a.onnx, "'");
   auto model = nn::load_model(a.checkpoint);
-  nn::OnnxExportOptions o = a.onnx_options;
+  interop::OnnxExportOptions o = a.onnx_options;
   o.doc = "exported by grasp export from " + std::filesystem::path(a.checkpoint).filename().string();
-  const nn::OnnxExportSummary s = nn::export_onnx(*model, a.onnx, o);
+  const interop::OnnxExportSummary s = interop::export_onnx(*model, a.onnx, o);
   std::string ops;
   for (const auto& [type, count] : s.op_types) ops += (ops.empty() ? "" : ", ") + type + " " + std::to_string(count);
   std::printf("export: %s (%s, %d input channels) -> %s: opset %d, input x [%s, %d, %d, %d], outputs pos cos sin width;\n"

@@ -71,7 +71,8 @@ int train_here(const TrainArgs& a) {
   train::RunOptions o;
   o.run_dir = run_dir;
   o.resume = !a.resume.empty();
-  o.progress = !a.quiet;
+  train::TerminalProgress terminal(!a.quiet);
+  o.observer = &terminal;
   o.stop = &stop_requested;
   const train::RunSummary s = train::run_training(cfg, o);
   if (s.interrupted) return grasp::kExitInterrupted;  // 130: the state is saved, --resume continues

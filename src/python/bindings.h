@@ -15,6 +15,7 @@ void bind_images(pybind11::module_& m);  // ginnet.read_rgb / read_depth: the CL
 void bind_model(pybind11::module_& m);   // ginnet.load, ginnet.Model (predict, forward, info)
 void bind_robot(pybind11::module_& m);   // ginnet.Robot, ginnet.Camera, ginnet.plan
 void bind_dataset(pybind11::module_& m);  // ginnet.Dataset, ginnet.evaluate (after bind_model)
+void bind_train(pybind11::module_& m);    // ginnet.train: grasp train with callbacks
 
 // `grasp plan`'s --pregrasp-m, --depth-offset-m, --window-px, --budget-ms and --seed (None: the neutral pose)
 // as the planner's options (ginnet.plan, Model.predict_and_plan).

@@ -20,4 +20,5 @@ PYBIND11_MODULE(_ginnet, m) {
   grasp::python::bind_robot(m);  // before the model: predict_and_plan's signature names Robot and Camera
   grasp::python::bind_model(m);
   grasp::python::bind_dataset(m);
+  grasp::python::bind_train(m);
 }

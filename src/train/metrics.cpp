@@ -31,6 +31,17 @@ std::string metrics_csv(const MetricSchema& schema, const std::vector<EpochMetri
   return s;
 }
 
+std::vector<std::pair<std::string, double>> metrics_row(const MetricSchema& schema, const EpochMetrics& m) {
+  std::vector<std::pair<std::string, double>> row = {
+      {"epoch", m.epoch + 1}, {"step", static_cast<double>(m.step)}, {"lr", m.lr}};
+  for (const auto* group : {&schema.train, &schema.val, &schema.loop})
+    for (const auto& spec : *group)
+      if (m.has(spec.name)) row.emplace_back(spec.name, m.get(spec.name));
+  row.emplace_back("images_per_s", m.images_per_s);
+  row.emplace_back("seconds", m.seconds);
+  return row;
+}
+
 nlohmann::json to_json(const EpochMetrics& m) {
   nlohmann::json j = {{"epoch", m.epoch}, {"step", m.step}, {"lr", m.lr}, {"images_per_s", m.images_per_s},
                       {"seconds", m.seconds}};

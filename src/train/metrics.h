@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -48,6 +49,9 @@ struct EpochMetrics {
 // "epoch,step,lr,<train names>,<val names>,<loop names>,images_per_s,seconds" and one row per epoch
 // (absent: empty cell).
 std::string metrics_csv(const MetricSchema& schema, const std::vector<EpochMetrics>& history);
+// One epoch's metrics.csv columns with their values, in the file's order (epoch 1-based as there;
+// columns absent this epoch left out).
+std::vector<std::pair<std::string, double>> metrics_row(const MetricSchema& schema, const EpochMetrics& m);
 nlohmann::json to_json(const EpochMetrics& m);
 EpochMetrics epoch_metrics_from_json(const nlohmann::json& j);
 

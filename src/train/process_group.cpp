@@ -42,12 +42,17 @@ bool ProcessGroup::built_with_mpi() {
 }
 
 ProcessGroup& ProcessGroup::world() {
-  static ProcessGroup group;
+  static ProcessGroup group(true);
   return group;
 }
 
-ProcessGroup::ProcessGroup() {
-  if (!launched_by_mpi()) return;
+ProcessGroup& ProcessGroup::single() {
+  static ProcessGroup group(false);
+  return group;
+}
+
+ProcessGroup::ProcessGroup(bool join_launcher) {
+  if (!join_launcher || !launched_by_mpi()) return;
 #ifdef GRASP_HAVE_MPI
   int provided = 0;
   MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);

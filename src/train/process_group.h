@@ -12,6 +12,9 @@ class ProcessGroup {
   // process (OMPI_COMM_WORLD_SIZE, PMI_SIZE or PMIX_RANK); otherwise a group of one, with no MPI
   // call at all. Throws when launched by mpirun but built without MPI.
   static ProcessGroup& world();
+  // This process alone, whatever started it, with no MPI call (a library caller's run, e.g. Python's
+  // ginnet.train under a launcher it does not mean for training).
+  static ProcessGroup& single();
   ~ProcessGroup();  // MPI_Finalize where MPI_Init was called
   ProcessGroup(const ProcessGroup&) = delete;
   ProcessGroup& operator=(const ProcessGroup&) = delete;
@@ -37,7 +40,7 @@ class ProcessGroup {
   static bool built_with_mpi();
 
  private:
-  ProcessGroup();
+  explicit ProcessGroup(bool join_launcher);
   enum class Kind { floats, doubles };
   enum class Op { sum, broadcast };
   void collective(void* values, size_t n, Kind kind, Op op);  // in place, rank 0 the broadcast root

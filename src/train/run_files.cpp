@@ -1,4 +1,4 @@
-// Run-directory files, train.log and terminal output of a training run.
+// Run-directory files and train.log of a training run.
 #include "train/run_files.h"
 
 #include <fcntl.h>
@@ -15,14 +15,6 @@
 #include "train/curves.h"
 
 namespace grasp::train {
-
-std::string clock_text(double seconds) {
-  const long t = std::lround(std::max(seconds, 0.0));
-  char buf[32];
-  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, t / 60 % 60, t % 60);
-  else std::snprintf(buf, sizeof buf, "%ld:%02ld", t / 60, t % 60);
-  return buf;
-}
 
 namespace {
 
@@ -60,7 +52,7 @@ int lock_run_dir(const std::filesystem::path& dir) {
 
 }  // namespace
 
-RunFiles::RunFiles(std::filesystem::path run_dir, bool progress, bool writes) : dir_(std::move(run_dir)), writes_(writes) {
+RunFiles::RunFiles(std::filesystem::path run_dir, bool writes) : dir_(std::move(run_dir)), writes_(writes) {
   GRASP_CHECK(!dir_.empty(), "train: no run directory given");
   if (!writes_) return;
   std::filesystem::create_directories(dir_);
@@ -68,7 +60,6 @@ RunFiles::RunFiles(std::filesystem::path run_dir, bool progress, bool writes) : 
   try {
     std::filesystem::create_directories(dir_ / "checkpoints");
     stale_ = remove_stale_temporaries(dir_) + remove_stale_temporaries(dir_ / "checkpoints");
-    tty_ = progress && ::isatty(2);
     const std::filesystem::path log = dir_ / "train.log";
     log_fd_ = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
     GRASP_RUNTIME_CHECK(log_fd_ >= 0, "cannot write ", log.string(), ": ", std::strerror(errno));
@@ -93,26 +84,6 @@ void RunFiles::append_log(const std::string& line) {
     (void)cut;
     GRASP_RUNTIME_FAIL("cannot write ", log.string(), ": ", std::strerror(err), " (its previous lines are kept)");
   }
-}
-
-void RunFiles::progress(int epoch, int epochs, int batch, int batches, double loss, double ips,
-                        double seconds_per_batch) {
-  if (!tty_) return;
-  const int width = 24;
-  const int filled = batches > 0 ? width * batch / batches : 0;
-  std::string bar(filled, '#');
-  bar.resize(width, '.');
-  const double left_epoch = (batches - batch) * seconds_per_batch;
-  const double left_run = left_epoch + static_cast<double>(epochs - epoch - 1) * batches * seconds_per_batch;
-  std::fprintf(stderr, "\r  epoch %d/%d [%s] %d/%d loss %.4f %.1f img/s ETA %s, run <= %s   ", epoch + 1, epochs,
-               bar.c_str(), batch, batches, loss, ips, clock_text(left_epoch).c_str(), clock_text(left_run).c_str());
-  std::fflush(stderr);
-  bar_open_ = true;
-}
-
-void RunFiles::end_progress() {
-  if (bar_open_) std::fprintf(stderr, "\n");
-  bar_open_ = false;
 }
 
 void RunFiles::write_text(const std::string& name, const std::string& text) const {

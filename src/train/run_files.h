@@ -1,6 +1,5 @@
-// The one owner of a run's outputs: every file of the run directory, train.log and the terminal lines.
+// The one owner of a run's outputs: every file of the run directory and train.log.
 #pragma once
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -18,9 +17,9 @@ class RunFiles {
   // Locks run_dir for this object's life (run_dir/.lock, flock: a second RunFiles on it, in any
   // process, throws RuntimeFailure naming the holder's pid; a killed holder's lock is released by
   // the kernel). Then creates run_dir/checkpoints and removes the half-written temporaries of a
-  // killed run (stale_temporaries() counts them). progress: draw the progress bar when stderr is a TTY.
-  // writes = false (the ranks but rank 0 of a data-parallel run): touches nothing, prints nothing.
-  RunFiles(std::filesystem::path run_dir, bool progress, bool writes = true);
+  // killed run (stale_temporaries() counts them).
+  // writes = false (the ranks but rank 0 of a data-parallel run): touches nothing.
+  explicit RunFiles(std::filesystem::path run_dir, bool writes = true);
   ~RunFiles();
   RunFiles(const RunFiles&) = delete;
   RunFiles& operator=(const RunFiles&) = delete;
@@ -34,19 +33,6 @@ class RunFiles {
   void log(const A&... args) {
     append_log(str_cat(args...) + "\n");
   }
-  // One line on stderr (ends a progress bar first).
-  template <typename... A>
-  void say(const A&... args) {
-    if (!writes_) return;
-    end_progress();
-    std::fprintf(stderr, "%s\n", str_cat(args...).c_str());
-  }
-  // Redraws the progress line: the epoch's bar, the running loss, the speed and the time left in this
-  // epoch and (at this speed) in the whole schedule ("<=": early stopping can end it sooner).
-  void progress(int epoch, int epochs, int batch, int batches, double loss, double images_per_s,
-                double seconds_per_batch);
-  void end_progress();
-
   // Files of the run directory, each written atomically (temporary, fsync, rename).
   void write_text(const std::string& name, const std::string& text) const;
   void write_image(const std::string& name, const cv::Mat& bgr) const;
@@ -62,11 +48,7 @@ class RunFiles {
   std::filesystem::path dir_;
   int stale_ = 0;
   bool writes_ = true;
-  bool tty_ = false, bar_open_ = false;
   int lock_fd_ = -1, log_fd_ = -1;
 };
-
-// "m:ss", or "h:mm:ss" from an hour on.
-std::string clock_text(double seconds);
 
 }  // namespace grasp::train

@@ -2,8 +2,6 @@
 // checkpoints, exact resume, early stopping, metrics) shared by every objective.
 #include "train/trainer.h"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +13,7 @@
 #include "autograd/kernels/conv.h"
 #include "common/check.h"
 #include "common/fault.h"
+#include "common/scoped_threads.h"
 #include "common/safetensors.h"
 #include "data/loader.h"
 #include "data/split.h"
@@ -212,15 +211,19 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   // train.precision for the whole run (training steps, validation, the test evaluation): the conv
   // GEMMs only; weights, batch-norm statistics, the loss and the optimizer state stay float32. Set
   // before the run directory is touched, so a CPU without bf16 fails with nothing written.
-  const kernels::ScopedConvPrecision precision(kernels::conv_precision_from_name(cfg.train.precision, "train.precision"));
+  const kernels::ThreadConvPrecision precision(kernels::conv_precision_from_name(cfg.train.precision, "train.precision"));
   // Every path the run reads, checked before its folder exists; a fresh run that fails before its
   // first step leaves no folder behind (FreshRunGuard).
   check_paths(cfg);
   // Data-parallel (mpirun -np P): every rank trains, rank 0 alone writes the run directory.
-  ProcessGroup& group = ProcessGroup::world();
+  ProcessGroup& group = opt.group ? *opt.group : ProcessGroup::world();
   FreshRunGuard fresh(opt.run_dir, !opt.resume && group.rank() == 0);
-  RunFiles files(opt.run_dir, opt.progress, group.rank() == 0);
-  if (cfg.train.threads > 0) omp_set_num_threads(cfg.train.threads);
+  RunFiles files(opt.run_dir, group.rank() == 0);
+  const ScopedThreads threads(cfg.train.threads);
+  RunObserver* const observer = group.rank() == 0 ? opt.observer : nullptr;  // rank 0 speaks for the run
+  auto tell = [&](const auto&... args) {
+    if (observer) observer->message(str_cat(args...));
+  };
 
   // Model first (seeded), so that a run's initial weights do not depend on its data.
   nn::manual_seed(cfg.train.seed);
@@ -299,7 +302,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     const bool stopped_early =
         cfg.train.early_stopping_patience > 0 && st.stale_epochs >= cfg.train.early_stopping_patience;
     if ((st.epoch >= cfg.train.epochs || stopped_early) && fs::exists(opt.run_dir / "test_eval.json")) {
-      files.say("train: ", opt.run_dir.string(), " already finished (", st.epoch, " epochs, tested: test_eval.json); ",
+      tell("train: ", opt.run_dir.string(), " already finished (", st.epoch, " epochs, tested: test_eval.json); ",
                 "nothing to do");
       RunSummary done;
       done.epochs_done = st.epoch;
@@ -309,7 +312,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     }
     files.log("resumed from ", last_ckpt.string(), " at epoch ", st.epoch + 1, ", batch ", st.batch, ", step ",
               optimizer->steps(), stale > 0 ? str_cat("; removed ", stale, " half-written temporary file(s)") : "");
-    files.say("train: resumed at epoch ", st.epoch + 1, ", batch ", st.batch, " (step ", optimizer->steps(), ") from ",
+    tell("train: resumed at epoch ", st.epoch + 1, ", batch ", st.batch, " (step ", optimizer->steps(), ") from ",
               last_ckpt.string());
   } else {
     files.log("run ", opt.run_dir.string(), ": ", objective->describe(), " on ", dataset->name(), " ", cfg.data.root,
@@ -320,7 +323,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   // What makes a run's numbers mean less than they seem, said once (train.log and stderr), at its start.
   auto warn = [&](const std::string& what) {
     files.log("warning: ", what);
-    files.say("train: warning: ", what);
+    tell("train: warning: ", what);
   };
   if (!opt.resume && !split.test.empty() && split.test == split.train)
     warn(str_cat("data.split '", cfg.data.split, "' tests on the training images: the test score is not held out"));
@@ -333,7 +336,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   if (!dataset->dropped_rects().empty())
     files.log("warning: ", dataset->dropped_rects().size(), " ground-truth rectangles cannot be a grasp and were dropped (first: ",
               dataset->dropped_rects().front(), ")");
-  files.say("train: ", cfg.model.arch, ", ", train_idx.size(), " train / ", val_idx.size(), " val / ", split.test.size(),
+  tell("train: ", cfg.model.arch, ", ", train_idx.size(), " train / ", val_idx.size(), " val / ", split.test.size(),
             " test images, ", batches_per_epoch, " batches of ", cfg.train.batch_size, " per epoch, ", cfg.train.epochs,
             " epochs", protocol.empty() ? "" : " (reference protocol: " + protocol + ")");
   DataParallel dp(group, model, params, cfg.train.sync_batchnorm);
@@ -341,7 +344,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     dp.broadcast_state();  // the same start on every rank (they are seeded alike; this makes sure)
     files.log("data-parallel: ", dp.ranks(), " ranks, each a shard of every batch of ", cfg.train.batch_size,
               cfg.train.sync_batchnorm ? ", synchronised batch norm" : ", per-rank batch norm");
-    files.say("train: ", dp.ranks(), " ranks (", cfg.train.sync_batchnorm ? "synchronised" : "per-rank",
+    tell("train: ", dp.ranks(), " ranks (", cfg.train.sync_batchnorm ? "synchronised" : "per-rank",
               " batch norm), rank 0 writes ", opt.run_dir.string());
   }
 
@@ -382,7 +385,6 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
         " (global step ", step, "), images ", batch.ids, "; the last good checkpoint is ",
         have_last ? last_ckpt.string() + " (continue with --resume " + opt.run_dir.string() + ", e.g. a lower optim.lr)"
                   : "none (no epoch had ended)");
-    files.end_progress();
     files.log(msg);
     GRASP_RUNTIME_FAIL(msg);
   };
@@ -411,7 +413,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       if (dp.any(opt.stop && opt.stop->load())) {  // a signal on any rank stops every rank here
         save("last");
         files.log("interrupted at epoch ", st.epoch + 1, " batch ", st.batch, "; saved ", last_ckpt.string());
-        files.say("train: interrupted; state saved to ", last_ckpt.string(), " (continue with --resume ",
+        tell("train: interrupted; state saved to ", last_ckpt.string(), " (continue with --resume ",
                   opt.run_dir.string(), ")");
         summary.interrupted = true;
         summary.epochs_done = st.epoch;
@@ -469,11 +471,10 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       hooks.after_step({st.epoch, st.batch, step, applied});
       const double elapsed = std::chrono::duration<double>(Clock::now() - epoch_start).count();
       st.seconds = seconds_before + elapsed;
-      files.progress(st.epoch, cfg.train.epochs, st.batch, batches_per_epoch, st.sums[0] / std::max<long>(st.images, 1),
-                     (st.images - images_before) / std::max(elapsed, 1e-9),
-                     elapsed / std::max(st.batch - first_batch, 1));
+      if (observer)
+        observer->step({st.epoch, cfg.train.epochs, st.batch, batches_per_epoch, st.sums[0] / std::max<long>(st.images, 1),
+                        (st.images - images_before) / std::max(elapsed, 1e-9), elapsed / std::max(st.batch - first_batch, 1)});
     }
-    files.end_progress();
     EpochMetrics m;
     m.epoch = st.epoch;
     m.step = optimizer->steps();
@@ -508,8 +509,6 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
       st.stale_epochs = 0;
     }
     files.write_metrics(schema, st.history, st.best_epoch);
-    files.say("epoch ", st.epoch + 1, "/", cfg.train.epochs, ": ", epoch_text(schema, m), " ",
-              str_cat(static_cast<int>(std::lround(m.images_per_s * 10)) / 10.0), " img/s", improved ? " *best*" : "");
     files.log("epoch ", st.epoch + 1, ": ", epoch_text(schema, m), improved ? " best" : "");
     hooks.after_epoch(st.epoch);
     const bool stop_early = cfg.train.early_stopping_patience > 0 && st.stale_epochs >= cfg.train.early_stopping_patience;
@@ -518,10 +517,25 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     if (improved) save("best");
     save("last");
     --st.epoch;
+    bool go_on = true;
+    if (observer)
+      go_on = observer->epoch({st.epoch, cfg.train.epochs, metrics_row(schema, m), improved,
+                               str_cat("epoch ", st.epoch + 1, "/", cfg.train.epochs, ": ", epoch_text(schema, m), " ",
+                                       static_cast<int>(std::lround(m.images_per_s * 10)) / 10.0, " img/s",
+                                       improved ? " *best*" : "")});
+    if (!dp.from_writer(go_on) && st.epoch + 1 < cfg.train.epochs && !stop_early) {
+      files.log("stopped by the caller after epoch ", st.epoch + 1, "; saved ", last_ckpt.string());
+      tell("train: stopped after epoch ", st.epoch + 1, "; state saved to ", last_ckpt.string(), " (continue with --resume ",
+           opt.run_dir.string(), ")");
+      summary.interrupted = true;
+      summary.epochs_done = st.epoch + 1;
+      summary.best_epoch = st.best_epoch;
+      return summary;
+    }
     if (stop_early) {
       summary.early_stopped = true;
       files.log("early stop: no validation improvement for ", st.stale_epochs, " epochs");
-      files.say("train: early stop after epoch ", st.epoch + 1, " (no improvement for ", st.stale_epochs, " epochs)");
+      tell("train: early stop after epoch ", st.epoch + 1, " (no improvement for ", st.stale_epochs, " epochs)");
       ++st.epoch;
       break;
     }

@@ -8,13 +8,19 @@
 
 #include "train/config.h"
 #include "train/hooks.h"
+#include "train/process_group.h"
+#include "train/run_observer.h"
 
 namespace grasp::train {
 
 struct RunOptions {
   std::filesystem::path run_dir;  // created if absent
   bool resume = false;            // continue from run_dir/checkpoints/last.safetensors
-  bool progress = true;           // progress bar on stderr (only drawn when stderr is a TTY)
+  // Told the run's status lines, each step's progress and each epoch's metrics, and asked after each
+  // epoch whether to go on (train/run_observer.h; `grasp train`'s is TerminalProgress). Null: silent.
+  RunObserver* observer = nullptr;
+  // The processes that train together; null: ProcessGroup::world() (mpirun's ranks, or this process).
+  ProcessGroup* group = nullptr;
   const std::atomic<bool>* stop = nullptr;  // set asynchronously (SIGINT/SIGTERM): finish the step, save, return
   // Called after every training step (applied, or skipped for a non-finite value) with the 0-based
   // epoch and the batches done in it (a hook: e.g. a test raising `stop` at a known batch inside an epoch).
@@ -30,14 +36,15 @@ struct RunSummary {
   std::map<std::string, double> best_values;  // the best epoch's metrics (train/metrics.h names)
   int test_images = 0;
   int test_correct = -1;        // grasp objectives; -1 for the VQ-VAE
-  bool interrupted = false;
+  bool interrupted = false;     // by `stop` or the observer: last.safetensors holds the state, --resume continues
   int stopped_at_batch = 0;     // when interrupted: batches done in the epoch it stopped in
   bool early_stopped = false;
   bool already_finished = false;  // --resume of a run that had been trained and tested: nothing done
   std::string test_table;       // Markdown table of the best checkpoint on the test split
 };
 
-// Runs (or resumes) training as configured, for every objective (train/objective.h: grasp models,
+// Runs (or resumes) training as configured (train.threads OpenMP threads and train.precision for the
+// call only: both are put back when it returns or throws), for every objective (train/objective.h: grasp models,
 // RGI-NNet, the VQ-VAE). Writes into run_dir: config.yaml (resolved),
 // split.txt (train/test/labelled ids) and val_ids.txt, metrics.csv, train.log,
 // checkpoints/{last,best}.safetensors (with optimizer state), curves.png, test_eval.{md,json},

@@ -27,10 +27,11 @@ const std::map<std::string, std::set<std::string>>& allowed() {
       {"robot", {"common"}},
       {"eval", {"common", "torch", "autograd", "nn", "data"}},
       {"train", {"common", "autograd", "nn", "data", "eval"}},
-      {"bench", {"common", "autograd", "nn", "robot"}},
+      {"interop", {"common", "autograd", "nn"}},  // ONNX export (libonnx)
+      {"bench", {"common", "autograd", "nn", "robot", "interop"}},
       {"app", {"common", "autograd", "nn", "data", "eval", "robot"}},
       {"rosnode", {"common", "autograd", "nn", "data", "eval", "robot", "app"}},
-      {"cli", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "bench", "app", "rosnode"}},
+      {"cli", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "bench", "app", "rosnode", "interop"}},
       {"python", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "app"}},  // the ginnet module
   };
   return a;

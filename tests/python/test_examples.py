@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import ginnet
-from conftest import MODEL_RGBD, SOURCE, cornell
+from conftest import MODEL_RGBD, SOURCE, cornell, shared
 
 
 def test_example_predict_draws_the_grasps(tmp_path):
@@ -42,3 +42,22 @@ def test_example_robot_prints_the_joint_targets():
         assert list(printed) == arm.joint_names
         for j in arm.joint_names:
             assert float(printed[j]) == pytest.approx(plan["targets"][name]["joints"][j], abs=1e-4)
+
+
+def test_example_few_labels_trains_evaluates_and_plots(tmp_path):
+    root = shared("data/cornell/01/pcd0100r.png").parents[1]
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, str(SOURCE / "examples" / "few_labels.py"), "--data", str(root), "--fraction",
+                        "0.1", "--epochs", "2", "--set", "train.steps_per_epoch=2", "--set", "model.channel_size=8",
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("epoch 1/2: loss ") and lines[1].startswith("epoch 2/2: loss ")
+    # 10 % of fold 1's 60 training images are labelled; the 15 others are tested
+    assert (out / "split.txt").read_text().splitlines()[0] == "# split fold:1/5:1: 75 images, 6 train, 15 test, 6 labelled"
+    test = next(x for x in lines if x.startswith("test (fold 1/5): "))
+    result = ginnet.evaluate(ginnet.load(str(out / "checkpoints" / "best.safetensors")), ginnet.Dataset(str(root)),
+                             "fold:1/5:1")
+    assert test == f"test (fold 1/5): {result['correct']}/{result['images']} = {100 * result['accuracy']:.1f} %"
+    assert result["images"] == 15
+    assert cv2.imread(str(out / "loss.png")) is not None

@@ -3,12 +3,9 @@
 
 #include <random>
 
-#include "robot/kdl_chain.h"
 #include "robot/pose_math.h"
 #include "robot/robot_model.h"
 #include "test_paths.h"
-
-#include <kdl/chainfksolverpos_recursive.hpp>
 
 namespace grasp::robot {
 namespace {
@@ -100,26 +97,6 @@ TEST(BaxterFk, JacobianMatchesFiniteDifferences) {
       const Eigen::Vector3d w = rotation_log(Tp.linear() * Tm.linear().transpose()) / (2 * h);
       EXPECT_LT((J.block<3, 1>(0, i) - v).norm(), 1e-7) << "joint " << i;
       EXPECT_LT((J.block<3, 1>(3, i) - w).norm(), 1e-7) << "joint " << i;
-    }
-  }
-}
-
-TEST(BaxterFk, KdlChainFromTheSameYamlAgrees) {
-  const RobotModel model = RobotModel::load(testing::baxter_left_yaml());
-  for (const std::string frame : {"left_hand", "left_gripper"}) {
-    const KDL::Chain chain = to_kdl_chain(model, frame);
-    EXPECT_EQ(chain.getNrOfJoints(), 7u);
-    KDL::ChainFkSolverPos_recursive fk(chain);
-    std::mt19937_64 rng(11);
-    for (int t = 0; t < 50; ++t) {
-      JointVector q(7);
-      for (int i = 0; i < 7; ++i)
-        q[i] = std::uniform_real_distribution<double>(model.lower()[i], model.upper()[i])(rng);
-      KDL::Frame F;
-      ASSERT_GE(fk.JntToCart(to_kdl(q), F), 0);
-      const Eigen::Isometry3d ours = model.fk(q, frame), theirs = from_kdl(F);
-      EXPECT_LT((ours.translation() - theirs.translation()).norm(), 1e-12);
-      EXPECT_LT((ours.linear() - theirs.linear()).cwiseAbs().maxCoeff(), 1e-12);
     }
   }
 }

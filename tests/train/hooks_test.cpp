@@ -57,7 +57,6 @@ TEST(TrainHooks, CalledAfterEveryStepAndEpochAndTheirStateResumesExactly) {
   auto whole = std::make_shared<Counter>();
   RunOptions full;
   full.run_dir = tmp.dir / "full";
-  full.progress = false;
   full.hooks = {whole};
   run_training(c, full);
   EXPECT_EQ(whole->steps, 6);
@@ -71,7 +70,6 @@ TEST(TrainHooks, CalledAfterEveryStepAndEpochAndTheirStateResumesExactly) {
   std::atomic<bool> stop{false};
   RunOptions mid;
   mid.run_dir = tmp.dir / "mid";
-  mid.progress = false;
   mid.stop = &stop;
   mid.hooks = {first, after_step_hook("stopper", [&](const StepInfo& i) { stop = i.epoch == 1 && i.batches_done == 2; })};
   ASSERT_TRUE(run_training(c, mid).interrupted);

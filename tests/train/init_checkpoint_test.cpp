@@ -61,7 +61,6 @@ TEST(InitCheckpoint, StartsFromTheCheckpointWithFreshAndFrozenLayersAsNamed) {
   grasp::testing::Scratch tmp("init_ckpt");
   RunOptions a;
   a.run_dir = tmp.dir / "pretrained";
-  a.progress = false;
   run_training(tiny(root), a);
   const fs::path ckpt = a.run_dir / "checkpoints/last.safetensors";
   const auto trained = values(ckpt);
@@ -94,7 +93,6 @@ TEST(InitCheckpoint, StartsFromTheCheckpointWithFreshAndFrozenLayersAsNamed) {
   // Training from it: the frozen layers end as they started, the others move.
   RunOptions b;
   b.run_dir = tmp.dir / "finetuned";
-  b.progress = false;
   run_training(c, b);
   const auto tuned = values(b.run_dir / "checkpoints/last.safetensors");
   EXPECT_EQ(tuned.at("conv2.weight"), trained.at("conv2.weight"));
@@ -108,7 +106,6 @@ TEST(InitCheckpoint, WhatCannotStartIsOneLineNamingTheKey) {
   grasp::testing::Scratch tmp("init_ckpt_bad");
   RunOptions a;
   a.run_dir = tmp.dir / "rgbd";
-  a.progress = false;
   run_training(tiny(root), a);
   const std::string ckpt = (a.run_dir / "checkpoints/last.safetensors").string();
   EXPECT_NE(error_of(tiny(root, {"model.init_checkpoint=" + ckpt, "model.input_channels=3"}))

@@ -33,7 +33,6 @@ TEST(Learning, EightImageProbeLossFallsAndItsGraspsBecomeRight) {
       "probe.yaml", {"data.root=" + (tmp.dir / "data").string()});
   RunOptions o;
   o.run_dir = tmp.dir / "run";
-  o.progress = false;
   const RunSummary s = run_training(c, o);
   const auto rows = metrics_rows(o.run_dir);
   ASSERT_EQ(rows.size(), 20u);

@@ -37,7 +37,6 @@ TrainConfig tiny(const fs::path& root, std::vector<std::string> sets) {
 RunOptions quiet(const fs::path& dir) {
   RunOptions o;
   o.run_dir = dir;
-  o.progress = false;
   return o;
 }
 

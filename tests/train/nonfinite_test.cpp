@@ -34,7 +34,6 @@ using grasp::testing::tiny_config;
 RunSummary train_in(const fs::path& dir, const TrainConfig& c, bool resume = false) {
   RunOptions o;
   o.run_dir = dir;
-  o.progress = false;
   o.resume = resume;
   return run_training(c, o);
 }

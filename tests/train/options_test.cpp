@@ -25,7 +25,6 @@ using grasp::testing::tiny_config;
 RunSummary train_in(const std::filesystem::path& dir, const TrainConfig& c) {
   RunOptions o;
   o.run_dir = dir;
-  o.progress = false;
   return run_training(c, o);
 }
 

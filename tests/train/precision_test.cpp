@@ -53,7 +53,6 @@ TEST(TrainPrecision, Bf16LossFallsAndStaysCloseToFp32) {
   for (int i = 0; i < 2; ++i) {
     RunOptions o;
     o.run_dir = tmp.dir / names[i];
-    o.progress = false;
     run_training(probe_config(tmp.dir / "data", names[i]), o);
     EXPECT_EQ(kernels::conv_precision(), kernels::ConvPrecision::fp32) << "the run restores the process's precision";
     loss[i] = train_losses(o.run_dir);
@@ -76,7 +75,6 @@ TEST(TrainPrecision, Bf16WithoutTheInstructionsIsOneLineAndWritesNothing) {
   Scratch tmp("train_precision_no_bf16");
   RunOptions o;
   o.run_dir = tmp.dir / "run";
-  o.progress = false;
   setenv("GRASP_PRETEND_NO_BF16", "1", 1);
   std::string message;
   try {

@@ -34,7 +34,6 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   const auto& base = tmp.dir;
   RunOptions full;
   full.run_dir = base / "full";
-  full.progress = false;
   const RunSummary a = run_training(tiny_config(root, 2), full);
   EXPECT_EQ(a.epochs_done, 2);
   for (const char* f : {"config.yaml", "split.txt", "val_ids.txt", "metrics.csv", "train.log", "curves.png",
@@ -60,7 +59,6 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   // 1) stop at an epoch boundary (epochs=1), then resume to 2 epochs
   RunOptions part;
   part.run_dir = base / "part";
-  part.progress = false;
   run_training(tiny_config(root, 1), part);
   part.resume = true;
   run_training(tiny_config(root, 2), part);
@@ -69,7 +67,6 @@ TEST(Training, ResumeAfterInterruptionGivesTheSameLosses) {
   // 2) stop inside the first epoch (after one step: the flag is raised before the second step)
   RunOptions mid;
   mid.run_dir = base / "mid";
-  mid.progress = false;
   std::atomic<bool> stop{false};
   mid.stop = &stop;
   std::thread raiser([&] {
@@ -95,12 +92,10 @@ TEST(Training, ResumeInsideAnEpochReplaysItsBatchesExactly) {
   const TrainConfig c = parse_config(to_yaml(tiny_config(root, 2)), "tiny.yaml", {"train.steps_per_epoch=3"});
   RunOptions full;
   full.run_dir = tmp.dir / "full";
-  full.progress = false;
   run_training(c, full);
 
   RunOptions mid;
   mid.run_dir = tmp.dir / "mid";
-  mid.progress = false;
   std::atomic<bool> stop{false};
   mid.stop = &stop;
   std::vector<std::pair<int, int>> steps;
@@ -138,7 +133,6 @@ TEST(Training, SelectOnValidationLossWithTheGraspLossOptions) {
                     "data.target_quality=gaussian", "data.target_width_scale=150"});
   RunOptions o;
   o.run_dir = base;
-  o.progress = false;
   const RunSummary s = run_training(c, o);
   EXPECT_EQ(s.epochs_done, 3);
   int best_epoch = -1, e = 0;

@@ -1,5 +1,5 @@
 // ONNX export: traces the eval forward, maps each traced op to ONNX nodes, names weights by their state-dict keys.
-#include "nn/onnx_export.h"
+#include "interop/onnx_export.h"
 
 #include <onnx/checker.h>
 #include <onnx/onnx_pb.h>
@@ -13,7 +13,9 @@
 #include "common/check.h"
 #include "common/safetensors.h"
 
-namespace grasp::nn {
+namespace grasp::interop {
+
+using namespace grasp::nn;
 
 namespace {
 
@@ -386,4 +388,4 @@ OnnxExportSummary export_onnx(GraspModel& model, const std::filesystem::path& pa
   return s;
 }
 
-}  // namespace grasp::nn
+}  // namespace grasp::interop

@@ -11,13 +11,14 @@
 #include "common/safetensors.h"
 #include "nn/checkpoint.h"
 #include "nn/models/factory.h"
-#include "nn/onnx_export.h"
+#include "interop/onnx_export.h"
 #include "support/compare.h"
 #include "support/error_of.h"
 #include "support/shared.h"
 
 using namespace grasp;
 using namespace grasp::nn;
+using namespace grasp::interop;
 using grasp::testing::max_abs_diff;
 
 namespace {

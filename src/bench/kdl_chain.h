@@ -1,4 +1,5 @@
-// Builds an orocos-kdl chain from the same robot YAML model (for comparison with KDL's solvers).
+// Builds an orocos-kdl chain from the same robot YAML model (grasp ik-bench compares with KDL's solvers: the
+// only user of KDL, so the product links it only here).
 #pragma once
 #include <kdl/chain.hpp>
 #include <kdl/frames.hpp>
@@ -6,7 +7,10 @@
 
 #include "robot/robot_model.h"
 
-namespace grasp::robot {
+namespace grasp::bench {
+
+using robot::JointVector;
+using robot::RobotModel;
 
 // base → `frame` ("" = tool frame): one fixed segment for the mount and the first joint origin, then
 // one segment per joint (rotation, then the next joint's origin; the last carries the tip offset).
@@ -17,4 +21,4 @@ Eigen::Isometry3d from_kdl(const KDL::Frame& F);
 KDL::JntArray to_kdl(const JointVector& q);
 JointVector from_kdl(const KDL::JntArray& q);
 
-}  // namespace grasp::robot
+}  // namespace grasp::bench

@@ -1,9 +1,9 @@
 // KDL chain construction from the robot model and Eigen <-> KDL conversions.
-#include "robot/kdl_chain.h"
+#include "bench/kdl_chain.h"
 
 #include <kdl/segment.hpp>
 
-namespace grasp::robot {
+namespace grasp::bench {
 
 KDL::Frame to_kdl(const Eigen::Isometry3d& T) {
   const Eigen::Matrix3d& R = T.linear();
@@ -49,4 +49,4 @@ KDL::Chain to_kdl_chain(const RobotModel& model, const std::string& frame) {
   return chain;
 }
 
-}  // namespace grasp::robot
+}  // namespace grasp::bench

@@ -1,4 +1,4 @@
-// ONNX export: a grasp model's eval-mode graph, traced from the engine's own forward (ag::OpTrace), as an ONNX model.
+// ONNX export (the only user of libonnx and protobuf, linked only here): a grasp model's eval-mode graph, traced from the engine's own forward (ag::OpTrace), as an ONNX model.
 #pragma once
 #include <filesystem>
 #include <map>
@@ -6,7 +6,9 @@
 
 #include "nn/models/grasp_model.h"
 
-namespace grasp::nn {
+namespace grasp::interop {
+
+using nn::GraspModel;
 
 struct OnnxExportOptions {
   int opset = 13;              // ONNX operator set, 13..17
@@ -32,4 +34,4 @@ OnnxExportSummary export_onnx(GraspModel& model, const OnnxExportOptions& option
 // The same, written atomically to `path`.
 OnnxExportSummary export_onnx(GraspModel& model, const std::filesystem::path& path, const OnnxExportOptions& options);
 
-}  // namespace grasp::nn
+}  // namespace grasp::interop

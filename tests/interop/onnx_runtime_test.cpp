@@ -8,7 +8,7 @@
 #include "common/safetensors.h"
 #include "nn/checkpoint.h"
 #include "nn/models/factory.h"
-#include "nn/onnx_export.h"
+#include "interop/onnx_export.h"
 #include "support/cli_run.h"
 #include "support/node.h"
 #include "support/scratch.h"
@@ -16,6 +16,7 @@
 
 using namespace grasp;
 using namespace grasp::nn;
+using namespace grasp::interop;
 
 namespace {
 
