@@ -93,8 +93,11 @@ endif()
 # frame path the CLI, the ROS node and Python share); rosnode (<- app) when ROS 1 is found; each
 # globs its own folder.
 function(grasp_area name)
-  cmake_parse_arguments(A "" "" "DEPS" ${ARGN})
+  cmake_parse_arguments(A "" "EXCLUDE" "DEPS" ${ARGN})  # EXCLUDE: a regex of sources left out
   file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  if(A_EXCLUDE)
+    list(FILTER srcs EXCLUDE REGEX "${A_EXCLUDE}")
+  endif()
   if(NOT srcs)
     set(srcs ${PROJECT_SOURCE_DIR}/cmake/empty.cpp)
   endif()
@@ -129,12 +132,37 @@ if(MPI_CXX_FOUND)
   message(STATUS "grasp: data-parallel training over MPI ${MPI_CXX_VERSION}")
 endif()
 
+# src/label: `grasp label` (the labelling page) and `grasp suggest` (which image to label next). Its HTTP
+# server (label/server.cpp) needs Debian's cpp-httplib (libcpp-httplib-dev, a compiled library whose
+# pkg-config file gives its flags); without it `grasp label` says so and the rest builds.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(HTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
+endif()
+if(HTTPLIB_FOUND)
+  grasp_area(label DEPS grasp_app PkgConfig::HTTPLIB)
+  target_compile_definitions(grasp_label PUBLIC GRASP_HAVE_HTTPLIB=1)
+  # The page (src/label/page/) compiled in as string literals, regenerated when a page file changes.
+  file(GLOB grasp_page_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/label/page/*)
+  set(grasp_page_cpp ${CMAKE_BINARY_DIR}/generated_label/page_assets.cpp)
+  add_custom_command(OUTPUT ${grasp_page_cpp}
+                     COMMAND ${CMAKE_COMMAND} -DPAGE_DIR=${PROJECT_SOURCE_DIR}/src/label/page -DOUT=${grasp_page_cpp}
+                             -P ${PROJECT_SOURCE_DIR}/cmake/embed_page.cmake
+                     DEPENDS ${grasp_page_files} ${PROJECT_SOURCE_DIR}/cmake/embed_page.cmake
+                     COMMENT "grasp label: embedding src/label/page")
+  target_sources(grasp_label PRIVATE ${grasp_page_cpp})
+  message(STATUS "grasp label: cpp-httplib ${HTTPLIB_VERSION}")
+else()
+  grasp_area(label DEPS grasp_app EXCLUDE "/server\\.cpp$")
+  message(STATUS "cpp-httplib not found (apt-get install libcpp-httplib-dev): `grasp label` is built without its server")
+endif()
+
 # The one binary: every src/cli/cmd_*.cpp registers its subcommand at static-init time.
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 # `grasp bench --onnx` runs ONNX Runtime through this script, found beside the binary.
 configure_file(${PROJECT_SOURCE_DIR}/scripts/ort_run.js ${CMAKE_BINARY_DIR}/ort_run.js COPYONLY)
 add_executable(grasp ${cli_srcs})
-target_link_libraries(grasp PRIVATE grasp_bench grasp_train grasp_app grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
+target_link_libraries(grasp PRIVATE grasp_bench grasp_label grasp_train grasp_app grasp_eval grasp_robot grasp_data grasp_nn CLI11::CLI11)
 
 # The Python module `ginnet` (src/python, python/ginnet): built when pybind11 (Debian pybind11-dev) and
 # Python's headers are found, into build/python/ginnet (PYTHONPATH=build/python); skipped otherwise.
@@ -206,7 +234,7 @@ if(GRASP_BUILD_TESTS)
   add_library(grasp_test_support STATIC ${support_srcs} ${PROJECT_SOURCE_DIR}/cmake/empty.cpp)
   target_include_directories(grasp_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(grasp_test_support PUBLIC GTest::gtest grasp_common)
-  set(grasp_test_areas common torch autograd nn data eval robot app train cli)
+  set(grasp_test_areas common torch autograd nn data eval robot app train label cli)
   if(GRASP_ROS_FOUND)
     list(APPEND grasp_test_areas rosnode)  # tests/rosnode: its own rosmaster on a free loopback port
   endif()
@@ -215,6 +243,9 @@ if(GRASP_BUILD_TESTS)
     if(tsrcs)
       add_executable(test_${area} ${tsrcs})
       target_link_libraries(test_${area} PRIVATE grasp_test_support grasp_train grasp_app grasp_eval grasp_robot GTest::gtest_main)
+      if(area STREQUAL "label")
+        target_link_libraries(test_${area} PRIVATE grasp_label)  # and cpp-httplib (its client) when found
+      endif()
       if(area STREQUAL "rosnode")
         target_link_libraries(test_${area} PRIVATE grasp_rosnode)
         add_dependencies(test_${area} grasp_ros_msgs)
@@ -228,6 +259,15 @@ if(GRASP_BUILD_TESTS)
       gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "GRASP_POISON_UNINIT=1")
     endif()
   endforeach()
+  # The labelling page in a real browser (headless Chromium through chromedriver and python3-selenium):
+  # skipped (77) without them, failed then under GRASP_REQUIRE_SHARED=1 (CI has them: scripts/setup.sh).
+  if(HTTPLIB_FOUND)
+    find_program(GRASP_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)  # Debian's: python3-selenium is its module
+    add_test(NAME LabelPage.BrowserDrawsAcceptsASuggestionAndSaves
+             COMMAND ${GRASP_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tests/label/browser_test.py)
+    set_tests_properties(LabelPage.BrowserDrawsAcceptsASuggestionAndSaves PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
+                         ENVIRONMENT "GRASP_BINARY=$<TARGET_FILE:grasp>;GRASP_SOURCE_DIR=${PROJECT_SOURCE_DIR};OMP_WAIT_POLICY=passive")
+  endif()
   # The exported graph through the ONNX project's own checker (Python, full check with shape inference).
   add_test(NAME OnnxExport.PythonCheckerFullCheck
            COMMAND sh -c "$<TARGET_FILE:grasp> export --checkpoint ${PROJECT_SOURCE_DIR}/models/ginnet_cornell75.safetensors --onnx onnx_check_b1.onnx && $<TARGET_FILE:grasp> export --checkpoint ${PROJECT_SOURCE_DIR}/models/ginnet_cornell75.safetensors --onnx onnx_check_bn.onnx --dynamic-batch --opset 17 && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_onnx.py onnx_check_b1.onnx onnx_check_bn.onnx")

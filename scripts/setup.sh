@@ -11,6 +11,8 @@ PACKAGES=(
   libopenmpi-dev openmpi-bin parallel
   pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module ginnet (optional at build time) and its tests
   libdnnl-dev ocl-icd-opencl-dev  # bench/onednn_ginnet only (the oneDNN anchor); the product does not link it
+  libcpp-httplib-dev  # `grasp label`'s HTTP server (optional at build time: without it the command says so)
+  chromium chromium-driver python3-selenium  # the labelling page's browser test (LabelPage.*; skipped without them, failed in CI)
   # ROS 1 for `grasp ros-node` (optional at build time; CMake skips the node without them): roscpp, the
   # messages it speaks (headers and .msg definitions: the build regenerates the headers for C++20),
   # gencpp for them and for baxter_core_msgs/JointCommand, and rosmaster for the tests.

@@ -12,8 +12,8 @@
 #include "common/safetensors.h"
 #include "common/suggest.h"
 #include "data/open_dataset.h"
+#include "data/rect_io.h"
 #include "data/split.h"
-#include "data/synth_writer.h"
 #include "eval/pseudo_label.h"
 
 namespace fs = std::filesystem;

@@ -3,6 +3,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string>
@@ -12,7 +13,7 @@
 namespace grasp::data {
 namespace {
 
-std::vector<std::string> read_lines(const std::filesystem::path& file, const char* what) {
+std::vector<std::string> read_lines(const std::filesystem::path& file, const char* what, bool empty_ok = false) {
   std::error_code ec;
   GRASP_CHECK(std::filesystem::is_regular_file(file, ec), what, ": expected a label file ", file.string(),
               ", got a missing path");
@@ -25,7 +26,7 @@ std::vector<std::string> read_lines(const std::filesystem::path& file, const cha
   }
   // Trailing blank lines are not content.
   while (!lines.empty() && lines.back().find_first_not_of(" \t") == std::string::npos) lines.pop_back();
-  GRASP_CHECK(!lines.empty(), what, ": ", file.string(), ": expected at least one label line, got an empty file");
+  GRASP_CHECK(empty_ok || !lines.empty(), what, ": ", file.string(), ": expected at least one label line, got an empty file");
   return lines;
 }
 
@@ -58,6 +59,36 @@ std::vector<std::string> split_on(const std::string& line, bool (*is_sep)(char))
 
 bool is_space(char ch) { return ch == ' ' || ch == '\t'; }
 
+// One rectangle of a Cornell file: its corners as written, the line of its first corner, and whether
+// every coordinate is finite (a NaN/inf rectangle's corners are left at 0).
+struct CornellRow {
+  GraspRect rect;
+  size_t line = 0;
+  bool finite = true;
+};
+
+std::vector<CornellRow> parse_cornell(const std::vector<std::string>& lines, const std::filesystem::path& file) {
+  GRASP_CHECK(lines.size() % 4 == 0, "read cornell rectangles: ", file.string(), ":", lines.size() - lines.size() % 4 + 1,
+              ": expected 4 vertex lines per rectangle, got ", lines.size() % 4, " trailing line(s)");
+  std::vector<CornellRow> rows;
+  for (size_t first = 0; first < lines.size(); first += 4) {
+    CornellRow row;
+    row.line = first + 1;
+    for (size_t k = 0; k < 4; ++k) {
+      const std::string& line = lines[first + k];
+      const auto tokens = split_on(line, is_space);
+      double x = 0, y = 0;
+      GRASP_CHECK(tokens.size() == 2 && parse_number(tokens[0], x) && parse_number(tokens[1], y),
+                  "read cornell rectangles: ", file.string(), ":", first + k + 1,
+                  ": expected a vertex \"x y\" (two numbers), got \"", line, "\"");
+      if (!std::isfinite(x) || !std::isfinite(y)) row.finite = false;
+      else row.rect.pts[k] = {y, x};
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
 }  // namespace
 
 std::string implausible_rect(const GraspRect& r, const ImageDims* image) {
@@ -78,35 +109,40 @@ std::string implausible_rect(const GraspRect& r, const ImageDims* image) {
 }
 
 std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file, RectReport* report, const ImageDims* image) {
-  const std::vector<std::string> lines = read_lines(file, "read cornell rectangles");
-  GRASP_CHECK(lines.size() % 4 == 0, "read cornell rectangles: ", file.string(), ":", lines.size() - lines.size() % 4 + 1,
-              ": expected 4 vertex lines per rectangle, got ", lines.size() % 4, " trailing line(s)");
   std::vector<GraspRect> rects;
-  for (size_t first = 0; first < lines.size(); first += 4) {
-    GraspRect rect;
-    bool finite = true;
-    for (size_t k = 0; k < 4; ++k) {
-      const std::string& line = lines[first + k];
-      const auto tokens = split_on(line, is_space);
-      double x = 0, y = 0;
-      GRASP_CHECK(tokens.size() == 2 && parse_number(tokens[0], x) && parse_number(tokens[1], y),
-                  "read cornell rectangles: ", file.string(), ":", first + k + 1,
-                  ": expected a vertex \"x y\" (two numbers), got \"", line, "\"");
-      if (!std::isfinite(x) || !std::isfinite(y)) {
-        finite = false;
-        continue;
-      }
-      rect.pts[k] = {std::nearbyint(y), std::nearbyint(x)};  // half to even, like Python's round
-    }
-    if (!finite) {
+  for (CornellRow& row : parse_cornell(read_lines(file, "read cornell rectangles"), file)) {
+    if (!row.finite) {
       if (report) ++report->nonfinite;
       continue;
     }
-    const std::string why = implausible_rect(rect, image);
-    if (why.empty()) rects.push_back(rect);
-    else if (report) report->dropped.push_back(str_cat(file.string(), ":", first + 1, ": ", why));
+    for (PointRC& p : row.rect.pts) p = {std::nearbyint(p.r), std::nearbyint(p.c)};  // half to even, like Python's round
+    const std::string why = implausible_rect(row.rect, image);
+    if (why.empty()) rects.push_back(row.rect);
+    else if (report) report->dropped.push_back(str_cat(file.string(), ":", row.line, ": ", why));
   }
   return rects;
+}
+
+std::vector<GraspRect> read_cornell_corners(const std::filesystem::path& file, size_t* nonfinite) {
+  std::vector<GraspRect> rects;
+  for (const CornellRow& row : parse_cornell(read_lines(file, "read cornell rectangles", true), file)) {
+    if (row.finite) rects.push_back(row.rect);
+    else if (nonfinite) ++*nonfinite;
+  }
+  return rects;
+}
+
+std::string format_cornell_rects(const std::vector<GraspRect>& rects, int decimals) {
+  GRASP_CHECK(decimals >= 0 && decimals <= 9, "format_cornell_rects: expected 0 to 9 decimals, got ", decimals);
+  std::string text;
+  char line[128];
+  for (const auto& rect : rects)
+    for (const auto& p : rect.pts) {
+      const int n = std::snprintf(line, sizeof line, "%.*f %.*f\n", decimals, p.c, decimals, p.r);
+      GRASP_CHECK(n > 0 && size_t(n) < sizeof line, "format_cornell_rects: a corner too large to write: x ", p.c, ", y ", p.r);
+      text += line;
+    }
+  return text;
 }
 
 std::vector<GraspRect> read_jacquard_rects(const std::filesystem::path& file, RectReport* report, const ImageDims* image) {

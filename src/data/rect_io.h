@@ -1,4 +1,5 @@
-// Reading grasp-rectangle label files: Cornell pcdNNNNcpos/cneg.txt and Jacquard *_grasps.txt.
+// Grasp-rectangle label files: Cornell pcdNNNNcpos/cneg.txt read and written (the one reader and the
+// one writer of the format), and Jacquard *_grasps.txt read.
 #pragma once
 #include <filesystem>
 #include <string>
@@ -29,6 +30,19 @@ std::string implausible_rect(const GraspRect& r, const ImageDims* image);
 // that cannot be a grasp (read_rects_report.h: zero area, or far outside `image` when given).
 std::vector<GraspRect> read_cornell_rects(const std::filesystem::path& file, RectReport* report = nullptr,
                                           const ImageDims* image = nullptr);
+
+// The Cornell file's rectangles as written, for tools that edit labels (`grasp label`): corners not
+// rounded ({row = y, col = x}), in file order, none dropped for plausibility; a rectangle with a NaN/inf
+// coordinate is skipped and counted in `nonfinite` (optional). An empty file (or only blank lines) is
+// no rectangles. Throws grasp::Error naming the file and line as read_cornell_rects does.
+std::vector<GraspRect> read_cornell_corners(const std::filesystem::path& file, size_t* nonfinite = nullptr);
+
+// Cornell rectangle file text: one corner "x y" (column row) per line with `decimals` decimals, 4 lines
+// per rectangle, in pts order; "" for none. read_cornell_corners reads it back to half the last
+// decimal. Cornell's own files have at most 3 decimals (kCornellDecimals: what `grasp label` writes, so
+// that a file it did not change reads back identical); synth and pseudo-label write 2.
+constexpr int kCornellDecimals = 3;
+std::string format_cornell_rects(const std::vector<GraspRect>& rects, int decimals = 2);
 
 // Jacquard grasp file: one grasp per line "x;y;theta;w;h" (centre column/row in pixels, angle in
 // degrees, opening w, jaw size h). Each becomes Grasp{centre (y, x), -theta * pi / 180, w, h}.to_rect().

@@ -10,17 +10,6 @@
 
 namespace grasp::data {
 
-std::string format_cornell_rects(const std::vector<GraspRect>& rects) {
-  std::string text;
-  char line[64];
-  for (const auto& rect : rects)
-    for (const auto& p : rect.pts) {
-      std::snprintf(line, sizeof line, "%.2f %.2f\n", p.c, p.r);
-      text += line;
-    }
-  return text;
-}
-
 void write_cornell_sample(const std::filesystem::path& dir, int id, const SynthSample& sample) {
   GRASP_CHECK(id >= 0 && id <= 9999, "write_cornell_sample: expected an id in [0, 9999], got ", id);
   std::filesystem::create_directories(dir);

@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "data/rect_io.h"  // format_cornell_rects, what the rectangle files hold
 #include "data/synth_scene.h"
 
 namespace grasp::data {
@@ -13,8 +14,5 @@ namespace grasp::data {
 // Writes <dir>/pcd<id>r.png, pcd<id>d.tiff (float32 metres), pcd<id>cpos.txt, pcd<id>cneg.txt, where
 // <id> is `id` with 4 digits. Rectangle files: one corner "x y" (column row) per line, 4 lines each.
 void write_cornell_sample(const std::filesystem::path& dir, int id, const SynthSample& sample);
-
-// Cornell rectangle file text for `rects` (what write_cornell_sample writes).
-std::string format_cornell_rects(const std::vector<GraspRect>& rects);
 
 }  // namespace grasp::data

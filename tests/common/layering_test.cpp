@@ -30,7 +30,8 @@ const std::map<std::string, std::set<std::string>>& allowed() {
       {"bench", {"common", "autograd", "nn", "robot"}},
       {"app", {"common", "autograd", "nn", "data", "eval", "robot"}},
       {"rosnode", {"common", "autograd", "nn", "data", "eval", "robot", "app"}},
-      {"cli", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "bench", "app", "rosnode"}},
+      {"label", {"common", "autograd", "nn", "data", "eval", "app"}},  // grasp label / suggest
+      {"cli", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "bench", "app", "rosnode", "label"}},
       {"python", {"common", "torch", "autograd", "nn", "data", "eval", "robot", "train", "app"}},  // the ginnet module
   };
   return a;
