@@ -59,7 +59,7 @@ def make_folder(root):
 def start_server(root):
     out = open(root / "label_out.txt", "w")
     proc = subprocess.Popen([BINARY, "label", "--data", str(root / "data"), "--checkpoint", str(MODEL), "--port", "0",
-                             "--crop", "center", "--top-k", "3", "--threshold", "0.05"],
+                             "--top-k", "3", "--threshold", "0.05"],
                             stdout=out, stderr=subprocess.STDOUT)
     for _ in range(600):
         text = (root / "label_out.txt").read_text()

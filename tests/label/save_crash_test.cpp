@@ -3,6 +3,8 @@
 // leftover temporary and serves the old labels.
 #include <gtest/gtest.h>
 
+#ifdef GRASP_HAVE_HTTPLIB
+
 #include <chrono>
 #include <filesystem>
 #include <regex>
@@ -79,3 +81,12 @@ TEST(LabelSaveCrash, AKillBetweenWriteAndRenameLeavesTheOldFilesIntact) {
   EXPECT_EQ(slurp(cpos), "200.000 135.000\n300.000 135.000\n300.000 165.000\n200.000 165.000\n");
   EXPECT_EQ(slurp(cpos.string() + ".bak"), old_pos);
 }
+#else
+#include "support/shared.h"
+
+// Built without cpp-httplib there is no server to test: skipped, failed where everything must run (CI).
+TEST(LabelSaveCrash, NeedsCppHttplib) {
+  if (grasp::testing::shared_required()) FAIL() << "GRASP_REQUIRE_SHARED=1 but grasp label was built without cpp-httplib";
+  GTEST_SKIP() << "grasp label was built without cpp-httplib (apt-get install libcpp-httplib-dev, reconfigure)";
+}
+#endif  // GRASP_HAVE_HTTPLIB

@@ -3,6 +3,8 @@
 // malformed bodies, a missing token, a foreign Host; each refusal is a 4xx and one log line.
 #include <gtest/gtest.h>
 
+#ifdef GRASP_HAVE_HTTPLIB
+
 #include <filesystem>
 #include <fstream>
 
@@ -220,3 +222,12 @@ TEST(LabelServer, SuggestionsAreTheModelsTopKGraspsAndAbsentWithoutAModel) {
   size_t lines = 0;
   expect_refused(server, server.request("GET", "/api/suggestions?id=02/pcd0103"), 422, lines, "no depth");
 }
+#else
+#include "support/shared.h"
+
+// Built without cpp-httplib there is no server to test: skipped, failed where everything must run (CI).
+TEST(LabelServer, NeedsCppHttplib) {
+  if (grasp::testing::shared_required()) FAIL() << "GRASP_REQUIRE_SHARED=1 but grasp label was built without cpp-httplib";
+  GTEST_SKIP() << "grasp label was built without cpp-httplib (apt-get install libcpp-httplib-dev, reconfigure)";
+}
+#endif  // GRASP_HAVE_HTTPLIB

@@ -58,7 +58,7 @@ TEST(SuggestCli, RanksTheUnlabelledImagesTheSameWayForASeedAndLabelListsThemFirs
   }
   EXPECT_EQ(ids.size(), 3u);
 
-  // grasp label --order: the ranked images first, in their order.
+#ifdef GRASP_HAVE_HTTPLIB  // grasp label --order: the ranked images first, in their order.
   label::ServerOptions o;
   o.data = s.dir / "data";
   o.order = label::read_suggestions(s.dir / "a.json");
@@ -70,14 +70,17 @@ TEST(SuggestCli, RanksTheUnlabelledImagesTheSameWayForASeedAndLabelListsThemFirs
     EXPECT_EQ(list["images"][k]["rank"], k + 1);
   }
   EXPECT_EQ(list["images"][3]["rank"], nullptr);
+#endif
 }
 
 TEST(SuggestCli, NothingToSuggestAndABadOrderFileAreOneErrorLine) {
   Scratch s("suggest_cli_bad");
   grasp::testing::write_cornell_fixture(s.dir / "data", 2);
   grasp::testing::expect_one_line_error(run_grasp(s, suggest(s.dir / "data", s.dir / "a.json", 1)), "is labelled");
+#ifdef GRASP_HAVE_HTTPLIB
   grasp::testing::write_text(s.dir / "bad.json", "{\"images\": [{\"id\": 3}]}");
   grasp::testing::expect_one_line_error(
       run_grasp(s, "label --data " + (s.dir / "data").string() + " --order " + (s.dir / "bad.json").string()),
       "bad.json");
+#endif
 }
