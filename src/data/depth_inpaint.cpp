@@ -10,16 +10,6 @@
 
 namespace grasp::data {
 
-DepthFiller parse_depth_filler(const std::string& name) {
-  if (name == "inpaint") return DepthFiller::kInpaint;
-  if (name == "colorization") return DepthFiller::kColorization;
-  GRASP_FAIL("depth filler: expected inpaint or colorization, got \"", name, "\"");
-}
-
-std::string to_string(DepthFiller filler) {
-  return filler == DepthFiller::kInpaint ? "inpaint" : "colorization";
-}
-
 cv::Mat missing_depth_mask(const cv::Mat& depth) {
   GRASP_CHECK(depth.type() == CV_32FC1, "missing_depth_mask: expected a CV_32FC1 depth image, got type ", depth.type());
   cv::Mat mask(depth.size(), CV_8U);  // [H, W] 255 = missing
@@ -92,10 +82,6 @@ cv::Mat fill_depth_inpaint(const cv::Mat& depth, const cv::Mat& missing) {
   fill_nan_from_neighbours(out);
   clean.copyTo(out, missing == 0);  // known pixels exactly as given (the scaling round trip may move an ulp)
   return out;
-}
-
-cv::Mat fill_depth(const cv::Mat& depth, const cv::Mat& guide, DepthFiller filler, const ColorizationOptions& options) {
-  return filler == DepthFiller::kInpaint ? fill_depth_inpaint(depth) : fill_depth_colorization(depth, guide, options);
 }
 
 }  // namespace grasp::data
