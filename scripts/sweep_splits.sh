@@ -3,7 +3,7 @@
 # K folds and S label draws, so that every image is tested once per (method, fraction, seed).
 #
 #   scripts/sweep_splits.sh CONFIG OUT [--folds 5] [--seeds 1] [--fractions 0.1,0.3,0.5,0.7,0.9]
-#       [--methods rginnet,ginnet_rgb,ginnet_rgbd,mean_teacher] [--protocol honest|paper] [--jobs J]
+#       [--methods rginnet,ginnet_rgb,ginnet_rgbd,mean_teacher,self_training] [--protocol honest|paper] [--jobs J]
 #       [--sshloginfile FILE] [--slurm] [--vqvae-config FILE] [-- grasp train options]
 #
 # CONFIG is a grasp config (configs/rginnet_cornell.yaml): its data, schedule and loss serve every
@@ -71,8 +71,8 @@ grid_check_counts seeds="$seeds" jobs="$jobs" folds="$folds"
 IFS=, read -r -a fraction_list <<< "$fractions"
 IFS=, read -r -a method_list <<< "$methods"
 for m in "${method_list[@]}"; do
-  case $m in rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher) ;;
-    *) grid_die "unknown method '$m' (known: rginnet, ginnet_rgb, ginnet_rgbd, mean_teacher)" ;; esac
+  case $m in rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher|self_training) ;;
+    *) grid_die "unknown method '$m' (known: rginnet, ginnet_rgb, ginnet_rgbd, mean_teacher, self_training)" ;; esac
 done
 for f in "${fraction_list[@]}"; do
   awk -v f="$f" 'BEGIN { exit !(f ~ /^[0-9.]+$/ && f > 0 && f <= 1) }' ||
@@ -125,7 +125,7 @@ train_vq() {
 set_cell_args() {
   local name=$1 k f m s
   local -a arch select=()
-  [[ $name =~ ^k([1-9][0-9]*)_f([^_]+)_(rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher)_s([1-9][0-9]*)$ ]] ||
+  [[ $name =~ ^k([1-9][0-9]*)_f([^_]+)_(rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher|self_training)_s([1-9][0-9]*)$ ]] ||
     grid_die "unknown cell '$name' (kK_fF_METHOD_sS, e.g. k1_f0.1_rginnet_s1, or vqvae_kK, vqvae_all)"
   k=${BASH_REMATCH[1]} f=${BASH_REMATCH[2]} m=${BASH_REMATCH[3]} s=${BASH_REMATCH[4]}
   ((k <= folds)) || grid_die "cell '$name': fold $k is not within 1..$folds"
@@ -136,6 +136,10 @@ set_cell_args() {
     ginnet_rgbd) arch=(--set model.arch=ginnet --set model.input_channels=4) ;;
     # GI-NNet RGB-D with the equivariant mean teacher on the fold's unlabelled training images (semi section).
     mean_teacher) arch=(--set model.arch=ginnet --set model.input_channels=4 --set train.objective=mean_teacher) ;;
+    # GI-NNet RGB-D on its labelled images and, as pseudo-labels, the confident grasps on the fold's
+    # unlabelled training images of the same cell's supervised GI-NNet RGB-D (its teacher).
+    self_training) arch=(--set model.arch=ginnet --set model.input_channels=4 --set train.objective=self_training
+                         --set "semi.teacher_checkpoint=$out/cells/k${k}_f${f}_ginnet_rgbd_s${s}/checkpoints/best.safetensors") ;;
   esac
   [[ $protocol == paper ]] && select=(--set train.select_on=test)
   cell_fold=$k
@@ -159,6 +163,16 @@ train_named() {
       mkdir -p "$out/vqvae"
       (flock 9 && train_vq "$(vq_name "$cell_fold")") 9> "$out/vqvae/.lock_$(vq_name "$cell_fold")" || return 1
     fi
+  fi
+  if [[ $name == *_self_training_* ]]; then
+    # Its teacher, the cell's GI-NNet RGB-D, trains first when it has not (flock: once for every waiter).
+    local teacher=${name/_self_training_/_ginnet_rgbd_}
+    if [[ ! -f $out/cells/$teacher/test_eval.json ]]; then
+      mkdir -p "$out/cells"
+      (flock 9 && { [[ -f $out/cells/$teacher/test_eval.json ]] || train_named "$teacher"; }) 9> "$out/cells/.lock_$teacher" ||
+        return 1
+    fi
+    set_cell_args "$name"
   fi
   grid_run "$out/cells/$name" "${cell_args[@]}"
 }

@@ -56,7 +56,8 @@ const std::vector<MethodInfo>& methods() {
   static const std::vector<MethodInfo> m = {{"rginnet", "RGI-NNet", {30, 30, 200}, false},
                                             {"ginnet_rgb", "GI-NNet RGB", {200, 110, 30}, true},
                                             {"ginnet_rgbd", "GI-NNet RGB-D", {40, 150, 40}, true},
-                                            {"mean_teacher", "Mean teacher RGB-D", {160, 40, 160}, false}};
+                                            {"mean_teacher", "Mean teacher RGB-D", {160, 40, 160}, false},
+                                            {"self_training", "Self-training RGB-D", {20, 140, 200}, false}};
   return m;
 }
 int method_rank(const std::string& m) {
@@ -71,7 +72,7 @@ const MethodInfo* method_info(const std::string& m) {
 bool supervised(const std::string& m) { return method_info(m) && method_info(m)->supervised; }
 std::string method_label(const std::string& m) { return method_info(m) ? method_info(m)->label : m; }
 cv::Scalar method_colour(const std::string& m) { return method_info(m) ? method_info(m)->colour : cv::Scalar(90, 90, 90); }
-// "rginnet|ginnet_rgb|..." and "rginnet, ginnet_rgb, ... or mean_teacher".
+// "rginnet|ginnet_rgb|..." and "rginnet, ginnet_rgb, ... or self_training".
 std::string method_names(const std::string& sep, const std::string& last_sep) {
   std::string out;
   for (size_t i = 0; i < methods().size(); ++i)

@@ -1,6 +1,7 @@
 // The grasp loss: sum of four smooth-L1 terms (quality, cos 2θ, sin 2θ, width), each returned for logging.
 #pragma once
 #include <string>
+#include <vector>
 
 #include "nn/models/grasp_model.h"
 
@@ -30,13 +31,16 @@ struct GraspLossOptions {
 struct GraspLossDenominators {
   double quality = 0, angle_width = 0;
 };
-GraspLossDenominators grasp_loss_denominators(const Tensor& target, const GraspLossOptions& options = {});
+// image_weights (optional, one per image of the batch): every pixel weight of image n times image_weights[n]
+// (self-training's pseudo-labelled images count less than labelled ones); the means stay weighted means.
+GraspLossDenominators grasp_loss_denominators(const Tensor& target, const GraspLossOptions& options = {},
+                                              const std::vector<float>* image_weights = nullptr);
 
 // pred: network outputs [N, 1, H, W] each; target [N, 4, H, W] = [pos, cos, sin, width].
 // With `whole` (the denominators of a whole batch this one is a shard of: data-parallel
 // training), each term is this shard's share of the whole batch's weighted mean (its weighted sum
 // over the whole batch's denominator), so that the shards' losses add up to the whole batch's.
 GraspLoss grasp_loss(const GraspOutput& pred, const Tensor& target, const GraspLossOptions& options = {},
-                     const GraspLossDenominators* whole = nullptr);
+                     const GraspLossDenominators* whole = nullptr, const std::vector<float>* image_weights = nullptr);
 
 }  // namespace grasp::nn

@@ -44,8 +44,13 @@ class Section {
   }
 
   // A path key (common/paths.h: ${VAR} expanded, relative to `base`, or to the working directory
-  // for a --set value).
+  // for a --set value). An empty value (`key:` or `--set key=`) is no path, not the file "null".
   void get_path(const char* key, std::string& out, const std::filesystem::path& base) {
+    if (node_ && !node_.IsNull() && node_[key] && node_[key].IsNull()) {
+      used_.insert(key);
+      out.clear();
+      return;
+    }
     get(key, out);
     out = resolve(key, out, base);
   }
@@ -217,22 +222,33 @@ void visit_keys(C& c, Visitor& v) {
   v.key("epsilon", c.model.vqvae.epsilon);
   v.key("restart_dead_codes", c.vqvae.restart_dead_codes);
   v.key("dead_code_threshold", c.vqvae.dead_code_threshold);
-  // Written only for the objective that reads it (older resolved configs stay as they were).
-  if constexpr (std::is_same_v<std::decay_t<Visitor>, Writer>)
-    if (c.train.objective != ObjectiveKind::kMeanTeacher) return;
+  // Written only for the objective that reads them (older resolved configs stay as they were).
+  constexpr bool writing = std::is_same_v<std::decay_t<Visitor>, Writer>;
+  const bool mean_teacher = !writing || c.train.objective == ObjectiveKind::kMeanTeacher;
+  const bool self_training = !writing || c.train.objective == ObjectiveKind::kSelfTraining;
+  if (!mean_teacher && !self_training) return;
   v.section("semi");
-  v.key("ema_decay", c.semi.ema_decay);
-  v.key("consistency_weight", c.semi.consistency_weight);
-  v.key("rampup_steps", c.semi.rampup_steps);
-  v.key("unlabelled_batch", c.semi.unlabelled_batch);
+  if (mean_teacher) {
+    v.key("ema_decay", c.semi.ema_decay);
+    v.key("consistency_weight", c.semi.consistency_weight);
+    v.key("rampup_steps", c.semi.rampup_steps);
+    v.key("unlabelled_batch", c.semi.unlabelled_batch);
+  }
   v.key("confidence", c.semi.confidence);
-  v.key("rotate_deg", c.semi.rotate_deg);
-  v.key("translate_px", c.semi.translate_px);
-  v.key("scale_min", c.semi.scale_min);
-  v.key("scale_max", c.semi.scale_max);
-  v.key("flip", c.semi.flip);
-  v.key("brightness", c.semi.brightness);
-  v.key("contrast", c.semi.contrast);
+  if (mean_teacher) {
+    v.key("rotate_deg", c.semi.rotate_deg);
+    v.key("translate_px", c.semi.translate_px);
+    v.key("scale_min", c.semi.scale_min);
+    v.key("scale_max", c.semi.scale_max);
+    v.key("flip", c.semi.flip);
+    v.key("brightness", c.semi.brightness);
+    v.key("contrast", c.semi.contrast);
+  }
+  if (self_training) {
+    v.path("teacher_checkpoint", c.semi.teacher_checkpoint);
+    v.key("pseudo_top_k", c.semi.pseudo_top_k);
+    v.key("pseudo_weight", c.semi.pseudo_weight);
+  }
 }
 
 // Collects the section names in file order.
@@ -383,8 +399,24 @@ void validate_semi(const TrainConfig& c) {
         "and with 'all' there are none");
 }
 
+void validate_self_training(const TrainConfig& c) {
+  const SemiConfig& m = c.semi;
+  check(!m.teacher_checkpoint.empty(), c, "semi.teacher_checkpoint",
+        "the teacher's checkpoint (a grasp model trained on the labelled images, e.g. the supervised run's "
+        "checkpoints/best.safetensors)");
+  check(m.confidence > 0 && m.confidence < 1, c, "semi.confidence", "a quality threshold in (0, 1)");
+  check(m.pseudo_top_k >= 1, c, "semi.pseudo_top_k", "at least 1 rectangle per image");
+  check(m.pseudo_weight > 0 && std::isfinite(m.pseudo_weight), c, "semi.pseudo_weight", "a positive number");
+  check(c.data.labels != "all", c, "data.labels",
+        "a subset of the training images (e.g. train:0.1:1): self-training pseudo-labels the ones left unlabelled, "
+        "and with 'all' there are none");
+  check(c.data.dataset != "jacquard", c, "data.dataset",
+        "cornell or synthetic (pseudo-labels are cropped around as Cornell labels are)");
+}
+
 void validate(const TrainConfig& c) {
   if (c.train.objective == ObjectiveKind::kMeanTeacher) validate_semi(c);
+  if (c.train.objective == ObjectiveKind::kSelfTraining) validate_self_training(c);
   check(c.model.input_channels == 1 || c.model.input_channels == 3 || c.model.input_channels == 4, c,
         "model.input_channels", "1 (depth), 3 (RGB) or 4 (RGB-D)");
   check(c.model.channel_size > 0, c, "model.channel_size", "a positive integer");
@@ -459,11 +491,14 @@ const std::vector<std::pair<std::string, ObjectiveKind>>& objective_names() {
       {"auto", ObjectiveKind::kAuto},
       {"grasp", ObjectiveKind::kGrasp},
       {"vqvae", ObjectiveKind::kVqvae},
-      {"mean_teacher", ObjectiveKind::kMeanTeacher}};
+      {"mean_teacher", ObjectiveKind::kMeanTeacher},
+      {"self_training", ObjectiveKind::kSelfTraining}};
   return names;
 }
 
-bool trains_grasp_model(ObjectiveKind kind) { return kind == ObjectiveKind::kGrasp || kind == ObjectiveKind::kMeanTeacher; }
+bool trains_grasp_model(ObjectiveKind kind) {
+  return kind == ObjectiveKind::kGrasp || kind == ObjectiveKind::kMeanTeacher || kind == ObjectiveKind::kSelfTraining;
+}
 
 std::string to_string(ObjectiveKind kind) {
   for (const auto& [n, k] : objective_names())
@@ -556,6 +591,8 @@ void check_paths(const TrainConfig& c) {
   if (c.model.arch == "rginnet" && !c.model.vqvae_checkpoint.empty())
     need("model.vqvae_checkpoint", c.model.vqvae_checkpoint, false);
   if (!c.init.checkpoint.empty()) need("model.init_checkpoint", c.init.checkpoint, false);
+  if (c.train.objective == ObjectiveKind::kSelfTraining && !c.semi.teacher_checkpoint.empty())
+    need("semi.teacher_checkpoint", c.semi.teacher_checkpoint, false);
   for (const auto& [key, spec] : {std::pair{"data.split", c.data.split}, {"data.labels", c.data.labels}})
     if (spec.rfind("ids:", 0) == 0 && spec.size() > 4) {
       const std::string file = spec.substr(4);

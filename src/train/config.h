@@ -47,12 +47,13 @@ struct VQVAETrainConfig {
 // What a run optimises (train.objective), resolved once where the config is read. auto (the
 // default) resolves by model.arch: vqvae trains a VQ-VAE, every other architecture the grasp loss.
 // mean_teacher: the grasp loss on labelled images plus consistency with an EMA teacher on the
-// unlabelled ones (the semi section).
-enum class ObjectiveKind { kAuto, kGrasp, kVqvae, kMeanTeacher };
+// unlabelled ones (the semi section). self_training: the grasp loss on the labelled images and on the
+// unlabelled ones with a teacher's confident grasps as their labels (semi.teacher_checkpoint).
+enum class ObjectiveKind { kAuto, kGrasp, kVqvae, kMeanTeacher, kSelfTraining };
 // The names the config uses, in the order error messages list them ("auto" included).
 const std::vector<std::pair<std::string, ObjectiveKind>>& objective_names();
 std::string to_string(ObjectiveKind kind);
-// Whether the objective trains a grasp model (grasp, mean_teacher), as opposed to a VQ-VAE.
+// Whether the objective trains a grasp model (grasp, mean_teacher, self_training), as opposed to a VQ-VAE.
 bool trains_grasp_model(ObjectiveKind kind);
 
 struct TrainLoopConfig {
@@ -133,6 +134,14 @@ struct SemiConfig {
   bool flip = true;                 // T: mirror with probability 1/2
   double brightness = 0.1;          // strong view: RGB offset in [-b, b]
   double contrast = 0.2;            // strong view: RGB scaled by [1 - c, 1 + c] about its mean
+  // train.objective self_training (Noisy Student's round, without the noise a grasp loss cannot take):
+  // the teacher's grasps on each unlabelled training image with quality above `confidence` (at most
+  // pseudo_top_k, read as grasp predict --crop center reads a frame) become its rectangles, through the
+  // same target builder as real labels; images with none are left out. Further rounds: train again
+  // with the student's checkpoint as the teacher.
+  std::string teacher_checkpoint;   // a grasp checkpoint (any input channels; typically the supervised run's)
+  int pseudo_top_k = 3;             // rectangles per image at most
+  double pseudo_weight = 0.5;       // loss weight of a pseudo-labelled image (a labelled one: 1)
 };
 
 struct TrainConfig {
@@ -153,7 +162,8 @@ struct TrainConfig {
 // Reads `path`, applies the `key=value` overrides (dotted keys, YAML values), validates. Unknown keys,
 // wrong types and bad values throw grasp::Error naming the file, line and key (or the --set option
 // that gave it), with the closest known name when it looks like a typo.
-// Path keys (model.vqvae_checkpoint, model.init_checkpoint, data.root, data.unlabelled_roots) follow
+// Path keys (model.vqvae_checkpoint, model.init_checkpoint, data.root, data.unlabelled_roots,
+// semi.teacher_checkpoint) follow
 // common/paths.h resolve_config_path: ${VAR} expands; a relative path in the file is relative to
 // the file's folder (parse_config: to base_dir, "" = the working directory), one given by --set to
 // the working directory. The loaded config holds them usable from the working directory.

@@ -6,6 +6,7 @@
 #include "nn/info.h"
 #include "train/grasp_objective.h"
 #include "train/mean_teacher_objective.h"
+#include "train/self_training_objective.h"
 #include "train/vqvae_objective.h"
 
 namespace grasp::train {
@@ -42,7 +43,8 @@ std::unique_ptr<Objective> make_objective(const TrainConfig& cfg) {
   static const std::vector<std::pair<ObjectiveKind, Factory>> registry = {
       {ObjectiveKind::kGrasp, make_grasp_objective},
       {ObjectiveKind::kVqvae, make_vqvae_objective},
-      {ObjectiveKind::kMeanTeacher, make_mean_teacher_objective}};
+      {ObjectiveKind::kMeanTeacher, make_mean_teacher_objective},
+      {ObjectiveKind::kSelfTraining, make_self_training_objective}};
   for (const auto& [kind, make] : registry)
     if (kind == cfg.train.objective) return make(cfg);
   GRASP_FAIL(cfg.source, ": train.objective '", to_string(cfg.train.objective), "' has no registered objective");

@@ -52,6 +52,11 @@ class Objective {
   virtual data::Split split(const data::Dataset& dataset) const;
   // Which images it trains on (validation is carved from them), given data.split over the dataset.
   virtual std::vector<size_t> training_images(const data::Dataset& dataset, const data::Split& split) const = 0;
+  // Images it also trains on besides training_images() (self-training's pseudo-labelled ones), added
+  // after validation is carved out: never validated on. Default: none.
+  virtual std::vector<size_t> more_training_images(const data::Dataset& /*dataset*/, const data::Split& /*split*/) const {
+    return {};
+  }
   // Non-empty when the run reproduces the original's leak ("the TEST split is validation", ...).
   virtual std::string reference_protocol() const;
   // split.txt's "labelled" lines (grasp objectives with a label fraction); empty: none written.

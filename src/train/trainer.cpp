@@ -246,6 +246,9 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   else carve_validation(train_idx, val_idx, cfg.data.val_fraction, cfg.data.val_seed);
   if (cfg.train.max_val_images > 0 && static_cast<int>(val_idx.size()) > cfg.train.max_val_images)
     val_idx.resize(static_cast<size_t>(cfg.train.max_val_images));
+  for (size_t i : objective->more_training_images(*dataset, split)) train_idx.push_back(i);
+  std::sort(train_idx.begin(), train_idx.end());
+  train_idx.erase(std::unique(train_idx.begin(), train_idx.end()), train_idx.end());
   GRASP_CHECK(!train_idx.empty(), "train: split '", cfg.data.split, "' with labels '", cfg.data.labels,
               "' leaves no training image");
   objective->prepare(*dataset, split, train_idx, val_idx, group.size());

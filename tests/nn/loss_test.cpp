@@ -176,3 +176,42 @@ TEST(GraspLoss, ShardsWithTheWholeBatchsDenominatorsAddUpToTheWholeBatch) {
     EXPECT_GT(std::fabs(own_means - whole.total.item()), 0.1) << own_means << " vs " << whole.total.item();
   }
 }
+
+// Image weights (self-training's pseudo-labelled images): image n's pixel weights times w[n] in each
+// weighted mean, so weight 0 leaves an image out, equal weights change nothing, and 2:1 counts one
+// image twice.
+TEST(GraspLoss, ImageWeightsWeighEachImageInTheMeans) {
+  const Tensor a = target_with_grasp();
+  Tensor b = target_with_grasp();
+  std::vector<float> both = a.to_vector();
+  for (int i = 0; i < 16; ++i) b.data()[i + 16] = 0.2f;  // image 1: another cos map (its angle differs)
+  const std::vector<float> bv = b.to_vector();
+  both.insert(both.end(), bv.begin(), bv.end());
+  const Tensor t2 = Tensor::from_vector({2, 4, 4, 4}, both);
+  auto preds = [](int64_t n) {
+    std::vector<Tensor> p;
+    for (int m = 0; m < 4; ++m) p.push_back(Tensor::full({n, 1, 4, 4}, 0.1f * static_cast<float>(m + 1)));
+    return GraspOutput{p[0], p[1], p[2], p[3]};
+  };
+  for (const bool weighted : {false, true}) {
+    SCOPED_TRACE(weighted ? "grasp_pixel_weight 5, angle_width_on_grasps" : "plain means");
+    GraspLossOptions o;
+    if (weighted) {
+      o.grasp_pixel_weight = 5.f;
+      o.angle_width_on_grasps = true;
+    }
+    const std::vector<float> one_zero = {1.f, 0.f}, equal = {0.5f, 0.5f}, two_one = {2.f, 1.f};
+    const double only_a = grasp_loss(preds(1), a, o).cos.item(), only_b = grasp_loss(preds(1), b, o).cos.item();
+    ASSERT_GT(std::fabs(only_a - only_b), 1e-3);  // the two images' cos terms differ
+    EXPECT_NEAR(grasp_loss(preds(2), t2, o, nullptr, &one_zero).cos.item(), only_a, 1e-6);
+    EXPECT_NEAR(grasp_loss(preds(2), t2, o, nullptr, &equal).total.item(), grasp_loss(preds(2), t2, o).total.item(), 1e-6);
+    // Both images have the same denominators, so 2:1 is (2 a + b) / 3.
+    EXPECT_NEAR(grasp_loss(preds(2), t2, o, nullptr, &two_one).cos.item(), (2 * only_a + only_b) / 3, 1e-6);
+    const GraspLossDenominators d1 = grasp_loss_denominators(t2, o), d2 = grasp_loss_denominators(t2, o, &two_one);
+    EXPECT_NEAR(d2.quality, 1.5 * d1.quality, 1e-9);
+  }
+  const std::vector<float> wrong = {1.f};
+  EXPECT_THROW(grasp_loss(preds(2), t2, {}, nullptr, &wrong), Error);
+  const std::vector<float> negative = {1.f, -1.f};
+  EXPECT_THROW(grasp_loss_denominators(t2, {}, &negative), Error);
+}

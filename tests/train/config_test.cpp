@@ -245,7 +245,7 @@ TEST(TrainObjective, ResolvedOnceFromTheArchitectureOrNamedAndCheckedAgainstIt) 
     return std::string("no error");
   };
   EXPECT_NE(error_of("ginnet", {"train.objective=meanteacher"})
-                .find("key 'train.objective': expected one of auto, grasp, vqvae, mean_teacher, got 'meanteacher' "
+                .find("key 'train.objective': expected one of auto, grasp, vqvae, mean_teacher, self_training, got 'meanteacher' "
                       "(did you mean 'mean_teacher'?)"),
             std::string::npos);
   EXPECT_NE(error_of("vqvae", {"model.input_channels=3", "train.objective=grasp"})

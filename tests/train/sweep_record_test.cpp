@@ -62,6 +62,11 @@ std::vector<std::string> cell_sets(int fold, const std::string& fraction, const 
   if (method == "ginnet_rgbd") s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=4"});
   if (method == "mean_teacher")
     s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=4", "train.objective=mean_teacher"});
+  if (method == "self_training")
+    s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=4", "train.objective=self_training",
+                       "semi.teacher_checkpoint=" + (fs::path(GRASP_SOURCE_DIR) / kRecord / "cells" /
+                                                     ("k" + std::to_string(fold) + "_f" + fraction + "_ginnet_rgbd_s" +
+                                                      std::to_string(seed)) / "checkpoints/best.safetensors").string()});
   s.insert(s.end(), {"data.split=" + fold_split(fold), "data.labels=train:" + fraction + ":" + std::to_string(seed),
                      "train.seed=" + std::to_string(seed), "data.val_fraction=0", "train.early_stopping_patience=0",
                      "train.threads=1"});
@@ -119,7 +124,7 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
   EXPECT_EQ(test_total, ids.size());
   EXPECT_EQ(all_test.size(), ids.size());
 
-  const std::regex name_re(R"(k([1-9])_f([0-9.]+)_(rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher)_s([0-9]+))");
+  const std::regex name_re(R"(k([1-9])_f([0-9.]+)_(rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher|self_training)_s([0-9]+))");
   int cells = 0;
   Scratch tmp("sweep_record");
   ASSERT_TRUE(fs::exists(record / "cells"));

@@ -1,0 +1,127 @@
+// The self-training objective: the grasp objective over a relabelled view of the dataset in which the
+// unlabelled training images carry the teacher's pseudo-labels, and an image-weighted grasp loss.
+#include "train/self_training_objective.h"
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "common/check.h"
+#include "data/relabelled_dataset.h"
+#include "data/split.h"
+#include "eval/pseudo_label.h"
+#include "nn/loss.h"
+#include "nn/serialize.h"
+#include "train/grasp_objective.h"
+
+namespace grasp::train {
+namespace {
+
+class SelfTrainingObjective : public Objective {
+ public:
+  explicit SelfTrainingObjective(const TrainConfig& cfg) : Objective(cfg), supervised_(make_grasp_objective(cfg)) {
+    student_ = dynamic_cast<nn::GraspModel*>(&supervised_->model());
+    GRASP_CHECK(student_ != nullptr, "self-training: expected a grasp model, got another module");
+  }
+
+  const MetricSchema& metrics() const override { return supervised_->metrics(); }
+  nn::Module& model() override { return *student_; }
+  const nn::ModelConfig& model_config() const override { return supervised_->model_config(); }
+  data::SampleOptions sample_options() const override { return supervised_->sample_options(); }
+  data::Split split(const data::Dataset& dataset) const override { return supervised_->split(dataset); }
+  std::vector<size_t> training_images(const data::Dataset& dataset, const data::Split& split) const override {
+    return supervised_->training_images(dataset, split);
+  }
+  std::string reference_protocol() const override { return supervised_->reference_protocol(); }
+  bool writes_labelled() const override { return true; }
+  std::vector<std::string> warnings(const data::Dataset& dataset, const data::Split& split) const override {
+    auto w = supervised_->warnings(dataset, split);
+    if (pseudo_.empty())
+      w.push_back(str_cat("self-training: the teacher ", cfg_.semi.teacher_checkpoint, " found no grasp above semi.confidence ",
+                          cfg_.semi.confidence, " on any of the ", asked_, " unlabelled images: this is supervised training"));
+    return w;
+  }
+  std::string describe() override {
+    const SemiConfig& m = cfg_.semi;
+    return str_cat(supervised_->describe(), "; self-training: ", pseudo_.size(), " of ", asked_,
+                   " unlabelled images pseudo-labelled by ", m.teacher_checkpoint, " (", rects_, " rectangles, quality > ",
+                   m.confidence, ", at most ", m.pseudo_top_k, " per image), each weighted ", m.pseudo_weight);
+  }
+
+  // The dataset with the teacher's grasps as the labels of the split's unlabelled training images.
+  std::unique_ptr<data::Dataset> open_data() const override {
+    std::unique_ptr<data::Dataset> base = supervised_->open_data();
+    const data::Split s = supervised_->split(*base);
+    const std::vector<size_t> labelled = supervised_->training_images(*base, s);
+    const std::set<size_t> is_labelled(labelled.begin(), labelled.end());
+    const auto teacher = nn::load_model(cfg_.semi.teacher_checkpoint);
+    teacher->eval();
+    eval::PseudoLabelOptions o;
+    o.framing = eval::parse_framing("center", cfg_.data.output_size);  // as grasp predict --crop center reads a frame
+    o.detect.detect.peaks.num_peaks = cfg_.semi.pseudo_top_k;
+    o.detect.detect.peaks.threshold_abs = cfg_.semi.confidence;
+    const bool reads_depth = teacher->config.input_channels != 3;
+    std::map<size_t, std::vector<GraspRect>> found;
+    asked_ = 0;
+    rects_ = 0;
+    for (size_t i : s.train) {
+      if (is_labelled.count(i)) continue;
+      ++asked_;
+      const auto images = base->images(i);
+      std::vector<GraspRect> r = eval::pseudo_label_image(*teacher, images->rgb, reads_depth ? images->depth : cv::Mat(), o);
+      if (r.empty()) continue;
+      rects_ += r.size();
+      found.emplace(i, std::move(r));
+    }
+    pseudo_.clear();
+    for (const auto& [i, r] : found) pseudo_.insert(i);
+    return data::relabelled(std::move(base), std::move(found));
+  }
+  std::vector<size_t> more_training_images(const data::Dataset&, const data::Split&) const override {
+    return {pseudo_.begin(), pseudo_.end()};
+  }
+
+  std::vector<double> loss_denominators(const data::Batch& batch) const override {
+    const std::vector<float> w = image_weights(batch);
+    const auto d = nn::grasp_loss_denominators(ag::Tensor::from_vector(batch.target_shape(), batch.target), cfg_.loss, &w);
+    return {d.quality, d.angle_width};
+  }
+  BatchLoss batch_loss(const data::Batch& batch, const std::vector<double>* global) override {
+    const ag::Tensor x = ag::Tensor::from_vector(batch.input_shape(), batch.input);   // [N, C, S, S]
+    const ag::Tensor t = ag::Tensor::from_vector(batch.target_shape(), batch.target);  // [N, 4, S, S]
+    const nn::GraspLossDenominators whole = global ? nn::GraspLossDenominators{global->at(0), global->at(1)}
+                                                   : nn::GraspLossDenominators{};
+    const std::vector<float> w = image_weights(batch);
+    nn::GraspLoss l = nn::grasp_loss(student_->forward(x), t, cfg_.loss, global ? &whole : nullptr, &w);
+    return {l.total, {l.total.item(), l.pos.item(), l.cos.item(), l.sin.item(), l.width.item()}};
+  }
+  Validation validate(const data::Dataset& dataset, const std::vector<size_t>& val) override {
+    return supervised_->validate(dataset, val);
+  }
+  TestReport test(const std::filesystem::path& best, const data::Dataset& dataset, const std::vector<size_t>& test,
+                  const std::string& label, const RunFiles& files) override {
+    return supervised_->test(best, dataset, test, label, files);
+  }
+
+ private:
+  // [N]: 1 for a labelled image, semi.pseudo_weight for a pseudo-labelled one.
+  std::vector<float> image_weights(const data::Batch& batch) const {
+    std::vector<float> w;
+    for (size_t i : batch.indices) w.push_back(pseudo_.count(i) ? static_cast<float>(cfg_.semi.pseudo_weight) : 1.0f);
+    return w;
+  }
+
+  std::unique_ptr<Objective> supervised_;
+  nn::GraspModel* student_ = nullptr;
+  // From open_data (the loop calls it once, before everything else that reads these).
+  mutable std::set<size_t> pseudo_;
+  mutable size_t asked_ = 0, rects_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Objective> make_self_training_objective(const TrainConfig& cfg) {
+  return std::make_unique<SelfTrainingObjective>(cfg);
+}
+
+}  // namespace grasp::train
