@@ -1,6 +1,6 @@
 // `grasp pseudo-label`: a trained model's confident grasps on a folder's images, written as a
-// Cornell-layout folder (pseudo-label rectangles beside links to the images) to inspect, correct
-// with `grasp data-info --vis`, and train on.
+// Cornell-layout folder (pseudo-label rectangles beside hard links to the images) to inspect with
+// `grasp data-info --vis`, correct in `grasp label`, and train on.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -26,6 +26,16 @@ struct PseudoLabelArgs {
   DetectArgs detect;
   std::string data, dataset = "auto", split = "all", out;
 };
+
+// The image beside its pseudo-labels: a hard link (no copy; a copy across file systems), a file of the
+// folder itself, so that grasp label, which follows no link out of its folder, can open it to correct them.
+void place_image(const fs::path& src, const fs::path& dst) {
+  std::error_code ec;
+  fs::create_hard_link(src, dst, ec);
+  if (!ec) return;
+  fs::copy_file(src, dst, ec);
+  GRASP_RUNTIME_CHECK(!ec, "pseudo-label: cannot write ", dst.string(), ": ", ec.message());
+}
 
 int run_pseudo_label(PseudoLabelArgs a) {
   GRASP_CHECK(fs::is_directory(a.data), "--data: expected a dataset folder, got '", a.data, "'", did_you_mean_path(a.data));
@@ -69,7 +79,7 @@ int run_pseudo_label(PseudoLabelArgs a) {
     const std::string text = data::format_cornell_rects(found);
     write_file_atomic(folder / (e.id + "cpos.txt"), text.data(), text.size());
     write_file_atomic(folder / (e.id + "cneg.txt"), "", 0);  // no negatives: nothing was said to be wrong
-    for (const fs::path& src : {e.rgb, e.depth}) fs::create_symlink(fs::weakly_canonical(fs::absolute(src)), folder / src.filename());
+    for (const fs::path& src : {e.rgb, e.depth}) place_image(src, folder / src.filename());
     ++written;
     rects += found.size();
   }
@@ -77,7 +87,8 @@ int run_pseudo_label(PseudoLabelArgs a) {
   std::printf("pseudo-label: %zu of %zu images have a grasp above %.3g (%zu rectangles, at most %d per image) in %s; "
               "%zu have none and are left out\n",
               written, images.size(), a.detect.threshold, rects, a.detect.top_k, a.out.c_str(), none);
-  std::printf("pseudo-label: check them with grasp data-info --data %s --vis sheet.jpg\n", a.out.c_str());
+  std::printf("pseudo-label: check them with grasp data-info --data %s --vis sheet.jpg, correct them with grasp label --data %s\n",
+              a.out.c_str(), a.out.c_str());
   return 0;
 }
 
@@ -93,7 +104,7 @@ const bool registered = register_command(
        sub.add_option("--dataset", a->dataset, "auto | cornell")->capture_default_str();
        sub.add_option("--split", a->split, "Which images: all, or the test side of a split spec (ids:FILE, fold:K/N, ...)")
            ->capture_default_str();
-       sub.add_option("--out", a->out, "New folder: the pseudo-labels (pcdNNNNcpos.txt) beside links to the images")->required();
+       sub.add_option("--out", a->out, "New folder: the pseudo-labels (pcdNNNNcpos.txt) beside hard links to (or copies of) the images")->required();
        a->detect.add_to(sub);
        return [a] { return run_pseudo_label(*a); };
      }});

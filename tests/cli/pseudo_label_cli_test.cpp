@@ -53,8 +53,13 @@ TEST(PseudoLabelCli, AModelsPseudoLabelsOnItsTrainingImagesRecoverTheirLabels) {
     on_a_label += eval::max_iou(rects.front(), real.rects(real.index_of(id))) > 0.25;
   }
   EXPECT_GE(on_a_label, 5) << "of 6: the strongest pseudo-label on a real label";
-  EXPECT_TRUE(fs::is_symlink(s.dir / "out/01/pcd0100r.png"));
-  EXPECT_TRUE(fs::exists(s.dir / "out/01/pcd0100d.tiff"));
+  // The images are files of the folder (hard links or copies, no symbolic link out of it: grasp label opens it).
+  for (const char* f : {"pcd0100r.png", "pcd0100d.tiff"}) {
+    EXPECT_FALSE(fs::is_symlink(s.dir / "out/01" / f)) << f;
+    EXPECT_TRUE(fs::is_regular_file(s.dir / "out/01" / f)) << f;
+    EXPECT_EQ(fs::file_size(s.dir / "out/01" / f), fs::file_size(root / "01" / f)) << f;
+  }
+  EXPECT_NE(r.out.find("correct them with grasp label --data "), std::string::npos) << r.out;
 
   // A higher threshold keeps fewer rectangles.
   const CliRun strict = run_grasp(s, command(root, s.dir / "ids.txt", s.dir / "strict", " --threshold 0.9"));
