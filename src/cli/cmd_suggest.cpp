@@ -1,5 +1,5 @@
 // `grasp suggest`: which unlabelled images of a folder to label next — ranked by the model's uncertainty
-// (its best grasp under quarter turns disagrees) with a diversity term; docs/labelling.md.
+// (its best grasp disagrees across views it was trained to answer alike) with a diversity term; docs/labelling.md.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -8,6 +8,7 @@
 
 #include "cli/command.h"
 #include "cli/frame_options.h"
+#include "cli/progress_line.h"
 #include "common/check.h"
 #include "common/safetensors.h"
 #include "common/suggest.h"
@@ -40,13 +41,19 @@ int run_suggest(SuggestArgs a) {
   options.seed = a.seed;
   const label::ImageFolder folder(a.data);
   const auto model = a.model.load();
-  const label::SuggestResult result = label::suggest_next_images(*model, folder, options, [](size_t done, size_t total) {
-    std::fprintf(stderr, "\rsuggest: %zu/%zu unlabelled images, 4 views each", done, total);
-  });
-  std::fprintf(stderr, "\n");
+  options.views = label::views_of_checkpoint(a.model.checkpoint);
+  std::string views;
+  for (const auto& v : options.views) views += (views.empty() ? "" : ", ") + label::to_string(v);
+  label::SuggestResult result;
+  {
+    ProgressLine line;
+    result = label::suggest_next_images(*model, folder, options, [&](size_t done, size_t total) {
+      line.show("suggest: %zu/%zu unlabelled images, %zu views each", done, total, options.views.size());
+    });
+  }
   std::printf("suggest: the %zu of %zu unlabelled images to label next (%zu labelled; uncertainty = disagreement of the "
-              "best grasp over 4 quarter turns, minus %.3g x similarity)\n",
-              result.ranked.size(), result.unlabelled, result.labelled, a.diversity);
+              "best grasp over the views %s, from the model's training augmentation; minus %.3g x similarity)\n",
+              result.ranked.size(), result.unlabelled, result.labelled, views.c_str(), a.diversity);
   std::printf("%4s  %-16s %7s %11s %10s  %s\n", "rank", "image", "score", "uncertainty", "similarity", "similar to");
   for (size_t k = 0; k < result.ranked.size(); ++k) {
     const label::RankedImage& r = result.ranked[k];

@@ -3,7 +3,11 @@
 
 #include <fstream>
 
+#include <yaml-cpp/yaml.h>
+
 #include "common/check.h"
+#include "common/safetensors.h"
+#include "nn/checkpoint.h"
 #include "data/image_io.h"
 #include "label/test_time_views.h"
 
@@ -21,11 +25,11 @@ ImagePixels read_pixels(const LabelImage& image, const nn::GraspModel& model) {
 }
 
 std::vector<std::optional<GraspRect>> best_grasp_per_view(nn::GraspModel& model, const ImagePixels& pixels,
-                                                          const app::FrameOptions& frame) {
+                                                          const app::FrameOptions& frame, const std::vector<View>& views) {
   app::FrameOptions one = frame;
   one.eval.detect.peaks.num_peaks = 1;
   std::vector<std::optional<GraspRect>> best;
-  for (const View view : kViews) {
+  for (const View& view : views) {
     app::Frame f;
     f.rgb = apply_view(pixels.rgb, view);
     if (!pixels.depth_m.empty()) f.depth_m = apply_view(pixels.depth_m, view);
@@ -34,6 +38,13 @@ std::vector<std::optional<GraspRect>> best_grasp_per_view(nn::GraspModel& model,
     else best.push_back(to_original(r.predict.grasps.front().to_rect(), view, pixels.rgb.size()));
   }
   return best;
+}
+
+std::vector<View> views_of_checkpoint(const std::filesystem::path& checkpoint) {
+  const auto meta = nn::read_checkpoint_meta(read_safetensors(checkpoint));
+  if (!meta || meta->config_yaml.empty()) return views_for(data::AugmentOptions::reference());
+  const YAML::Node config = YAML::Load(meta->config_yaml);
+  return views_for(config["augment"] ? data::augment_options_from_yaml(config["augment"]) : data::AugmentOptions::none());
 }
 
 SuggestResult suggest_next_images(nn::GraspModel& model, const ImageFolder& folder, const SuggestOptions& options,
@@ -49,7 +60,7 @@ SuggestResult suggest_next_images(nn::GraspModel& model, const ImageFolder& fold
   std::vector<Candidate> candidates;
   for (size_t i = 0; i < unlabelled.size(); ++i) {
     const ImagePixels pixels = read_pixels(*unlabelled[i], model);
-    candidates.push_back({unlabelled[i]->id, view_disagreement(best_grasp_per_view(model, pixels, options.frame)),
+    candidates.push_back({unlabelled[i]->id, view_disagreement(best_grasp_per_view(model, pixels, options.frame, options.views)),
                           appearance(pixels.rgb)});
     if (progress) progress(i + 1, unlabelled.size());
   }
@@ -62,7 +73,7 @@ SuggestResult suggest_next_images(nn::GraspModel& model, const ImageFolder& fold
 
 nlohmann::json to_json(const SuggestResult& result, const SuggestOptions& options) {
   nlohmann::json views = nlohmann::json::array();
-  for (const View v : kViews) views.push_back(to_string(v));
+  for (const View& v : options.views) views.push_back(to_string(v));
   nlohmann::json images = nlohmann::json::array();
   for (size_t k = 0; k < result.ranked.size(); ++k) {
     const RankedImage& r = result.ranked[k];

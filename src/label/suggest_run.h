@@ -1,4 +1,4 @@
-// `grasp suggest` on a folder: each unlabelled image through the model in every test-time view, its
+// `grasp suggest` on a folder: each unlabelled image through the model in each of its test-time views, its
 // uncertainty, the diverse ranking, and the JSON it writes (which `grasp label --order` reads).
 #pragma once
 #include <filesystem>
@@ -12,6 +12,7 @@
 #include "app/predict_plan.h"
 #include "label/image_folder.h"
 #include "label/next_images.h"
+#include "label/test_time_views.h"
 #include "nn/models/grasp_model.h"
 
 namespace grasp::label {
@@ -23,13 +24,19 @@ struct ImagePixels {
 };
 ImagePixels read_pixels(const LabelImage& image, const nn::GraspModel& model);
 
-// The model's strongest grasp in each of kViews, in the original image's pixels; nullopt for a view
-// where no peak passes the threshold.
+// The model's strongest grasp in each view, in the original image's pixels; nullopt for a view where
+// no peak passes the threshold.
 std::vector<std::optional<GraspRect>> best_grasp_per_view(nn::GraspModel& model, const ImagePixels& pixels,
-                                                          const app::FrameOptions& frame);
+                                                          const app::FrameOptions& frame, const std::vector<View>& views);
+
+// The views of the model in `checkpoint`: views_for its training augmentation (the resolved config in
+// the checkpoint's metadata), or the reference's (quarter turns) for a file without one (an imported
+// PyTorch model).
+std::vector<View> views_of_checkpoint(const std::filesystem::path& checkpoint);
 
 struct SuggestOptions {
   app::FrameOptions frame;  // how each view is read (grasp predict's flags; top-k is 1)
+  std::vector<View> views = views_for(data::AugmentOptions::reference());
   size_t n = 10;
   double diversity = 1.0;   // the weight of the similarity term
   unsigned seed = 1;

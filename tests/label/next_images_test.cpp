@@ -1,4 +1,4 @@
-// grasp suggest's parts on given inputs: the quarter-turn views and their way back, the disagreement of
+// grasp suggest's parts on given inputs: the test-time views (from a training augmentation) and their way back, the disagreement of
 // the best grasp across views (stable < flipping), and the greedy ranking (uncertain first, duplicates
 // spread by the diversity term, deterministic for a seed).
 #include <gtest/gtest.h>
@@ -7,7 +7,11 @@
 
 #include "common/check.h"
 #include "label/next_images.h"
+#include "label/suggest_run.h"
 #include "label/test_time_views.h"
+
+#include <filesystem>
+namespace fs = std::filesystem;
 
 using namespace grasp;
 using namespace grasp::label;
@@ -37,14 +41,20 @@ TEST(TestTimeViews, APointOfEachViewMapsBackToTheOriginalPixel) {
   cv::Mat image(size, CV_8UC1, cv::Scalar(0));
   const PointRC marked{101, 457};
   image.at<uchar>(101, 457) = 255;
-  for (const View view : kViews) {
+  std::vector<View> views = views_for(data::AugmentOptions::reference());  // the quarter turns
+  for (const View& v : views_for(data::AugmentOptions{false, 1, 1, 15, 0, true, 0, 0})) views.push_back(v);  // mirror, tilts
+  views.push_back({true, 1, -7});  // all three at once
+  ASSERT_EQ(views.size(), 4u + 4u + 1u);
+  for (const View& view : views) {
     const cv::Mat seen = apply_view(image, view);
     cv::Point where;
     cv::minMaxLoc(seen, nullptr, nullptr, nullptr, &where);
     const PointRC back = to_original(PointRC{double(where.y), double(where.x)}, view, size);
-    EXPECT_EQ(back.r, marked.r) << to_string(view);
-    EXPECT_EQ(back.c, marked.c) << to_string(view);
-    if (view == View::kTurn90 || view == View::kTurn270) EXPECT_EQ(seen.size(), cv::Size(480, 640));
+    const double tol = view.tilt_deg != 0 ? 1.0 : 0.0;  // a tilt moves the marked pixel to the nearest one
+    EXPECT_NEAR(back.r, marked.r, tol) << to_string(view);
+    EXPECT_NEAR(back.c, marked.c, tol) << to_string(view);
+    if (view.quarter_turns % 2) EXPECT_EQ(seen.size(), cv::Size(480, 640));
+    else EXPECT_EQ(seen.size(), size);
   }
 }
 
@@ -57,7 +67,7 @@ TEST(TestTimeViews, ARectangleTurnedWithTheImageComesBackWithItsAngle) {
     for (int k = 0; k < 4; ++k) v.pts[k] = {r.pts[k].c, size.height - 1 - r.pts[k].r};  // clockwise turn
     return v;
   }();
-  const GraspRect back = to_original(in90, View::kTurn90, size);
+  const GraspRect back = to_original(in90, View{false, 1, 0}, size);
   for (int k = 0; k < 4; ++k) {
     EXPECT_NEAR(back.pts[k].r, r.pts[k].r, 1e-9);
     EXPECT_NEAR(back.pts[k].c, r.pts[k].c, 1e-9);
@@ -139,4 +149,20 @@ TEST(Appearance, IsTheSamePictureUpToBrightnessAndDiffersForAnother) {
   EXPECT_LT(similarity(a, appearance(picture(60, 560, 30))), 0.5);
   const cv::Mat flat = appearance(cv::Mat(480, 640, CV_8UC3, cv::Scalar(9, 9, 9)));
   EXPECT_EQ(similarity(a, flat), 0.0);
+}
+
+// The views follow the model's training augmentation: a model trained without quarter turns is not
+// asked to answer alike under them (it never could: every image would look maximally uncertain).
+TEST(TestTimeViews, TheViewsAreTheTransformsTheModelWasTrainedWith) {
+  auto names = [](const std::vector<View>& v) {
+    std::string s;
+    for (const View& x : v) s += (s.empty() ? "" : ", ") + to_string(x);
+    return s;
+  };
+  EXPECT_EQ(names(views_for(data::AugmentOptions::reference())), "identity, turn90, turn180, turn270");
+  EXPECT_EQ(names(views_for(data::AugmentOptions{false, 1, 1, 15, 20, true, 0.1, 0.1})), "identity, mirror, tilt+15, tilt-15");
+  EXPECT_EQ(names(views_for(data::AugmentOptions::none())), "identity, tilt+5, tilt-5");
+  // The committed few-label RGI-NNet was trained with the recipe (mirror, +-15 degrees).
+  const fs::path few = fs::path(GRASP_SOURCE_DIR) / "models" / "rginnet_cornell75_f0.1.safetensors";
+  EXPECT_EQ(names(views_of_checkpoint(few)), "identity, mirror, tilt+15, tilt-15");
 }

@@ -44,7 +44,8 @@ TEST(SuggestCli, RanksTheUnlabelledImagesTheSameWayForASeedAndLabelListsThemFirs
   EXPECT_EQ(a.out, b.out);
 
   const json j = json::parse(slurp(s.dir / "a.json"));
-  EXPECT_EQ(j["views"], json::parse(R"(["turn0", "turn90", "turn180", "turn270"])"));
+  // ginnet_cornell75 was trained with a mirror and +-15 degrees (configs/ginnet_cornell75.yaml): its views
+  EXPECT_EQ(j["views"], json::parse(R"(["identity", "mirror", "tilt+15", "tilt-15"])"));
   ASSERT_EQ(j["images"].size(), 3u);
   std::set<std::string> ids;
   for (size_t k = 0; k < 3; ++k) {
