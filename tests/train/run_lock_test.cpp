@@ -14,10 +14,10 @@ using grasp::testing::Scratch;
 TEST(RunLock, ASecondRunOnTheDirectoryIsRefusedNamingTheHolderUntilItEnds) {
   const Scratch tmp("run_lock");
   std::optional<grasp::train::RunFiles> first;
-  first.emplace(tmp.dir, false);
+  first.emplace(tmp.dir);
   EXPECT_EQ(grasp::testing::slurp(tmp.dir / ".lock"), std::to_string(::getpid()) + "\n");
   try {
-    grasp::train::RunFiles second(tmp.dir, false);
+    grasp::train::RunFiles second(tmp.dir);
     ADD_FAILURE() << "a second RunFiles on a locked run directory must throw";
   } catch (const grasp::RuntimeFailure& e) {
     const std::string msg = e.what();
@@ -26,5 +26,5 @@ TEST(RunLock, ASecondRunOnTheDirectoryIsRefusedNamingTheHolderUntilItEnds) {
   }
   first.reset();  // the run ends: the lock file stays, its lock is released
   EXPECT_TRUE(std::filesystem::exists(tmp.dir / ".lock"));
-  grasp::train::RunFiles again(tmp.dir, false);
+  grasp::train::RunFiles again(tmp.dir);
 }
