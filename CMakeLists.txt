@@ -49,6 +49,19 @@ if(GRASP_WITH_ROS)
   find_package(PkgConfig QUIET)
   if(PkgConfig_FOUND)
     pkg_check_modules(ROSCPP QUIET IMPORTED_TARGET roscpp)  # Debian's roscppConfig.cmake needs catkin packages it lacks
+    # Debian ships pluginlib (ROS 2's 5.x, with roslib) without a pkg-config file, which image_transport.pc,
+    # nodelet.pc and rosbag.pc require: a stand-in in the build folder names its headers and libraries.
+    set(grasp_pc_dir ${CMAKE_BINARY_DIR}/pkgconfig)
+    file(WRITE ${grasp_pc_dir}/pluginlib.pc
+         "Name: pluginlib\nDescription: Debian's pluginlib (stand-in written by CMakeLists.txt)\nVersion: 5\n"
+         "Cflags: -I/usr/include/pluginlib -I/usr/include/class_loader -I/usr/include/ament_index_cpp "
+         "-I/usr/include/rcpputils -I/usr/include/rcutils\n"
+         "Libs: -lclass_loader -lament_index_cpp -lrcpputils -lrcutils -lroslib -lconsole_bridge -ltinyxml2\n")
+    set(ENV{PKG_CONFIG_PATH} "${grasp_pc_dir}:$ENV{PKG_CONFIG_PATH}")
+    # The ROS conventions the node follows (docs/ros.md): tf2, message_filters, image_transport,
+    # image_geometry, cv_bridge, nodelet. Part of the ROS requirement: without one the node is not built.
+    pkg_check_modules(ROSNODE_DEPS QUIET IMPORTED_TARGET tf2_ros message_filters image_geometry image_transport
+                      cv_bridge nodelet)
   endif()
   find_program(GRASP_GENCPP gen_cpp.py PATHS /usr/lib/gencpp NO_DEFAULT_PATH)
   find_path(GRASP_GENCPP_TEMPLATES msg.h.template PATHS /usr/share/gencpp NO_DEFAULT_PATH)
@@ -56,6 +69,9 @@ if(GRASP_WITH_ROS)
   set(grasp_ros_missing "")
   if(NOT ROSCPP_FOUND)
     list(APPEND grasp_ros_missing "roscpp (pkg-config)")
+  endif()
+  if(NOT ROSNODE_DEPS_FOUND)
+    list(APPEND grasp_ros_missing "tf2_ros message_filters image_geometry image_transport cv_bridge nodelet (pkg-config)")
   endif()
   foreach(v GRASP_GENCPP GRASP_GENCPP_TEMPLATES GRASP_ROS_PYTHON)
     if(NOT ${v})
@@ -69,7 +85,13 @@ if(GRASP_WITH_ROS)
   # The messages the node speaks, as definitions (Debian ros-*-msgs): their C++ headers are regenerated.
   set(grasp_ros_specs std_msgs/msg/Header std_msgs/msg/String geometry_msgs/msg/Point geometry_msgs/msg/Quaternion
       geometry_msgs/msg/Pose geometry_msgs/msg/PoseStamped sensor_msgs/msg/Image sensor_msgs/msg/JointState
-      std_srvs/srv/Trigger)
+      std_srvs/srv/Trigger
+      # what tf2_ros, image_transport, image_geometry, cv_bridge and nodelet include, and the node's new outputs
+      std_msgs/msg/ColorRGBA std_msgs/msg/Empty geometry_msgs/msg/Vector3 geometry_msgs/msg/Transform
+      geometry_msgs/msg/TransformStamped sensor_msgs/msg/CameraInfo sensor_msgs/msg/RegionOfInterest
+      sensor_msgs/msg/CompressedImage tf2_msgs/msg/TFMessage tf2_msgs/srv/FrameGraph
+      diagnostic_msgs/msg/KeyValue diagnostic_msgs/msg/DiagnosticStatus diagnostic_msgs/msg/DiagnosticArray
+      visualization_msgs/msg/Marker)
   foreach(spec ${grasp_ros_specs})
     string(REGEX REPLACE "^.*/(msg|srv)/.*$" "\\1" ext ${spec})
     string(MAKE_C_IDENTIFIER "GRASP_ROS_DEF_${spec}" dv)
@@ -195,7 +217,8 @@ if(GRASP_ROS_FOUND)
   configure_file(${CMAKE_BINARY_DIR}/serialization.h.tmp ${grasp_ros_gen}/ros/serialization.h COPYONLY)
   set(grasp_ros_headers "")
   set(grasp_ros_includes -Istd_msgs:/usr/share/std_msgs/msg -Igeometry_msgs:/usr/share/geometry_msgs/msg
-      -Isensor_msgs:/usr/share/sensor_msgs/msg)
+      -Isensor_msgs:/usr/share/sensor_msgs/msg -Itf2_msgs:/usr/share/tf2_msgs/msg
+      -Idiagnostic_msgs:/usr/share/diagnostic_msgs/msg -Ivisualization_msgs:/usr/share/visualization_msgs/msg)
   foreach(spec ${grasp_ros_specs})
     string(REGEX REPLACE "^([^/]+)/(msg|srv)/([^/]+)$" "\\1" pkg ${spec})
     string(REGEX REPLACE "^([^/]+)/(msg|srv)/([^/]+)$" "\\2" ext ${spec})
@@ -219,11 +242,16 @@ if(GRASP_ROS_FOUND)
     DEPENDS ${PROJECT_SOURCE_DIR}/src/rosnode/msg/JointCommand.msg
     COMMENT "gencpp: baxter_core_msgs/JointCommand.h")
   add_custom_target(grasp_ros_msgs DEPENDS ${grasp_ros_gen}/baxter_core_msgs/JointCommand.h ${grasp_ros_headers})
-  grasp_area(rosnode DEPS grasp_app PkgConfig::ROSCPP)
+  grasp_area(rosnode EXCLUDE "nodelet\\.cpp$" DEPS grasp_app PkgConfig::ROSCPP PkgConfig::ROSNODE_DEPS)
   add_dependencies(grasp_rosnode grasp_ros_msgs)
   target_include_directories(grasp_rosnode BEFORE PUBLIC ${grasp_ros_gen})
   target_link_libraries(grasp PRIVATE grasp_rosnode)
   target_compile_definitions(grasp PRIVATE GRASP_HAVE_ROS=1)
+  # The node as a nodelet (nodelet_plugins.xml, package.xml's export): build/lib/libgrasp_nodelet.so, found by
+  # pluginlib through ROS_PACKAGE_PATH (this folder) and CMAKE_PREFIX_PATH (the build folder).
+  add_library(grasp_nodelet SHARED ${PROJECT_SOURCE_DIR}/src/rosnode/nodelet.cpp)
+  target_link_libraries(grasp_nodelet PRIVATE grasp_rosnode)
+  set_target_properties(grasp_nodelet PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 endif()
 
 if(GRASP_BUILD_TESTS)

@@ -18,6 +18,13 @@ PACKAGES=(
   # gencpp for them and for baxter_core_msgs/JointCommand, and rosmaster for the tests.
   libroscpp-dev libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
   ros-sensor-msgs ros-geometry-msgs ros-std-msgs ros-std-srvs python3-gencpp python3-genmsg python3-rosmaster
+  # the ROS conventions of the node (docs/ros.md): tf2, message_filters, image_transport (and its raw plugin),
+  # image_geometry, cv_bridge, nodelet (its library, pluginlib and the `nodelet` tool), roslaunch for the
+  # launch file, the diagnostics / marker / tf message definitions gencpp regenerates, rosbag
+  libtf2-ros-dev libmessage-filters-dev libimage-geometry-dev libimage-transport-dev libcv-bridge-dev
+  libnodelet-dev libnodeletlib-dev libnodeletlib-tools pluginlib-dev python3-roslaunch
+  libdiagnostic-msgs-dev libvisualization-msgs-dev librosbag-dev
+  ros-diagnostic-msgs ros-visualization-msgs ros-tf2-msgs
 )
 # Node.js for the ONNX Runtime parity test and `grasp bench --onnx` (a machine may have its own).
 command -v npm > /dev/null || PACKAGES+=(nodejs npm)

@@ -1,4 +1,5 @@
-// run_ros_node: ros::init, wait for the master, spin the callbacks on two threads, plan until shutdown.
+// run_ros_node: the flags checked, ros::init, wait for the master, the ~private parameters, spin the
+// callbacks on two threads, plan until shutdown.
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include "common/check.h"
 #include "rosnode/grasp_node.h"
 #include "rosnode/node_config.h"
+#include "rosnode/parameters.h"
 
 namespace grasp::rosnode {
 namespace {
@@ -23,10 +25,12 @@ void on_signal(int) {
 
 }  // namespace
 
-int run_ros_node(NodeConfig config) {
+int run_ros_node(NodeSettings settings) {
   // A node's log is read while it runs (roslaunch's log files, a terminal through tee): one line at a time.
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
-  ros::init(config.remappings, config.node_name, ros::init_options::NoSigintHandler);
+  // What the command line gives is checked (and the model loaded) before ROS starts: a bad flag fails at once.
+  const NodeConfig early = make_config(settings, /*need_all=*/false);
+  ros::init(settings.remappings, settings.name, ros::init_options::NoSigintHandler);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   if (!ros::master::check()) {
@@ -36,8 +40,16 @@ int run_ros_node(NodeConfig config) {
   }
   {
     ros::NodeHandle nh;  // ros::start: registers with the master
+    NodeConfig config;
+    try {
+      read_parameters(ros::NodeHandle("~"), settings);
+      config = make_config(settings, /*need_all=*/true, &early);
+    } catch (...) {
+      ros::shutdown();
+      throw;
+    }
     GraspNode node(std::move(config), nh);
-    ros::AsyncSpinner spinner(2);  // image callbacks keep pairing while a trigger call waits for its plan
+    ros::AsyncSpinner spinner(2);  // image callbacks keep synchronising while a trigger call waits for its plan
     spinner.start();
     node.run();
     spinner.stop();

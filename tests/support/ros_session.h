@@ -78,6 +78,21 @@ class RosSession {
   const std::filesystem::path& dir() const { return dir_; }
   bool master_running() { return master_ && master_->running(); }
 
+  // The master killed (SIGKILL: no goodbye to the nodes), as a robot cell's master crash.
+  void kill_master() {
+    if (master_) master_->stop(SIGKILL, 10);
+    master_.reset();
+  }
+  // A new master on the same port (it knows no node); false when it does not listen within timeout_s.
+  bool restart_master(double timeout_s = 30) {
+    kill_master();
+    master_ = spawn_master();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (master_->running() && !loopback_listening(port_) && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return master_->running() && loopback_listening(port_) && ros::master::check();
+  }
+
   // The environment a node started by the test needs to find the master on loopback.
   std::map<std::string, std::string> node_env() const {
     return {{"ROS_MASTER_URI", uri_}, {"ROS_IP", "127.0.0.1"}, {"ROS_HOME", dir_.string()},
@@ -101,13 +116,7 @@ class RosSession {
     for (int attempt = 0; attempt < 5 && !master_; ++attempt) {
       port_ = free_loopback_port();
       uri_ = "http://127.0.0.1:" + std::to_string(port_) + "/";
-      auto m = std::make_unique<ChildProcess>(
-          std::vector<std::string>{"/usr/bin/rosmaster", "--core", "-p", std::to_string(port_), "-w", "3"},
-          std::map<std::string, std::string>{{"ROS_IP", "127.0.0.1"},
-                                             {"ROS_MASTER_URI", uri_},
-                                             {"ROS_HOME", dir_.string()},
-                                             {"ROS_LOG_DIR", (dir_ / "log").string()}},
-          dir_ / "rosmaster.out", dir_ / "rosmaster.err");
+      auto m = spawn_master();
       while (m->running() && !loopback_listening(port_) && std::chrono::steady_clock::now() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
       if (m->running() && loopback_listening(port_)) master_ = std::move(m);
@@ -125,6 +134,16 @@ class RosSession {
     ros::start();
     spinner_ = std::make_unique<ros::AsyncSpinner>(2);
     spinner_->start();
+  }
+
+  std::unique_ptr<ChildProcess> spawn_master() const {
+    return std::make_unique<ChildProcess>(
+        std::vector<std::string>{"/usr/bin/rosmaster", "--core", "-p", std::to_string(port_), "-w", "3"},
+        std::map<std::string, std::string>{{"ROS_IP", "127.0.0.1"},
+                                           {"ROS_MASTER_URI", uri_},
+                                           {"ROS_HOME", dir_.string()},
+                                           {"ROS_LOG_DIR", (dir_ / "log").string()}},
+        dir_ / "rosmaster.out", dir_ / "rosmaster.err");
   }
 
   std::filesystem::path dir_;
