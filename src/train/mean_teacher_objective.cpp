@@ -13,6 +13,7 @@
 #include "nn/ema.h"
 #include "nn/loss.h"
 #include "train/grasp_objective.h"
+#include "train/semi_objective.h"
 
 namespace grasp::train {
 
@@ -66,11 +67,9 @@ StrongView draw_view(const SemiConfig& m, uint64_t seed) {
   return v;
 }
 
-class MeanTeacherObjective : public Objective {
+class MeanTeacherObjective : public SemiObjective {
  public:
-  explicit MeanTeacherObjective(const TrainConfig& cfg) : Objective(cfg), supervised_(make_grasp_objective(cfg)) {
-    student_ = dynamic_cast<nn::GraspModel*>(&supervised_->model());
-    GRASP_CHECK(student_ != nullptr, "mean teacher: expected a grasp model, got another module");
+  explicit MeanTeacherObjective(const TrainConfig& cfg) : SemiObjective(cfg, "mean teacher") {
     // The teacher's own initialisation draws nothing from the run's generator: the student's
     // training sees the random numbers a supervised run would.
     const std::mt19937_64 saved = nn::generator();
@@ -81,24 +80,11 @@ class MeanTeacherObjective : public Objective {
   }
 
   const MetricSchema& metrics() const override { return mean_teacher_metric_schema(); }
-  nn::Module& model() override { return *student_; }
-  const nn::ModelConfig& model_config() const override { return supervised_->model_config(); }
-  data::SampleOptions sample_options() const override { return supervised_->sample_options(); }
-  std::unique_ptr<data::Dataset> open_data() const override { return supervised_->open_data(); }
-  data::Split split(const data::Dataset& dataset) const override { return supervised_->split(dataset); }
-  std::vector<size_t> training_images(const data::Dataset& dataset, const data::Split& split) const override {
-    return supervised_->training_images(dataset, split);
-  }
-  std::string reference_protocol() const override { return supervised_->reference_protocol(); }
-  bool writes_labelled() const override { return true; }
   std::string describe() override {
     const SemiConfig& m = cfg_.semi;
     return str_cat(supervised_->describe(), "; mean teacher: EMA ", m.ema_decay, ", consistency weight ",
                    m.consistency_weight, " (ramp-up ", m.rampup_steps, " steps), ", m.unlabelled_batch,
                    " unlabelled crops per step from ", pool_.size(), " images, confidence ", m.confidence);
-  }
-  std::vector<std::string> warnings(const data::Dataset& dataset, const data::Split& split) const override {
-    return supervised_->warnings(dataset, split);
   }
   std::vector<std::shared_ptr<TrainHook>> hooks() override { return {hook_}; }
 
@@ -116,10 +102,6 @@ class MeanTeacherObjective : public Objective {
                 cfg_.data.split, "', so the mean teacher has no unlabelled image to learn from");
   }
 
-  std::vector<double> loss_denominators(const data::Batch& batch) const override {
-    return supervised_->loss_denominators(batch);
-  }
-
   BatchLoss batch_loss(const data::Batch& batch, const std::vector<double>* global) override {
     BatchLoss out = supervised_->batch_loss(batch, global);
     const double w = consistency_ramp(cfg_.semi.consistency_weight, hook_->steps(), cfg_.semi.rampup_steps);
@@ -132,14 +114,6 @@ class MeanTeacherObjective : public Objective {
     out.terms[0] = out.total.item();
     out.terms.push_back(cons.total.item());
     return out;
-  }
-
-  Validation validate(const data::Dataset& dataset, const std::vector<size_t>& val) override {
-    return supervised_->validate(dataset, val);
-  }
-  TestReport test(const std::filesystem::path& best, const data::Dataset& dataset, const std::vector<size_t>& test,
-                  const std::string& label, const RunFiles& files) override {
-    return supervised_->test(best, dataset, test, label, files);
   }
 
  private:
@@ -194,8 +168,6 @@ class MeanTeacherObjective : public Objective {
     return nn::grasp_loss(pred, ag::Tensor::from_vector({n, 4, sz, sz}, target), cfg_.loss);
   }
 
-  std::unique_ptr<Objective> supervised_;
-  nn::GraspModel* student_ = nullptr;
   std::shared_ptr<nn::GraspModel> teacher_;
   std::shared_ptr<TeacherHook> hook_;
   const data::Dataset* dataset_ = nullptr;  // the run's, from prepare (it outlives the loop)

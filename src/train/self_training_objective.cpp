@@ -12,28 +12,15 @@
 #include "eval/pseudo_label.h"
 #include "nn/loss.h"
 #include "nn/serialize.h"
-#include "train/grasp_objective.h"
+#include "train/semi_objective.h"
 
 namespace grasp::train {
 namespace {
 
-class SelfTrainingObjective : public Objective {
+class SelfTrainingObjective : public SemiObjective {
  public:
-  explicit SelfTrainingObjective(const TrainConfig& cfg) : Objective(cfg), supervised_(make_grasp_objective(cfg)) {
-    student_ = dynamic_cast<nn::GraspModel*>(&supervised_->model());
-    GRASP_CHECK(student_ != nullptr, "self-training: expected a grasp model, got another module");
-  }
+  explicit SelfTrainingObjective(const TrainConfig& cfg) : SemiObjective(cfg, "self-training") {}
 
-  const MetricSchema& metrics() const override { return supervised_->metrics(); }
-  nn::Module& model() override { return *student_; }
-  const nn::ModelConfig& model_config() const override { return supervised_->model_config(); }
-  data::SampleOptions sample_options() const override { return supervised_->sample_options(); }
-  data::Split split(const data::Dataset& dataset) const override { return supervised_->split(dataset); }
-  std::vector<size_t> training_images(const data::Dataset& dataset, const data::Split& split) const override {
-    return supervised_->training_images(dataset, split);
-  }
-  std::string reference_protocol() const override { return supervised_->reference_protocol(); }
-  bool writes_labelled() const override { return true; }
   std::vector<std::string> warnings(const data::Dataset& dataset, const data::Split& split) const override {
     auto w = supervised_->warnings(dataset, split);
     if (pseudo_.empty())
@@ -95,13 +82,6 @@ class SelfTrainingObjective : public Objective {
     nn::GraspLoss l = nn::grasp_loss(student_->forward(x), t, cfg_.loss, global ? &whole : nullptr, &w);
     return {l.total, {l.total.item(), l.pos.item(), l.cos.item(), l.sin.item(), l.width.item()}};
   }
-  Validation validate(const data::Dataset& dataset, const std::vector<size_t>& val) override {
-    return supervised_->validate(dataset, val);
-  }
-  TestReport test(const std::filesystem::path& best, const data::Dataset& dataset, const std::vector<size_t>& test,
-                  const std::string& label, const RunFiles& files) override {
-    return supervised_->test(best, dataset, test, label, files);
-  }
 
  private:
   // [N]: 1 for a labelled image, semi.pseudo_weight for a pseudo-labelled one.
@@ -111,8 +91,6 @@ class SelfTrainingObjective : public Objective {
     return w;
   }
 
-  std::unique_ptr<Objective> supervised_;
-  nn::GraspModel* student_ = nullptr;
   // From open_data (the loop calls it once, before everything else that reads these).
   mutable std::set<size_t> pseudo_;
   mutable size_t asked_ = 0, rects_ = 0;

@@ -113,8 +113,12 @@ def test_ctrl_c_stops_at_the_next_step_with_the_state_saved_then_raises_keyboard
     assert child.returncode == 7, err
     assert out.splitlines()[-1] == "KeyboardInterrupt"
     assert (tmp_path / "run" / "checkpoints" / "last.safetensors").is_file()
+    # Stopped early with the state saved: at the next step ("interrupted"), or, when the signal lands while the
+    # callback runs, by the KeyboardInterrupt it raises there ("stopped by the caller"). Were signals only seen
+    # once train returned, all 50 epochs would have run and been tested.
     log = (tmp_path / "run" / "train.log").read_text()
-    assert "interrupted at epoch" in log
+    assert "interrupted at epoch" in log or "stopped by the caller after epoch" in log, log
+    assert not (tmp_path / "run" / "test_eval.json").exists()
     resumed = ginnet.train(None, tmp_path / "run", resume=True, overrides={"train.epochs": 3})
     assert resumed["epochs_done"] == 3 and not resumed["interrupted"]
 
