@@ -41,7 +41,13 @@ class SelfTrainingObjective : public SemiObjective {
     const data::Split s = supervised_->split(*base);
     const std::vector<size_t> labelled = supervised_->training_images(*base, s);
     const std::set<size_t> is_labelled(labelled.begin(), labelled.end());
-    const auto teacher = nn::load_model(cfg_.semi.teacher_checkpoint);
+    const auto teacher = [&] {
+      try {
+        return nn::load_model(cfg_.semi.teacher_checkpoint);
+      } catch (const Error& e) {  // e.g. a VQ-VAE: named with the key that gave it
+        GRASP_FAIL(cfg_.source, ": key 'semi.teacher_checkpoint': ", e.what());
+      }
+    }();
     teacher->eval();
     eval::PseudoLabelOptions o;
     o.framing = eval::parse_framing("center", cfg_.data.output_size);  // as grasp predict --crop center reads a frame

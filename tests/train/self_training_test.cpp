@@ -130,6 +130,10 @@ TEST(SelfTraining, BadSettingsNameTheirKey) {
   EXPECT_NE(error_of([&] { tiny(root, {"data.labels=all"}); }).find("data.labels"), std::string::npos);
   EXPECT_NE(error_of([&] { tiny(root, {"semi.pseudo_weight=0"}); }).find("semi.pseudo_weight"), std::string::npos);
   EXPECT_NE(error_of([&] { tiny(root, {"semi.pseudo_top_k=0"}); }).find("semi.pseudo_top_k"), std::string::npos);
+  const fs::path vqvae = fs::path(GRASP_SOURCE_DIR) / "models" / "vqvae_cornell75.safetensors";
+  const std::string not_grasp = error_of([&] { make_objective(tiny(root, {"semi.teacher_checkpoint=" + vqvae.string()}))->open_data(); });
+  EXPECT_NE(not_grasp.find("key 'semi.teacher_checkpoint': "), std::string::npos) << not_grasp;
+  EXPECT_NE(not_grasp.find("is a VQ-VAE"), std::string::npos) << not_grasp;
   const std::string missing = error_of([&] { check_paths(tiny(root, {"semi.teacher_checkpoint=/nonexistent/t.safetensors"})); });
   EXPECT_NE(missing.find("key 'semi.teacher_checkpoint': /nonexistent/t.safetensors does not exist"), std::string::npos) << missing;
 }
