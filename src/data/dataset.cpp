@@ -32,6 +32,12 @@ const std::vector<GraspRect>& Dataset::rects(size_t i) const {
   return rects_[i];
 }
 
+void Dataset::relabel(size_t i, std::vector<GraspRect> rects) {
+  GRASP_CHECK(i < rects_.size(), name(), " dataset: expected an index < ", rects_.size(), ", got ", i);
+  GRASP_CHECK(!rects.empty(), name(), " dataset: image ", entries_[i].id, ": expected at least one rectangle, got none");
+  rects_[i] = std::move(rects);
+}
+
 size_t Dataset::total_rects() const {
   size_t n = 0;
   for (const auto& r : rects_) n += r.size();

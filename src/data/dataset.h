@@ -43,6 +43,9 @@ class Dataset {
   // Positive GT rectangles of image i in source pixels (row, col), parsed when the dataset opened.
   const std::vector<GraspRect>& rects(size_t i) const;
   size_t total_rects() const;
+  // Replaces image i's rectangles (self-training's pseudo-labels: the same images, other labels);
+  // throws grasp::Error for an index out of range or no rectangle.
+  void relabel(size_t i, std::vector<GraspRect> rects);
   // Labels dropped when the dataset opened because they cannot be a grasp ("FILE:LINE: why").
   const std::vector<std::string>& dropped_rects() const { return dropped_rects_; }
 

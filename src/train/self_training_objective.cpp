@@ -1,13 +1,11 @@
-// The self-training objective: the grasp objective over a relabelled view of the dataset in which the
-// unlabelled training images carry the teacher's pseudo-labels, and an image-weighted grasp loss.
+// The self-training objective: the grasp objective over the dataset with the teacher's pseudo-labels as
+// the labels of the unlabelled training images (Dataset::relabel), and an image-weighted grasp loss.
 #include "train/self_training_objective.h"
 
 #include <algorithm>
-#include <map>
 #include <set>
 
 #include "common/check.h"
-#include "data/relabelled_dataset.h"
 #include "data/split.h"
 #include "eval/pseudo_label.h"
 #include "nn/loss.h"
@@ -54,21 +52,20 @@ class SelfTrainingObjective : public SemiObjective {
     o.detect.detect.peaks.num_peaks = cfg_.semi.pseudo_top_k;
     o.detect.detect.peaks.threshold_abs = cfg_.semi.confidence;
     const bool reads_depth = teacher->config.input_channels != 3;
-    std::map<size_t, std::vector<GraspRect>> found;
     asked_ = 0;
     rects_ = 0;
+    pseudo_.clear();
     for (size_t i : s.train) {
       if (is_labelled.count(i)) continue;
       ++asked_;
-      const auto images = base->images(i);
+      const auto images = base->images(i);  // decoded once: the training samples read the same cache
       std::vector<GraspRect> r = eval::pseudo_label_image(*teacher, images->rgb, reads_depth ? images->depth : cv::Mat(), o);
       if (r.empty()) continue;
       rects_ += r.size();
-      found.emplace(i, std::move(r));
+      base->relabel(i, std::move(r));
+      pseudo_.insert(i);
     }
-    pseudo_.clear();
-    for (const auto& [i, r] : found) pseudo_.insert(i);
-    return data::relabelled(std::move(base), std::move(found));
+    return base;
   }
   std::vector<size_t> more_training_images(const data::Dataset&, const data::Split&) const override {
     return {pseudo_.begin(), pseudo_.end()};

@@ -306,7 +306,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
         cfg.train.early_stopping_patience > 0 && st.stale_epochs >= cfg.train.early_stopping_patience;
     if ((st.epoch >= cfg.train.epochs || stopped_early) && fs::exists(opt.run_dir / "test_eval.json")) {
       tell("train: ", opt.run_dir.string(), " already finished (", st.epoch, " epochs, tested: test_eval.json); ",
-                "nothing to do");
+           "nothing to do");
       RunSummary done;
       done.epochs_done = st.epoch;
       done.best_epoch = st.best_epoch;
@@ -316,7 +316,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     files.log("resumed from ", last_ckpt.string(), " at epoch ", st.epoch + 1, ", batch ", st.batch, ", step ",
               optimizer->steps(), stale > 0 ? str_cat("; removed ", stale, " half-written temporary file(s)") : "");
     tell("train: resumed at epoch ", st.epoch + 1, ", batch ", st.batch, " (step ", optimizer->steps(), ") from ",
-              last_ckpt.string());
+         last_ckpt.string());
   } else {
     files.log("run ", opt.run_dir.string(), ": ", objective->describe(), " on ", dataset->name(), " ", cfg.data.root,
               ": ", train_idx.size(), " train, ", val_idx.size(),
@@ -340,15 +340,15 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
     files.log("warning: ", dataset->dropped_rects().size(), " ground-truth rectangles cannot be a grasp and were dropped (first: ",
               dataset->dropped_rects().front(), ")");
   tell("train: ", cfg.model.arch, ", ", train_idx.size(), " train / ", val_idx.size(), " val / ", split.test.size(),
-            " test images, ", batches_per_epoch, " batches of ", cfg.train.batch_size, " per epoch, ", cfg.train.epochs,
-            " epochs", protocol.empty() ? "" : " (reference protocol: " + protocol + ")");
+       " test images, ", batches_per_epoch, " batches of ", cfg.train.batch_size, " per epoch, ", cfg.train.epochs,
+       " epochs", protocol.empty() ? "" : " (reference protocol: " + protocol + ")");
   DataParallel dp(group, model, params, cfg.train.sync_batchnorm);
   if (dp.active()) {
     dp.broadcast_state();  // the same start on every rank (they are seeded alike; this makes sure)
     files.log("data-parallel: ", dp.ranks(), " ranks, each a shard of every batch of ", cfg.train.batch_size,
               cfg.train.sync_batchnorm ? ", synchronised batch norm" : ", per-rank batch norm");
     tell("train: ", dp.ranks(), " ranks (", cfg.train.sync_batchnorm ? "synchronised" : "per-rank",
-              " batch norm), rank 0 writes ", opt.run_dir.string());
+         " batch norm), rank 0 writes ", opt.run_dir.string());
   }
 
   // After every step: the objective's hooks (e.g. a teacher's EMA), the caller's, then the crash
@@ -417,7 +417,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
         save("last");
         files.log("interrupted at epoch ", st.epoch + 1, " batch ", st.batch, "; saved ", last_ckpt.string());
         tell("train: interrupted; state saved to ", last_ckpt.string(), " (continue with --resume ",
-                  opt.run_dir.string(), ")");
+             opt.run_dir.string(), ")");
         summary.interrupted = true;
         summary.epochs_done = st.epoch;
         summary.stopped_at_batch = st.batch;

@@ -150,3 +150,23 @@ TEST(Cornell, EverySampleHasTheReferenceShapesAndRanges) {
   ASSERT_EQ(r.input.size(), 3u * 224 * 224);
   EXPECT_TRUE(std::equal(r.input.begin(), r.input.end(), full.input.begin() + 224 * 224));
 }
+
+// Self-training's pseudo-labels: relabel replaces one image's rectangles, and its sample (crop and
+// targets) follows them; the other images keep theirs.
+TEST(Cornell, RelabelReplacesOneImagesRectanglesAndItsSampleFollows) {
+  GRASP_SHARED_FILE(root, "data/cornell");
+  CornellDataset ds(root);
+  const std::vector<GraspRect> before = ds.rects(3), other = ds.rects(4);
+  const Sample s0 = make_sample(ds, 3);
+  GraspRect moved = before.front();
+  for (auto& p : moved.pts) p = {p.r + 40, p.c - 30};
+  ds.relabel(3, {moved});
+  ASSERT_EQ(ds.rects(3).size(), 1u);
+  EXPECT_EQ(ds.rects(3).front().pts[0].r, moved.pts[0].r);
+  EXPECT_EQ(ds.rects(4).size(), other.size());
+  const Sample s1 = make_sample(ds, 3);
+  EXPECT_NE(s1.crop_top, s0.crop_top);  // the crop is centred on the new rectangle
+  EXPECT_NE(s1.target, s0.target);
+  EXPECT_THROW(ds.relabel(3, {}), Error);
+  EXPECT_THROW(ds.relabel(ds.size(), {moved}), Error);
+}
