@@ -62,6 +62,8 @@ if(GRASP_WITH_ROS)
     # image_geometry, cv_bridge, nodelet. Part of the ROS requirement: without one the node is not built.
     pkg_check_modules(ROSNODE_DEPS QUIET IMPORTED_TARGET tf2_ros message_filters image_geometry image_transport
                       cv_bridge nodelet)
+    # librosbag: only tests/rosnode links it (a bag written there, played back at several rates).
+    pkg_check_modules(ROSBAG QUIET IMPORTED_TARGET rosbag)
   endif()
   find_program(GRASP_GENCPP gen_cpp.py PATHS /usr/lib/gencpp NO_DEFAULT_PATH)
   find_path(GRASP_GENCPP_TEMPLATES msg.h.template PATHS /usr/share/gencpp NO_DEFAULT_PATH)
@@ -85,7 +87,7 @@ if(GRASP_WITH_ROS)
   # The messages the node speaks, as definitions (Debian ros-*-msgs): their C++ headers are regenerated.
   set(grasp_ros_specs std_msgs/msg/Header std_msgs/msg/String geometry_msgs/msg/Point geometry_msgs/msg/Quaternion
       geometry_msgs/msg/Pose geometry_msgs/msg/PoseStamped sensor_msgs/msg/Image sensor_msgs/msg/JointState
-      std_srvs/srv/Trigger
+      std_srvs/srv/Trigger std_srvs/srv/SetBool  # SetBool: what rosbag/player.h includes (the bag test)
       # what tf2_ros, image_transport, image_geometry, cv_bridge and nodelet include, and the node's new outputs
       std_msgs/msg/ColorRGBA std_msgs/msg/Empty geometry_msgs/msg/Vector3 geometry_msgs/msg/Transform
       geometry_msgs/msg/TransformStamped sensor_msgs/msg/CameraInfo sensor_msgs/msg/RegionOfInterest
@@ -281,6 +283,19 @@ if(GRASP_BUILD_TESTS)
       if(area STREQUAL "rosnode")
         target_link_libraries(test_${area} PRIVATE grasp_rosnode)
         add_dependencies(test_${area} grasp_ros_msgs)
+        # The nodelet test loads build/lib/libgrasp_nodelet.so; the bag test needs librosbag (skipped without,
+        # failed then under GRASP_REQUIRE_SHARED=1: scripts/setup.sh installs librosbag-dev).
+        add_dependencies(test_${area} grasp_nodelet)
+        if(ROSBAG_FOUND)
+          add_executable(rosbag_play ${PROJECT_SOURCE_DIR}/tests/tools/rosbag_play.cpp)
+          target_link_libraries(rosbag_play PRIVATE PkgConfig::ROSBAG PkgConfig::ROSCPP)
+          target_include_directories(rosbag_play BEFORE PRIVATE ${grasp_ros_gen})
+          add_dependencies(rosbag_play grasp_ros_msgs)
+          add_dependencies(test_${area} rosbag_play)
+          target_link_libraries(test_${area} PRIVATE PkgConfig::ROSBAG)
+          target_compile_definitions(test_${area} PRIVATE GRASP_ROSBAG_PLAY="$<TARGET_FILE:rosbag_play>")
+        endif()
+        target_compile_definitions(test_${area} PRIVATE GRASP_TESTS_HAVE_ROSBAG=$<BOOL:${ROSBAG_FOUND}>)
       endif()
       target_compile_definitions(test_${area} PRIVATE GRASP_BINARY="$<TARGET_FILE:grasp>"
                                  GRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -8,7 +8,7 @@
   <version>0.1.0</version>
   <description>GI-NNet grasp detection on RGB-D frames, planned to Baxter joint targets, as a ROS 1 node and nodelet.</description>
   <maintainer email="ginnet@example.invalid">ginnet.cpp</maintainer>
-  <license>MIT</license>
+  <license>GPL-3.0-or-later</license>
 
   <buildtool_depend>cmake</buildtool_depend>
   <depend>roscpp</depend>

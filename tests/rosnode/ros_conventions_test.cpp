@@ -31,116 +31,6 @@ namespace {
 using namespace grasp::testing;
 using namespace grasp::testing::rosnode;
 
-constexpr double kNodeStartS = 120, kFrameS = 60, kQuietS = 1.5;
-const char* const kOkSample = "pcd0153";
-const char* const kMetresCamera = "configs/cameras/realsense_d435_640x480_metres.yaml";
-
-// One static broadcaster for the process (a second would latch only its own transforms on /tf_static).
-tf2_ros::StaticTransformBroadcaster& static_tf() {
-  static tf2_ros::StaticTransformBroadcaster b;
-  return b;
-}
-
-void send_static(const Eigen::Isometry3d& T_base_camera, const std::string& child) {
-  geometry_msgs::TransformStamped m;
-  m.header.stamp = ros::Time::now();
-  m.header.frame_id = baxter().base_frame();
-  m.child_frame_id = child;
-  m.transform.translation.x = T_base_camera.translation().x();
-  m.transform.translation.y = T_base_camera.translation().y();
-  m.transform.translation.z = T_base_camera.translation().z();
-  const auto q = grasp::robot::quaternion_xyzw(T_base_camera.linear());
-  m.transform.rotation.x = q[0];
-  m.transform.rotation.y = q[1];
-  m.transform.rotation.z = q[2];
-  m.transform.rotation.w = q[3];
-  static_tf().sendTransform(m);
-}
-
-// The camera YAML's intrinsics as the driver would publish them (no distortion).
-sensor_msgs::CameraInfo camera_info(const grasp::robot::Camera& c, const ros::Time& stamp, const std::string& frame) {
-  sensor_msgs::CameraInfo m;
-  m.header.stamp = stamp;
-  m.header.frame_id = frame;
-  m.width = uint32_t(c.width);
-  m.height = uint32_t(c.height);
-  m.distortion_model = "plumb_bob";
-  m.D = {0, 0, 0, 0, 0};
-  m.K = {c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1};
-  m.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-  m.P = {c.fx, 0, c.cx, 0, 0, c.fy, c.cy, 0, 0, 0, 1, 0};
-  return m;
-}
-
-struct Outs {
-  Outs(ros::NodeHandle& nh, const std::string& ns)
-      : status(nh, "/" + ns + "/grasp/status"),
-        grasp(nh, "/" + ns + "/grasp/joint_target/grasp"),
-        pregrasp(nh, "/" + ns + "/grasp/joint_target/pregrasp"),
-        pose(nh, "/" + ns + "/grasp/pose"),
-        command(nh, "/" + ns + "/robot/limb/left/joint_command"),
-        marker(nh, "/" + ns + "/grasp/marker"),
-        image(nh, "/" + ns + "/grasp/image"),
-        diagnostics(nh, "/diagnostics") {}
-  bool connected(bool with_command) {
-    return status.publishers() && grasp.publishers() && marker.publishers() && image.publishers() &&
-           (!with_command || command.publishers());
-  }
-  std::string last_status() {
-    const auto m = status.messages();
-    return m.empty() ? "" : m.back().data;
-  }
-  Inbox<std_msgs::String> status;
-  Inbox<sensor_msgs::JointState> grasp, pregrasp;
-  Inbox<geometry_msgs::PoseStamped> pose;
-  Inbox<baxter_core_msgs::JointCommand> command;
-  Inbox<visualization_msgs::Marker> marker;
-  Inbox<sensor_msgs::Image> image;
-  Inbox<diagnostic_msgs::DiagnosticArray> diagnostics;
-};
-
-struct Ins {
-  Ins(ros::NodeHandle& nh, const std::string& ns, bool with_info)
-      : rgb(nh.advertise<sensor_msgs::Image>("/" + ns + "/camera/color/image_raw", 4)),
-        depth(nh.advertise<sensor_msgs::Image>("/" + ns + "/camera/aligned_depth_to_color/image_raw", 4)),
-        with_info_(with_info) {
-    if (with_info) info = nh.advertise<sensor_msgs::CameraInfo>("/" + ns + "/camera/color/camera_info", 4);
-  }
-  bool connected() const {
-    return rgb.getNumSubscribers() > 0 && depth.getNumSubscribers() > 0 && (!with_info_ || info.getNumSubscribers() > 0);
-  }
-  void send(const sensor_msgs::Image& c, const sensor_msgs::Image& d, const sensor_msgs::CameraInfo* i = nullptr) {
-    if (i) info.publish(*i);
-    rgb.publish(c);
-    depth.publish(d);
-  }
-  ros::Publisher rgb, depth, info;
-  bool with_info_;
-};
-
-// Waits for the status that follows `before` ones; "" on timeout.
-std::string next_status(Outs& out, size_t before, double timeout_s = kFrameS) {
-  if (!out.status.wait_for(before + 1, timeout_s)) return "";
-  return out.status.messages()[before].data;
-}
-
-struct Files {
-  fs::path rgb, depth, weights;
-  cv::Mat rgb_img, depth_img;
-};
-
-#define GRASP_ROS_FILES(f)                                                                     \
-  GRASP_SHARED_FILE(f##_rgb, std::string("data/cornell/01/") + kOkSample + "r.png");          \
-  GRASP_SHARED_FILE(f##_depth, std::string("data/cornell/01/") + kOkSample + "d.tiff");       \
-  GRASP_SHARED_FILE(f##_weights, "weights/ginnet_authors_epoch06.safetensors");               \
-  Files f{f##_rgb, f##_depth, f##_weights, read_rgb(f##_rgb), cv::imread(f##_depth.string(), cv::IMREAD_UNCHANGED)}
-
-void wait_up(NodeProcess& node, const std::function<bool()>& connected) {
-  const bool ok = wait_until([&] { return !node.running() || connected(); }, kNodeStartS);
-  ASSERT_TRUE(node.running()) << "the node exited:\n" << node.log();
-  ASSERT_TRUE(ok) << "no connection within " << kNodeStartS << " s:\n" << node.log();
-}
-
 // No flag at all: everything from ~private parameters; intrinsics from camera_info and the camera pose
 // from tf (the YAML's values sent that way) give `grasp plan`'s targets; the grasp is also a tf frame,
 // a Marker (its corners around the plan's base point) and an annotated image; /diagnostics reports it.
@@ -215,8 +105,9 @@ TEST(RosConventions, ParametersCameraInfoAndTfGiveTheTargetsOfGraspPlan) {
   cv::Mat bgr;
   cv::cvtColor(shown, bgr, cv::COLOR_RGB2BGR);
   ASSERT_TRUE(cv::imwrite((s.dir / "grasp_image.png").string(), bgr));
-  if (const char* dir = std::getenv("GRASP_WRITE_FIGURES"))  // docs/figures/ros_grasp_image.png, on request
+  if (const char* dir = std::getenv("GRASP_WRITE_FIGURES")) {  // docs/figures/ros_grasp_image.png, on request
     ASSERT_TRUE(cv::imwrite((fs::path(dir) / "ros_grasp_image.png").string(), bgr));
+  }
 
   // /diagnostics: this node's entry with the frame counted.
   const std::string name = "/" + ns + "/grasp: grasp planning";

@@ -34,18 +34,6 @@ using json = nlohmann::json;
 using namespace grasp::testing;
 using namespace grasp::testing::rosnode;
 
-// Bounds of every wait (a loaded 2-core machine: the network's forward pass alone can take seconds).
-constexpr double kNodeStartS = 120;  // model load + registration + connections
-constexpr double kFrameS = 60;       // one frame: receive → publish, and the transport around it
-constexpr double kQuietS = 1.5;      // how long "nothing else arrives" is watched
-
-// The Cornell image whose best grasp (authors' GI-NNet) the Baxter can execute: of the 75 shared images
-// only this one's best grasp opens narrowly enough (28 px at about 1 m, inside the gripper's 0.016 to
-// 0.058 m) to plan `ok` with the nominal camera pose; the test checks that against `grasp plan` itself.
-// The node's mechanics are tested on one centre crop (--crop center: one window, the plan known);
-// the framing itself is tested in tests/eval/framing_test.cpp.
-const char* const kOkSample = "pcd0153";
-
 class RosEnvironment : public ::testing::Environment {
  public:
   void TearDown() override { RosSession::stop(); }

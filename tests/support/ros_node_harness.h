@@ -106,6 +106,16 @@ class NodeProcess {
     argv.push_back("__ns:=/" + ns);
     proc_ = std::make_unique<ChildProcess>(argv, session.node_env(), out_, err_);
   }
+  // Another way of starting the node (roslaunch, the nodelet tool): `argv` as it is, `env` added to the
+  // session's; output in DIR/node.out, node.err.
+  NodeProcess(const RosSession& session, const std::filesystem::path& dir, const std::vector<std::string>& argv,
+              const std::map<std::string, std::string>& env)
+      : out_(dir / "node.out"), err_(dir / "node.err") {
+    std::map<std::string, std::string> e = session.node_env();
+    for (const auto& [k, v] : env) e[k] = v;
+    proc_ = std::make_unique<ChildProcess>(argv, e, out_, err_);
+  }
+  pid_t pid() const { return proc_->pid(); }
   bool running() { return proc_->running(); }
   int stop(double timeout_s = 20) { return proc_->stop(SIGINT, timeout_s); }
   bool stop_timed_out() const { return proc_->timed_out(); }
