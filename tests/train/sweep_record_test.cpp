@@ -1,12 +1,13 @@
 // The committed 5-fold split-ratio sweep (docs/results/cornell75_sweep) is what it claims: each fold's
 // VQ-VAE pretrained on that fold's training side only; every cell trained by the committed recipe with
-// only its fold, method, labels and seed changed, on exactly the labelled images train:F:S names,
+// only its fold, method, labels and seed changed, on exactly the labelled images train:F:S names (the
+// semi-supervised methods also on unlabelled images of the fold's training side),
 // evaluated on exactly its fold's test images (the folds' test images partition the 75); and
 // sweep.csv / sweep.md / verdict.md what `grasp sweep-report` computes from the cells.
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
@@ -144,7 +145,22 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
     EXPECT_EQ(train::to_yaml(trained), train::to_yaml(recipe));
     const auto labelled = data::select_labelled(ids, split.train, "train:" + fraction + ":" + std::to_string(seed));
     EXPECT_EQ(lines_of(e.path() / "split.txt", "labelled"), id_set(ids, labelled));
-    EXPECT_EQ(lines_of(e.path() / "split.txt", "train"), id_set(ids, labelled));
+    const std::set<std::string> trained_on = lines_of(e.path() / "split.txt", "train");
+    if (m[3] == "mean_teacher" || m[3] == "self_training") {
+      // Trained on the labelled images and unlabelled ones of the fold's training side (self-training:
+      // those the teacher pseudo-labelled, as many as its log says).
+      const std::set<std::string> side = id_set(ids, split.train), have = id_set(ids, labelled);
+      EXPECT_TRUE(std::includes(side.begin(), side.end(), trained_on.begin(), trained_on.end()));
+      EXPECT_TRUE(std::includes(trained_on.begin(), trained_on.end(), have.begin(), have.end()));
+      std::smatch pl;
+      const std::string log = slurp(e.path() / "train.log");
+      if (m[3] == "self_training") {
+        ASSERT_TRUE(std::regex_search(log, pl, std::regex(R"(self-training: ([0-9]+) of [0-9]+ unlabelled images pseudo-labelled)")));
+        EXPECT_EQ(trained_on.size(), have.size() + std::stoul(pl[1]));
+      }
+    } else {
+      EXPECT_EQ(trained_on, id_set(ids, labelled));
+    }
     const nlohmann::json eval = nlohmann::json::parse(slurp(e.path() / "test_eval.json"));
     std::set<std::string> evaluated;
     int successes = 0;
