@@ -55,7 +55,9 @@ TEST(SuggestCli, RanksTheUnlabelledImagesTheSameWayForASeedAndLabelListsThemFirs
     ids.insert(e["id"].get<std::string>());
     EXPECT_GE(e["uncertainty"].get<double>(), 0.0);
     EXPECT_LE(e["uncertainty"].get<double>(), 1.0);
-    if (k > 0) EXPECT_LE(e["score"].get<double>(), j["images"][k - 1]["score"].get<double>() + 1e-12);
+    if (k > 0) {
+      EXPECT_LE(e["score"].get<double>(), j["images"][k - 1]["score"].get<double>() + 1e-12);
+    }
   }
   EXPECT_EQ(ids.size(), 3u);
 

@@ -145,6 +145,17 @@ TEST(TrainConfig, EveryShippedTrainingConfigLoads) {
   EXPECT_GE(n, 6);  // the five and ginnet_cornell75
 }
 
+// The few-label configs are the sweep's recipes (scripts/sweep_splits.sh: configs/rginnet_cornell.yaml
+// with the method's keys), so that their comments' measurements are theirs.
+TEST(TrainConfig, TheFewLabelConfigsAreTheSweepsRecipes) {
+  const std::filesystem::path configs = std::filesystem::path(GRASP_SOURCE_DIR) / "configs";
+  const std::vector<std::string> rgbd{"model.arch=ginnet", "model.input_channels=4", "model.vqvae_checkpoint="};
+  EXPECT_EQ(to_yaml(load_config(configs / "few_labels_cornell.yaml")), to_yaml(load_config(configs / "rginnet_cornell.yaml", rgbd)));
+  std::vector<std::string> st = rgbd;
+  st.insert(st.end(), {"train.objective=self_training", "semi.teacher_checkpoint=" + (configs / "../runs/few_labels_cornell/checkpoints/best.safetensors").string()});
+  EXPECT_EQ(to_yaml(load_config(configs / "self_training_cornell.yaml")), to_yaml(load_config(configs / "rginnet_cornell.yaml", st)));
+}
+
 // The config's YAML with data.root as the folder it names (a shared folder reached through a
 // symbolic link is the same folder): configs embedded before paths became file-relative name the
 // shared folder from the repository root, the recipes through ${GRASP_SHARED_DIR}.
