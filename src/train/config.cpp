@@ -247,6 +247,7 @@ void visit_keys(C& c, Visitor& v) {
   if (self_training) {
     v.path("teacher_checkpoint", c.semi.teacher_checkpoint);
     v.key("pseudo_top_k", c.semi.pseudo_top_k);
+    v.key("pseudo_min_distance", c.semi.pseudo_min_distance);
     v.key("pseudo_weight", c.semi.pseudo_weight);
   }
 }
@@ -406,6 +407,8 @@ void validate_self_training(const TrainConfig& c) {
         "checkpoints/best.safetensors)");
   check(m.confidence > 0 && m.confidence < 1, c, "semi.confidence", "a quality threshold in (0, 1)");
   check(m.pseudo_top_k >= 1, c, "semi.pseudo_top_k", "at least 1 rectangle per image");
+  check(m.pseudo_min_distance >= 1 && 2 * m.pseudo_min_distance < c.data.output_size, c, "semi.pseudo_min_distance",
+        "at least 1 px and less than half of data.output_size (the peak search keeps that far from the border)");
   check(m.pseudo_weight > 0 && std::isfinite(m.pseudo_weight), c, "semi.pseudo_weight", "a positive number");
   check(c.data.labels != "all", c, "data.labels",
         "a subset of the training images (e.g. train:0.1:1): self-training pseudo-labels the ones left unlabelled, "

@@ -141,6 +141,7 @@ struct SemiConfig {
   // with the student's checkpoint as the teacher.
   std::string teacher_checkpoint;   // a grasp checkpoint (any input channels; typically the supervised run's)
   int pseudo_top_k = 3;             // rectangles per image at most
+  int pseudo_min_distance = 20;     // px between the teacher's peaks and from the crop's border (predict's --min-distance)
   double pseudo_weight = 0.5;       // loss weight of a pseudo-labelled image (a labelled one: 1)
 };
 

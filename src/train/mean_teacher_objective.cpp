@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "autograd/data_parallel.h"
 #include "autograd/grad_mode.h"
 #include "autograd/ops.h"
 #include "common/check.h"
@@ -89,10 +90,14 @@ class MeanTeacherObjective : public SemiObjective {
   std::vector<std::shared_ptr<TrainHook>> hooks() override { return {hook_}; }
 
   // The unlabelled pool: the split's training images that are neither labelled nor validation.
+  // Data-parallel: rank r takes crops [r u / R, (r + 1) u / R) of each step's u unlabelled crops.
   void prepare(const data::Dataset& dataset, const data::Split& split, const std::vector<size_t>& train,
-               const std::vector<size_t>& val, int ranks) override {
-    GRASP_CHECK(ranks == 1, cfg_.source, ": key 'train.objective': mean_teacher trains in one process for now, got ",
-                ranks, " data-parallel ranks (run without mpirun)");
+               const std::vector<size_t>& val, int rank, int ranks) override {
+    GRASP_CHECK(cfg_.semi.unlabelled_batch >= ranks, cfg_.source,
+                ": key 'semi.unlabelled_batch': expected at least one unlabelled crop per data-parallel rank (", ranks,
+                " ranks), got ", cfg_.semi.unlabelled_batch);
+    rank_ = rank;
+    ranks_ = ranks;
     dataset_ = &dataset;
     pool_.clear();
     for (size_t i : split.train)
@@ -119,12 +124,16 @@ class MeanTeacherObjective : public SemiObjective {
  private:
   // The consistency term of step `step`: its unlabelled crops (drawn from the pool by the step, so a
   // resume draws the same), the teacher's maps of each plain crop moved by the crop's transform T and
-  // kept where the teacher is confident, against the student's maps of T(crop).
+  // kept where the teacher is confident, against the student's maps of T(crop). Data-parallel, every
+  // rank computes the teacher's maps of all u crops (no gradient, no collective: the global batch's
+  // loss denominators without communication, and the teacher stays identical on every rank) and the
+  // student's of its shard only, at the shard's place in the global batch (its dropout masks).
   nn::GraspLoss consistency(long step) {
     GRASP_CHECK(dataset_ != nullptr, "mean teacher: batch_loss before prepare");
     const SemiConfig& m = cfg_.semi;
     const data::SampleOptions options = supervised_->sample_options();
     const int u = m.unlabelled_batch;
+    const int from = rank_ * u / ranks_, to = (rank_ + 1) * u / ranks_;  // this rank's crops
     std::vector<float> weak, strong;
     std::vector<StrongView> views;
     int channels = 0, size = 0;
@@ -142,7 +151,7 @@ class MeanTeacherObjective : public SemiObjective {
       if (options.channels != data::InputChannels::kDepth)
         for (size_t i = rgb_from; i < x.size(); ++i) x[i] = static_cast<float>(x[i] * v.contrast + v.brightness);
       weak.insert(weak.end(), s.input.begin(), s.input.end());
-      strong.insert(strong.end(), x.begin(), x.end());
+      if (k >= from && k < to) strong.insert(strong.end(), x.begin(), x.end());
       views.push_back(v);
     }
     const int64_t n = u, c = channels, sz = size;
@@ -164,14 +173,27 @@ class MeanTeacherObjective : public SemiObjective {
         target.insert(target.end(), moved.begin(), moved.end());
       }
     }
-    const nn::GraspOutput pred = student_->forward(ag::Tensor::from_vector({n, c, sz, sz}, strong));
-    return nn::grasp_loss(pred, ag::Tensor::from_vector({n, 4, sz, sz}, target), cfg_.loss);
+    if (ranks_ == 1) {
+      const nn::GraspOutput pred = student_->forward(ag::Tensor::from_vector({n, c, sz, sz}, strong));
+      return nn::grasp_loss(pred, ag::Tensor::from_vector({n, 4, sz, sz}, target), cfg_.loss);
+    }
+    const nn::GraspLossDenominators whole =
+        nn::grasp_loss_denominators(ag::Tensor::from_vector({n, 4, sz, sz}, target), cfg_.loss);
+    const std::vector<float> mine(target.begin() + static_cast<long>(4 * plane) * from,
+                                  target.begin() + static_cast<long>(4 * plane) * to);
+    ag::DataParallelContext shard = ag::data_parallel();
+    shard.batch_offset = from;
+    const ag::DataParallelScope at_shard(shard);
+    const int64_t mine_n = to - from;
+    const nn::GraspOutput pred = student_->forward(ag::Tensor::from_vector({mine_n, c, sz, sz}, strong));
+    return nn::grasp_loss(pred, ag::Tensor::from_vector({mine_n, 4, sz, sz}, mine), cfg_.loss, &whole);
   }
 
   std::shared_ptr<nn::GraspModel> teacher_;
   std::shared_ptr<TeacherHook> hook_;
   const data::Dataset* dataset_ = nullptr;  // the run's, from prepare (it outlives the loop)
   std::vector<size_t> pool_;
+  int rank_ = 0, ranks_ = 1;  // from prepare: this process's shard of the unlabelled crops
 };
 
 }  // namespace

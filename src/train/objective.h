@@ -64,10 +64,11 @@ class Objective {
   virtual std::string describe();  // for train.log, e.g. "ginnet (592300 trainable parameters)"
 
   // Once before training, with the run's images: `train` (labelled, validation carved out), `val`,
-  // and the number of data-parallel ranks. An objective that also reads the split's other images
-  // (the unlabelled ones) keeps what it needs here. Default: nothing.
+  // and this process's place among the data-parallel ranks (rank 0 of 1 alone). An objective that
+  // also reads the split's other images (the unlabelled ones) keeps what it needs here. Default: nothing.
   virtual void prepare(const data::Dataset& /*dataset*/, const data::Split& /*split*/,
-                       const std::vector<size_t>& /*train*/, const std::vector<size_t>& /*val*/, int /*ranks*/) {}
+                       const std::vector<size_t>& /*train*/, const std::vector<size_t>& /*val*/, int /*rank*/,
+                       int /*ranks*/) {}
 
   // What the batch's loss terms are means over (default: {images}; the grasp loss: its pixel
   // weights' sums). A data-parallel loop sums them over the ranks into the global batch's.

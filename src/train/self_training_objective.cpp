@@ -50,6 +50,7 @@ class SelfTrainingObjective : public SemiObjective {
     eval::PseudoLabelOptions o;
     o.framing = eval::parse_framing("center", cfg_.data.output_size);  // as grasp predict --crop center reads a frame
     o.detect.detect.peaks.num_peaks = cfg_.semi.pseudo_top_k;
+    o.detect.detect.peaks.min_distance = cfg_.semi.pseudo_min_distance;
     o.detect.detect.peaks.threshold_abs = cfg_.semi.confidence;
     const bool reads_depth = teacher->config.input_channels != 3;
     asked_ = 0;

@@ -251,7 +251,7 @@ RunSummary run_training(const TrainConfig& cfg, const RunOptions& opt) {
   train_idx.erase(std::unique(train_idx.begin(), train_idx.end()), train_idx.end());
   GRASP_CHECK(!train_idx.empty(), "train: split '", cfg.data.split, "' with labels '", cfg.data.labels,
               "' leaves no training image");
-  objective->prepare(*dataset, split, train_idx, val_idx, group.size());
+  objective->prepare(*dataset, split, train_idx, val_idx, group.rank(), group.size());
   const std::string protocol = objective->reference_protocol();
   {
     data::Split fit = split;

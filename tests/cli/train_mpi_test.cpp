@@ -57,13 +57,13 @@ constexpr Tolerance kClose{1e-4, 1e-4, 1e-4, 1e-4};
 // 10 synthetic scenes (8 train, 2 test) and a tiny GI-NNet with dropout, augmentation and the
 // weighted loss of configs/ginnet_cornell75.yaml (its means divide by batch-dependent sums), one step
 // of a global batch of 4 per epoch, so that metrics.csv holds the loss of every step.
-fs::path tiny_config(const Scratch& s, const std::string& train_extra, int batch_size = 4) {
+fs::path tiny_config(const Scratch& s, const std::string& train_extra, int batch_size = 4, int output_size = 32) {
   const fs::path data = s.dir / "data", cfg = s.dir / "tiny.yaml";
   if (!fs::exists(data)) {
     EXPECT_EQ(grasp::testing::run_grasp(s, "synth --out " + data.string() + " --n 10 --seed 4").code, 0);
   }
   std::ofstream(cfg) << "model: {arch: ginnet, channel_size: 4, dropout: true, dropout_prob: 0.3}\n"
-                        "data: {root: '" << data.string() << "', dataset: synthetic, output_size: 32, split: 'seq:0.8', val_fraction: 0}\n"
+                        "data: {root: '" << data.string() << "', dataset: synthetic, output_size: " << output_size << ", split: 'seq:0.8', val_fraction: 0}\n"
                         "augment: {flip: true, rotate_deg: 20, translate_px: 3}\n"
                                                 "loss: {grasp_pixel_weight: 5, angle_width_on_grasps: true}\n"
                         "train: {batch_size: " << batch_size << ", steps_per_epoch: 1, seed: 3, threads: 1" << train_extra << "}\n";
@@ -313,4 +313,78 @@ TEST(TrainMpi, AnErrorEveryRankMeetsIsOneLineAndTooSmallBatchesAreRefused) {
   size_t lines = 0;
   for (size_t at = r.err.find("grasp: error:"); at != std::string::npos; at = r.err.find("grasp: error:", at + 1)) ++lines;
   EXPECT_EQ(lines, 1u) << r.err;
+}
+
+// Step k of two ranks from the one-process run's state after step k - 1 (k = 1: from the start) equals
+// the one-process run's step k: the data-parallel step itself, which no drift of a free-running pair of
+// runs can blur (a semi-supervised loss thresholds the teacher's maps: a rounding-level change of a
+// weight flips pixels across the threshold and the trajectories part at 1e-4 within a few steps).
+void expect_same_steps(const Scratch& s, const std::string& args, const std::string& tag, std::initializer_list<int> steps) {
+  const fs::path ref = s.dir / (tag + "_ref");
+  int done = 0;
+  for (const int k : steps) {
+    SCOPED_TRACE(tag + " step " + std::to_string(k));
+    if (k - 1 > done) {  // the one-process run, up to step k - 1
+      ASSERT_EQ(train(s, 0, (done == 0 ? args + " --out " : std::string("--resume ")) + ref.string() +
+                                " --set train.epochs=" + std::to_string(k - 1)).code, 0);
+      done = k - 1;
+    }
+    const fs::path fork = s.dir / (tag + "_fork" + std::to_string(k)), first = s.dir / (tag + "_first");
+    const CliRun stepped = k == 1 ? train(s, 2, args + " --set train.epochs=1 --out " + fork.string())
+                                  : (fs::copy(ref, fork, fs::copy_options::recursive),
+                                     train(s, 2, "--resume " + fork.string() + " --set train.epochs=" + std::to_string(k)));
+    ASSERT_EQ(stepped.code, 0) << stepped.out << stepped.err;
+    if (k == 1) {
+      ASSERT_EQ(train(s, 0, args + " --set train.epochs=1 --out " + first.string()).code, 0);
+    } else {
+      ASSERT_EQ(train(s, 0, "--resume " + ref.string() + " --set train.epochs=" + std::to_string(k)).code, 0);
+      done = k;
+    }
+    expect_same_run(k == 1 ? first : ref, fork, kClose, tag + ": step " + std::to_string(k) + " from the same state");
+  }
+}
+
+// The mean teacher across ranks: each rank's shard of the labelled batch and of the step's unlabelled
+// crops, the teacher updated on every rank from the same student (never sent): a step of two ranks
+// with synchronised batch norm is the step of one process, the teacher's weights included (checkpoint
+// tensors optim.hook.mean_teacher.*, compared with the optimizer's state); fewer crops than ranks
+// are refused.
+TEST(TrainMpi, MeanTeacherStepOfTwoRanksIsTheStepOfOneProcess) {
+  REQUIRE_MPI();
+  const Scratch s("train_mpi_mean_teacher");
+  const fs::path cfg = tiny_config(s, ", epochs: 12, sync_batchnorm: true, objective: mean_teacher}\n"
+                                      "semi: {unlabelled_batch: 4, rampup_steps: 3, confidence: 0.05");
+  const std::string args = cfg.string() + " --set data.labels=train:0.5:1";
+  expect_same_steps(s, args, "mt", {1, 6, 12});
+  const auto cons = column(s.dir / "mt_ref", "loss_cons");
+  ASSERT_EQ(cons.size(), 12u);
+  EXPECT_GT(cons.back(), 0.0) << "no consistency term: the test compares nothing of the teacher";
+  EXPECT_TRUE(grasp::read_safetensors(s.dir / "mt_ref/checkpoints/last.safetensors").contains("optim.hook.mean_teacher.conv1.weight"))
+      << "the teacher is not in the checkpoint";
+
+  const CliRun few = train(s, 3, args + " --set semi.unlabelled_batch=2 --out " + (s.dir / "few").string());
+  EXPECT_EQ(few.code, 2) << few.err;
+  EXPECT_NE(few.err.find("key 'semi.unlabelled_batch': expected at least one unlabelled crop per data-parallel rank (3 ranks), got 2"),
+            std::string::npos)
+      << few.err;
+}
+
+// Self-training across ranks: every rank pseudo-labels the same images with the same teacher, the
+// batches of labelled and pseudo-labelled images are sharded with their image weights in the global
+// denominators: a step of two ranks is the step of one process.
+TEST(TrainMpi, SelfTrainingStepOfTwoRanksIsTheStepOfOneProcess) {
+  REQUIRE_MPI();
+  const Scratch s("train_mpi_self_training");
+  const fs::path cfg = tiny_config(s, ", epochs: 12, sync_batchnorm: true");
+  const std::string labels = " --set data.labels=train:0.5:1";
+  ASSERT_EQ(train(s, 0, cfg.string() + labels + " --out " + (s.dir / "teacher").string()).code, 0);
+  const std::string args = cfg.string() + labels +
+                           " --set train.objective=self_training --set semi.confidence=0.05 --set semi.pseudo_min_distance=4"
+                           " --set semi.teacher_checkpoint=" +
+                           (s.dir / "teacher/checkpoints/best.safetensors").string();
+  expect_same_steps(s, args, "st", {1, 6, 12});
+  const std::string log = slurp(s.dir / "st_fork12" / "train.log");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(log, m, std::regex(R"(self-training: ([0-9]+) of ([0-9]+) unlabelled images pseudo-labelled)"))) << log;
+  EXPECT_GT(std::stoi(m[1]), 0) << "no pseudo-label: the test compares supervised runs";
 }

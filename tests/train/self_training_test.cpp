@@ -130,6 +130,9 @@ TEST(SelfTraining, BadSettingsNameTheirKey) {
   EXPECT_NE(error_of([&] { tiny(root, {"data.labels=all"}); }).find("data.labels"), std::string::npos);
   EXPECT_NE(error_of([&] { tiny(root, {"semi.pseudo_weight=0"}); }).find("semi.pseudo_weight"), std::string::npos);
   EXPECT_NE(error_of([&] { tiny(root, {"semi.pseudo_top_k=0"}); }).find("semi.pseudo_top_k"), std::string::npos);
+  EXPECT_NE(error_of([&] { tiny(root, {"semi.pseudo_min_distance=112"}); })
+                .find("key 'semi.pseudo_min_distance': expected at least 1 px and less than half of data.output_size"),
+            std::string::npos);
   const fs::path vqvae = fs::path(GRASP_SOURCE_DIR) / "models" / "vqvae_cornell75.safetensors";
   const std::string not_grasp = error_of([&] { make_objective(tiny(root, {"semi.teacher_checkpoint=" + vqvae.string()}))->open_data(); });
   EXPECT_NE(not_grasp.find("key 'semi.teacher_checkpoint': "), std::string::npos) << not_grasp;
