@@ -86,9 +86,10 @@ for r in $(seq 1 "$draws"); do
   runs+=("random_r$r")
 done
 
-out_abs=$(cd "$out" && pwd)
+# As OUT was given (relative to here, or absolute): each run's config.yaml names its ids file relative
+# to itself then, so a record made with a relative OUT is portable.
 for run in "${runs[@]}"; do
-  grid_run "$out/runs/$run" "$config" "${extra[@]}" --set "data.labels=ids:$out_abs/labels_$run.txt"
+  grid_run "$out/runs/$run" "$config" "${extra[@]}" --set "data.labels=ids:$out/labels_$run.txt"
 done
 
 {
@@ -112,5 +113,28 @@ h = z * math.sqrt(p * (1 - p) / m + z * z / (4 * m * m)) / (1 + z * z / m)
 print(f"| {sys.argv[2]} | {sys.argv[3]} | {k}/{m} | {100 * p:.1f} % | {100 * (c - h):.1f} % - {100 * (c + h):.1f} % |")
 PY
   done
+  echo
+  echo "Paired on the same 15 test images (McNemar's exact two-sided test on the discordant images):"
+  echo
+  echo "| A | B | A right, B wrong | B right, A wrong | McNemar p |"
+  echo "|---|---|---:|---:|---:|"
+  /usr/bin/python3 - "$cell/test_eval.json" "$out/runs" "${runs[@]}" <<'PY'
+import json, math, sys
+def outcomes(path):
+    r = json.load(open(path))
+    r = r[0] if isinstance(r, list) else r
+    return {i["id"]: bool(i["success"]) for i in r["per_image"]}
+def mcnemar(a, b):
+    n, k = a + b, min(a, b)
+    return 1.0 if n == 0 else min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n)
+start, runs = outcomes(sys.argv[1]), sys.argv[3:]
+res = {r: outcomes(f"{sys.argv[2]}/{r}/test_eval.json") for r in runs}
+pairs = [("suggest", r) for r in runs if r != "suggest"] + [(r, "start (the cell's 6 labels)") for r in runs]
+for a, b in pairs:
+    x, y = res[a], (start if b.startswith("start") else res[b])
+    ab = sum(x[i] and not y[i] for i in x)
+    ba = sum(y[i] and not x[i] for i in x)
+    print(f"| {a} | {b} | {ab} | {ba} | {mcnemar(ab, ba):.3f} |")
+PY
 } > "$out/result.md"
 cat "$out/result.md"
