@@ -303,7 +303,15 @@ if(GRASP_BUILD_TESTS)
                                  GRASP_TESTS_HAVE_ROS=$<BOOL:${GRASP_ROS_FOUND}>)
       add_dependencies(test_${area} grasp)
       # GRASP_POISON_UNINIT: every new tensor starts as NaN, so a read of an unwritten value fails a test.
-      gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "GRASP_POISON_UNINIT=1")
+      if(area STREQUAL "rosnode")
+        # The flood test measures the node's latency against a bound: nothing else runs beside it.
+        gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 TEST_FILTER "-RosDeployment.Flood*"
+                             PROPERTIES TIMEOUT 900 ENVIRONMENT "GRASP_POISON_UNINIT=1")
+        gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 TEST_FILTER "RosDeployment.Flood*" TEST_LIST rosnode_serial_tests
+                             PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE ENVIRONMENT "GRASP_POISON_UNINIT=1")
+      else()
+        gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "GRASP_POISON_UNINIT=1")
+      endif()
     endif()
   endforeach()
   # The labelling page in a real browser (headless Chromium through chromedriver and python3-selenium):

@@ -23,23 +23,6 @@ using namespace grasp::testing::rosnode;
 
 #if GRASP_TESTS_HAVE_ROSBAG
 
-geometry_msgs::TransformStamped transform(const Eigen::Isometry3d& T, const std::string& parent,
-                                          const std::string& child, const ros::Time& t) {
-  geometry_msgs::TransformStamped m;
-  m.header.stamp = t;
-  m.header.frame_id = parent;
-  m.child_frame_id = child;
-  m.transform.translation.x = T.translation().x();
-  m.transform.translation.y = T.translation().y();
-  m.transform.translation.z = T.translation().z();
-  const auto q = grasp::robot::quaternion_xyzw(T.linear());
-  m.transform.rotation.x = q[0];
-  m.transform.rotation.y = q[1];
-  m.transform.rotation.z = q[2];
-  m.transform.rotation.w = q[3];
-  return m;
-}
-
 // The joint positions of every grasp target, by image stamp.
 std::map<ros::Time, std::vector<double>> targets_by_stamp(Outs& out, size_t from) {
   std::map<ros::Time, std::vector<double>> by;
@@ -69,7 +52,7 @@ TEST(RosBag, PlaybackAtSeveralRatesGivesTheSameTargetsForTheSameFrames) {
     for (int k = 0; k < kFrames; ++k) {
       Eigen::Isometry3d T = cam.T_base_camera;
       T.translation().x() += 0.01 * k;
-      statics.transforms.push_back(transform(T, baxter().base_frame(), "bag_cam" + std::to_string(k), t0));
+      statics.transforms.push_back(transform_stamped(T, baxter().base_frame(), "bag_cam" + std::to_string(k), t0));
     }
     auto latched = boost::make_shared<ros::M_string>();
     (*latched)["callerid"] = "/recorder";
@@ -93,9 +76,7 @@ TEST(RosBag, PlaybackAtSeveralRatesGivesTheSameTargetsForTheSameFrames) {
   RosSession& rs = session();
   ros::NodeHandle nh;
   Outs out(nh, ns);
-  NodeProcess node(rs, s.dir, ns,
-                   {"--checkpoint", f.weights.string(), "--crop", "center", "--robot",
-                    repo("configs/robots/baxter_left.yaml").string(), "--stale-after-s", "0"});
+  NodeProcess node(rs, s.dir, ns, node_args(f, {"--stale-after-s", "0"}));
   wait_up(node, [&] { return out.connected(false); });
 
   std::map<double, std::map<ros::Time, std::vector<double>>> by_rate;

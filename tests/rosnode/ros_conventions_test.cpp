@@ -134,9 +134,7 @@ TEST(RosConventions, TfLateWaitsAndTfMissingIsNoTransform) {
   const std::string ns = "tflate";
   Outs out(nh, ns);
   Ins in(nh, ns, true);
-  NodeProcess node(rs, s.dir, ns,
-                   {"--checkpoint", f.weights.string(), "--crop", "center", "--robot",
-                    repo("configs/robots/baxter_left.yaml").string(), "--command", "grasp", "--tf-timeout-s", "3"});
+  NodeProcess node(rs, s.dir, ns, node_args(f, {"--command", "grasp", "--tf-timeout-s", "3"}));
   wait_up(node, [&] { return in.connected() && out.connected(true); });
   const ros::Time t1(1700002000, 0);
   const sensor_msgs::CameraInfo i1 = camera_info(cam, t1, "late_camera");
@@ -172,9 +170,8 @@ TEST(RosConventions, StalledCameraIsStaleAndCommandsNothing) {
   Outs out(nh, ns);
   Ins in(nh, ns, false);
   NodeProcess node(rs, s.dir, ns,
-                   {"--checkpoint", f.weights.string(), "--crop", "center", "--robot",
-                    repo("configs/robots/baxter_left.yaml").string(), "--camera", repo(kMetresCamera).string(),
-                    "--command", "grasp", "--command-repeat-hz", "20", "--command-hold-s", "60", "--stale-after-s", "1"});
+                   node_args(f, {"--camera", repo(kMetresCamera).string(), "--command", "grasp",
+                                  "--command-repeat-hz", "20", "--command-hold-s", "60", "--stale-after-s", "1"}));
   wait_up(node, [&] { return in.connected() && out.connected(true); });
   sensor_msgs::Image c = image_message(f.rgb_img, "rgb8", ros::Time(0)), d = image_message(f.depth_img, "32FC1", ros::Time(0));
   std::atomic<bool> streaming{true};
@@ -232,9 +229,7 @@ TEST(RosConventions, MalformedMessagesAreStatusesOnly) {
   send_static(cam.T_base_camera, "mal_camera");
   Outs out(nh, ns);
   Ins in(nh, ns, true);
-  NodeProcess node(rs, s.dir, ns,
-                   {"--checkpoint", f.weights.string(), "--crop", "center", "--robot",
-                    repo("configs/robots/baxter_left.yaml").string(), "--command", "grasp", "--stale-after-s", "0"});
+  NodeProcess node(rs, s.dir, ns, node_args(f, {"--command", "grasp", "--stale-after-s", "0"}));
   wait_up(node, [&] { return in.connected() && out.connected(true); });
   int k = 0;
   const auto frame = [&](sensor_msgs::Image c, sensor_msgs::Image d, sensor_msgs::CameraInfo i) {
@@ -295,9 +290,8 @@ TEST(RosConventions, OutsideTheWorkspaceBoxIsRefused) {
   Ins in(nh, ns, false);
   // The pcd0153 grasp lies at z = -0.055 m in the base frame: a box above the table at z >= 0 excludes it.
   NodeProcess node(rs, s.dir, ns,
-                   {"--checkpoint", f.weights.string(), "--crop", "center", "--robot",
-                    repo("configs/robots/baxter_left.yaml").string(), "--camera", repo(kMetresCamera).string(),
-                    "--command", "grasp", "--workspace-min", "0,-1,0", "--workspace-max", "1.2,1,1"});
+                   node_args(f, {"--camera", repo(kMetresCamera).string(), "--command", "grasp",
+                                  "--workspace-min", "0,-1,0", "--workspace-max", "1.2,1,1"}));
   wait_up(node, [&] { return in.connected() && out.connected(true); });
   const ros::Time t(1700005000, 0);
   in.send(image_message(f.rgb_img, "rgb8", t), image_message(f.depth_img, "32FC1", t));
@@ -320,10 +314,7 @@ TEST(RosConventions, MasterKilledAndRestartedTheNodeRegistersAgain) {
   const std::string ns = "restart";
   auto out = std::make_unique<Outs>(nh, ns);
   auto in = std::make_unique<Ins>(nh, ns, false);
-  NodeProcess node(rs, s.dir, ns,
-                   {"--checkpoint", f.weights.string(), "--crop", "center", "--robot",
-                    repo("configs/robots/baxter_left.yaml").string(), "--camera", repo(kMetresCamera).string(),
-                    "--command", "grasp"});
+  NodeProcess node(rs, s.dir, ns, node_args(f, {"--camera", repo(kMetresCamera).string(), "--command", "grasp"}));
   wait_up(node, [&] { return in->connected() && out->connected(true); });
   in->send(image_message(f.rgb_img, "rgb8", ros::Time(1700006000, 0)),
            image_message(f.depth_img, "32FC1", ros::Time(1700006000, 0)));

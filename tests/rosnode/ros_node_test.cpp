@@ -40,44 +40,6 @@ class RosEnvironment : public ::testing::Environment {
 };
 [[maybe_unused]] ::testing::Environment* const g_env = ::testing::AddGlobalTestEnvironment(new RosEnvironment);
 
-// Every output of a node in namespace `ns`, subscribed before anything is published.
-struct Outputs {
-  Outputs(ros::NodeHandle& nh, const std::string& ns)
-      : pose(nh, "/" + ns + "/grasp/pose"),
-        pregrasp(nh, "/" + ns + "/grasp/joint_target/pregrasp"),
-        grasp(nh, "/" + ns + "/grasp/joint_target/grasp"),
-        status(nh, "/" + ns + "/grasp/status"),
-        command(nh, "/" + ns + "/robot/limb/left/joint_command") {}
-  bool connected(bool with_command) {
-    return pose.publishers() && pregrasp.publishers() && grasp.publishers() && status.publishers() &&
-           (!with_command || command.publishers());
-  }
-  Inbox<geometry_msgs::PoseStamped> pose;
-  Inbox<sensor_msgs::JointState> pregrasp, grasp;
-  Inbox<std_msgs::String> status;
-  Inbox<baxter_core_msgs::JointCommand> command;
-};
-
-struct Inputs {
-  Inputs(ros::NodeHandle& nh, const std::string& ns)
-      : rgb(nh.advertise<sensor_msgs::Image>("/" + ns + "/camera/color/image_raw", 4)),
-        depth(nh.advertise<sensor_msgs::Image>("/" + ns + "/camera/aligned_depth_to_color/image_raw", 4)) {}
-  bool connected() const { return rgb.getNumSubscribers() > 0 && depth.getNumSubscribers() > 0; }
-  void send(const sensor_msgs::Image& c, const sensor_msgs::Image& d) {
-    rgb.publish(c);
-    depth.publish(d);
-  }
-  ros::Publisher rgb, depth;
-};
-
-// Waits until the node (still running) is connected both ways; the node's log on failure.
-void wait_connected(NodeProcess& node, Inputs& in, Outputs& out, bool with_command) {
-  const bool ok = wait_until([&] { return !node.running() || (in.connected() && out.connected(with_command)); },
-                             kNodeStartS);
-  ASSERT_TRUE(node.running()) << "the node exited:\n" << node.log();
-  ASSERT_TRUE(ok) << "no connection within " << kNodeStartS << " s:\n" << node.log();
-}
-
 // The real pair, published as rgb8 + 32FC1 (metres, the camera YAML's intrinsics): the pose, both
 // JointStates and the JointCommand equal `grasp plan`'s answer for `grasp predict`'s best grasp; the
 // same frame again as bgr8 gives the same targets.
@@ -93,12 +55,12 @@ TEST(RosNode, RealCornellPairGivesTheJointTargetsOfGraspPlan) {
   RosSession& ros_session = session();
   ros::NodeHandle nh;
   const std::string ns = "real";
-  Outputs out(nh, ns);
-  Inputs in(nh, ns);
+  Outs out(nh, ns);
+  Ins in(nh, ns, false);
   NodeProcess node(ros_session, s.dir, ns,
                    {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", camera.string(), "--command", "grasp"});
-  wait_connected(node, in, out, /*with_command=*/true);
+  wait_up(node, [&] { return in.connected() && out.connected(true); });
 
   const cv::Mat rgb = read_rgb(rgb_file);
   const cv::Mat depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
@@ -169,12 +131,12 @@ TEST(RosNode, UnsupportedEncodingAndOutOfReachDepthAreStatusesOnly) {
   RosSession& ros_session = session();
   ros::NodeHandle nh;
   const std::string ns = "status";
-  Outputs out(nh, ns);
-  Inputs in(nh, ns);
+  Outs out(nh, ns);
+  Ins in(nh, ns, false);
   NodeProcess node(ros_session, s.dir, ns,
                    {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", mm_camera.string(), "--command", "grasp"});
-  wait_connected(node, in, out, /*with_command=*/true);
+  wait_up(node, [&] { return in.connected() && out.connected(true); });
 
   // Three frames with a grey colour image, then three with 64-bit float depth.
   cv::Mat grey;
@@ -247,12 +209,12 @@ TEST(RosNode, OnTriggerPlansOncePerCall) {
   RosSession& ros_session = session();
   ros::NodeHandle nh;
   const std::string ns = "trigger";
-  Outputs out(nh, ns);
-  Inputs in(nh, ns);
+  Outs out(nh, ns);
+  Ins in(nh, ns, false);
   NodeProcess node(ros_session, s.dir, ns,
                    {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", camera.string(), "--on-trigger", "--trigger-timeout-s", "2", "--command", "pregrasp"});
-  wait_connected(node, in, out, /*with_command=*/true);
+  wait_up(node, [&] { return in.connected() && out.connected(true); });
   const std::string service = "/" + ns + "/grasp/plan";
   ASSERT_TRUE(ros::service::waitForService(service, ros::Duration(kNodeStartS))) << node.log();
 
@@ -327,13 +289,13 @@ TEST(RosNode, RateCapsThePlansPerSecond) {
   RosSession& ros_session = session();
   ros::NodeHandle nh;
   const std::string ns = "rate";
-  Outputs out(nh, ns);
-  Inputs in(nh, ns);
+  Outs out(nh, ns);
+  Ins in(nh, ns, false);
   NodeProcess node(ros_session, s.dir, ns,
                    {"--checkpoint", weights.string(), "--crop", "center", "--robot", repo("configs/robots/baxter_left.yaml").string(),
                     "--camera", repo("configs/cameras/realsense_d435_640x480_metres.yaml").string(), "--rate", "2",
                     "--stale-after-s", "0"});  // only plan lines, none for the stream's end
-  wait_connected(node, in, out, /*with_command=*/false);
+  wait_up(node, [&] { return in.connected() && out.connected(false); });
   const cv::Mat rgb = read_rgb(rgb_file);
   const cv::Mat depth = cv::imread(depth_file.string(), cv::IMREAD_UNCHANGED);
   sensor_msgs::Image c = image_message(rgb, "rgb8", ros::Time(0)), d = image_message(depth, "32FC1", ros::Time(0));

@@ -135,20 +135,26 @@ inline tf2_ros::StaticTransformBroadcaster& static_tf() {
   return b;
 }
 
-inline void send_static(const Eigen::Isometry3d& T_base_camera, const std::string& child) {
+// T as the transform message from `parent` to `child` at `stamp`.
+inline geometry_msgs::TransformStamped transform_stamped(const Eigen::Isometry3d& T, const std::string& parent,
+                                                         const std::string& child, const ros::Time& stamp) {
   geometry_msgs::TransformStamped m;
-  m.header.stamp = ros::Time::now();
-  m.header.frame_id = baxter().base_frame();
+  m.header.stamp = stamp;
+  m.header.frame_id = parent;
   m.child_frame_id = child;
-  m.transform.translation.x = T_base_camera.translation().x();
-  m.transform.translation.y = T_base_camera.translation().y();
-  m.transform.translation.z = T_base_camera.translation().z();
-  const auto q = grasp::robot::quaternion_xyzw(T_base_camera.linear());
+  m.transform.translation.x = T.translation().x();
+  m.transform.translation.y = T.translation().y();
+  m.transform.translation.z = T.translation().z();
+  const auto q = grasp::robot::quaternion_xyzw(T.linear());
   m.transform.rotation.x = q[0];
   m.transform.rotation.y = q[1];
   m.transform.rotation.z = q[2];
   m.transform.rotation.w = q[3];
-  static_tf().sendTransform(m);
+  return m;
+}
+
+inline void send_static(const Eigen::Isometry3d& T_base_camera, const std::string& child) {
+  static_tf().sendTransform(transform_stamped(T_base_camera, baxter().base_frame(), child, ros::Time::now()));
 }
 
 // The camera YAML's intrinsics as the driver would publish them (no distortion).
@@ -230,6 +236,15 @@ struct Files {
   GRASP_SHARED_FILE(f##_depth, std::string("data/cornell/01/") + kOkSample + "d.tiff");       \
   GRASP_SHARED_FILE(f##_weights, "weights/ginnet_authors_epoch06.safetensors");               \
   Files f{f##_rgb, f##_depth, f##_weights, read_rgb(f##_rgb), cv::imread(f##_depth.string(), cv::IMREAD_UNCHANGED)}
+
+// `grasp ros-node`'s flags for the Cornell frames: the weights, one centre crop, the left Baxter arm;
+// then `extra`.
+inline std::vector<std::string> node_args(const Files& f, std::vector<std::string> extra) {
+  std::vector<std::string> a{"--checkpoint", f.weights.string(), "--crop", "center", "--robot",
+                             repo("configs/robots/baxter_left.yaml").string()};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
 
 inline void wait_up(NodeProcess& node, const std::function<bool()>& connected) {
   const bool ok = wait_until([&] { return !node.running() || connected(); }, kNodeStartS);
