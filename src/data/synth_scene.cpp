@@ -139,11 +139,18 @@ SynthScene sample_scene(uint64_t seed, const SynthOptions& opt) {
 SynthSample generate_synth_sample(uint64_t seed, int index, const SynthOptions& options) {
   const uint64_t base = derive_seed(seed, static_cast<uint64_t>(index));
   uint64_t stream = base;
-  SynthSample sample;
-  sample.scene = sample_scene(splitmix64(stream), options);
-  sample.render = render_scene(sample.scene, splitmix64(stream), options);
-  make_synth_grasps(sample, splitmix64(stream), options);
-  return sample;
+  // A scene whose objects give no positive grasp (none fits the gripper, say) would be a Cornell
+  // image with an empty cpos file, which no reader takes: the next scene of the same stream instead.
+  constexpr int kTries = 50;
+  for (int attempt = 0; attempt < kTries; ++attempt) {
+    SynthSample sample;
+    sample.scene = sample_scene(splitmix64(stream), options);
+    sample.render = render_scene(sample.scene, splitmix64(stream), options);
+    make_synth_grasps(sample, splitmix64(stream), options);
+    if (!sample.positive.empty()) return sample;
+  }
+  GRASP_FAIL("synth: image ", index, " of seed ", seed, ": no scene of ", kTries,
+             " drawn has a positive grasp (gripper_max_opening ", options.gripper_max_opening, " m)");
 }
 
 }  // namespace grasp::data

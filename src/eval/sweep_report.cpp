@@ -57,7 +57,8 @@ const std::vector<MethodInfo>& methods() {
                                             {"ginnet_rgb", "GI-NNet RGB", {200, 110, 30}, true},
                                             {"ginnet_rgbd", "GI-NNet RGB-D", {40, 150, 40}, true},
                                             {"mean_teacher", "Mean teacher RGB-D", {160, 40, 160}, false},
-                                            {"self_training", "Self-training RGB-D", {20, 140, 200}, false}};
+                                            {"self_training", "Self-training RGB-D", {20, 140, 200}, false},
+                                            {"synth_pretrain", "Synthetic pretraining RGB-D", {120, 120, 20}, false}};
   return m;
 }
 int method_rank(const std::string& m) {

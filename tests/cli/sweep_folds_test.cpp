@@ -43,7 +43,7 @@ std::vector<std::string> lines(const std::string& text) {
 
 struct Space {
   Scratch s;
-  fs::path data, vq_cfg, cell_cfg;
+  fs::path data, vq_cfg, cell_cfg, synth_cfg;
   std::set<std::string> ids;
   explicit Space(const std::string& tag) : s(tag) {
     data = s.dir / "data";
@@ -52,13 +52,16 @@ struct Space {
     cell_cfg = s.dir / "cell.yaml";
     std::ofstream(vq_cfg) << grasp::testing::with_data(grasp::testing::kTinySweepVqvae, data.string());
     std::ofstream(cell_cfg) << grasp::testing::with_data(grasp::testing::kTinySweepCell, data.string());
+    synth_cfg = s.dir / "synth.yaml";
+    std::ofstream(synth_cfg) << grasp::testing::with_data(grasp::testing::kTinySweepSynth, "set-by-the-sweep");
     const CliRun list = run_grasp(s, "data-info --data " + data.string() + " --dataset synthetic --list");
     for (const auto& l : lines(list.out))
       if (std::regex_match(l, std::regex(R"(\S+ [0-9]+ (train\+test|train|test|-).*)"))) ids.insert(l.substr(0, l.find(' ')));
   }
-  CliRun sweep(const fs::path& out, const std::string& options) const {
-    return run_command(s, "GRASP=" + std::string(GRASP_BINARY) + " bash " + GRASP_SOURCE_DIR + "/scripts/sweep_splits.sh " +
-                              cell_cfg.string() + " " + out.string() + " --vqvae-config " + vq_cfg.string() + " " + options);
+  CliRun sweep(const fs::path& out, const std::string& options, const std::string& env = "") const {
+    return run_command(s, env + " GRASP=" + std::string(GRASP_BINARY) + " bash " + GRASP_SOURCE_DIR + "/scripts/sweep_splits.sh " +
+                              cell_cfg.string() + " " + out.string() + " --vqvae-config " + vq_cfg.string() +
+                              " --synth-config " + synth_cfg.string() + " " + options);
   }
 };
 
@@ -235,4 +238,57 @@ TEST(SweepFolds, ReportTakesTheSweepOrItsCellsFolderAndSaysWhatItWrote) {
   const CliRun bad = run_grasp(w.s, "sweep-report " + out.string());
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("a cell folder is named kK_fF_METHOD_sS"), std::string::npos) << bad.err;
+}
+
+// The record keeps no checkpoints: on a fresh clone a self-training cell's teacher is trained again
+// aside and must give the recorded test decisions before its weights are used; a record it does not
+// reproduce stops the cell. The synth_pretrain cells share one pretraining on the sweep's own
+// scenes, kept as weights without optimizer state.
+TEST(SweepFolds, MissingTeacherIsTrainedAgainAndCheckedAndSyntheticPretrainingIsSharedByTheFolds) {
+  const Space w("sweep_semi");
+  const fs::path out = w.s.dir / "out";
+  const std::string opts = "--folds 2 --fractions 1 --methods ginnet_rgbd,self_training,synth_pretrain --jobs 2"
+                           " -- --set semi.confidence=0.05 --set semi.pseudo_min_distance=4";
+  const std::string env = "SYNTH_SCENES=8";
+  const CliRun first = w.sweep(out, opts, env);
+  ASSERT_EQ(first.code, 0) << first.out << first.err;
+  for (int k : {1, 2}) {
+    const std::string cell = "k" + std::to_string(k) + "_f1_synth_pretrain_s1";
+    EXPECT_NE(slurp(out / "cells" / cell / "config.yaml").find("init_checkpoint: " + (out / "synth/pretrain/weights.safetensors").string()),
+              std::string::npos) << cell;
+    EXPECT_TRUE(fs::exists(out / "cells" / cell / "test_eval.json")) << cell;
+  }
+  EXPECT_TRUE(fs::exists(out / "synth/pretrain/weights.safetensors"));
+  EXPECT_LT(fs::file_size(out / "synth/pretrain/weights.safetensors"),
+            fs::file_size(out / "synth/pretrain/checkpoints/best.safetensors")) << "weights without the optimizer state";
+  EXPECT_EQ(count(slurp(out / "synth/pretrain/train.log"), "epoch 1:"), 1u) << "one pretraining for both folds";
+  EXPECT_NE(slurp(out / "synth/pretrain/config.yaml").find("synth/data"), std::string::npos);
+  EXPECT_NE(slurp(out / "sweep.md").find("Synthetic pretraining RGB-D"), std::string::npos) << slurp(out / "sweep.md");
+
+  // A fresh clone: the teachers' checkpoints are gone, and so is a self-training cell.
+  const fs::path teacher = out / "cells/k1_f1_ginnet_rgbd_s1";
+  const std::string teacher_log = slurp(teacher / "train.log");
+  fs::remove_all(teacher / "checkpoints");
+  fs::remove_all(out / "cells/k1_f1_self_training_s1");
+  const CliRun again = w.sweep(out, opts, env);
+  ASSERT_EQ(again.code, 0) << again.out << again.err;
+  EXPECT_NE(again.out.find("teacher k1_f1_ginnet_rgbd_s1 trained again: the recorded test decisions, weights restored"),
+            std::string::npos) << again.out;
+  EXPECT_TRUE(fs::exists(teacher / "checkpoints/best.safetensors"));
+  EXPECT_EQ(slurp(teacher / "train.log"), teacher_log) << "the record itself is not rewritten";
+  EXPECT_TRUE(fs::exists(out / "cells/k1_f1_self_training_s1/test_eval.json"));
+  EXPECT_EQ(count(again.out, "synth: "), 0u) << "the scenes are made once\n" << again.out;
+
+  // A record the retrained teacher does not reproduce: the cell stops, naming both files.
+  const fs::path t2 = out / "cells/k2_f1_ginnet_rgbd_s1";
+  auto eval = nlohmann::json::parse(slurp(t2 / "test_eval.json"));
+  eval["per_image"][0]["success"] = !eval["per_image"][0]["success"].get<bool>();
+  std::ofstream(t2 / "test_eval.json") << eval.dump();
+  fs::remove_all(t2 / "checkpoints");
+  fs::remove_all(out / "cells/k2_f1_self_training_s1");
+  const CliRun wrong = w.sweep(out, "--folds 2 --cell k2_f1_self_training_s1 " + opts.substr(opts.find(" -- ")), env);
+  EXPECT_NE(wrong.code, 0) << wrong.out;
+  EXPECT_NE(wrong.err.find("the retrained teacher decides 1 of "), std::string::npos) << wrong.err;
+  EXPECT_FALSE(fs::exists(t2 / "checkpoints/best.safetensors"));
+  EXPECT_FALSE(fs::exists(out / "cells/k2_f1_self_training_s1/test_eval.json"));
 }

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "data/cornell.h"
+#include "data/synth_random.h"
 #include "data/synth_writer.h"
 #include "support/scratch.h"
 
@@ -160,4 +161,25 @@ TEST(Synth, CommandWritesTheCornellLayoutDeterministically) {
   EXPECT_EQ(dataset.total_rects(), parse_rects(root / "a" / "01" / "pcd0100cpos.txt").size() +
                                        parse_rects(root / "a" / "01" / "pcd0101cpos.txt").size() +
                                        parse_rects(root / "a" / "01" / "pcd0102cpos.txt").size());
+}
+
+// Image 971 of seed 1 (pcd1071 of `grasp synth --n 1000 --seed 1`) first draws a scene without a
+// positive grasp, which used to be written as an empty cpos file that the Cornell reader refuses.
+TEST(Synth, AnImageWhoseFirstSceneHasNoGraspTakesTheNextSceneOfItsStream) {
+  const SynthSample s = generate_synth_sample(1, 971);
+  EXPECT_FALSE(s.positive.empty());
+  EXPECT_FALSE(s.scene.objects.empty());
+  // The first scene of the stream has none (what the regeneration is for).
+  uint64_t stream = derive_seed(1, 971);
+  SynthSample first;
+  first.scene = sample_scene(splitmix64(stream));
+  first.render = render_scene(first.scene, splitmix64(stream));
+  make_synth_grasps(first, splitmix64(stream));
+  EXPECT_TRUE(first.positive.empty());
+  // Other images are what they were: their first scene.
+  const SynthSample a = generate_synth_sample(1, 970);
+  stream = derive_seed(1, 970);
+  const SynthScene scene = sample_scene(splitmix64(stream));
+  const uint64_t noise = splitmix64(stream);
+  EXPECT_EQ(cv::norm(a.render.bgr, render_scene(scene, noise).bgr, cv::NORM_INF), 0.0);
 }

@@ -20,6 +20,14 @@ inline const char* kTinySweepCell =
     "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 1, threads: 1}\n"
     "vqvae: {num_hiddens: 16, num_residual_hiddens: 4, embedding_dim: 8, num_embeddings: 16}\n";
 
+// The synth_pretrain cells' pretraining (--synth-config): the cells' GI-NNet RGB-D on the sweep's own
+// scenes (it sets data.root), tested on a quarter of them.
+inline const char* kTinySweepSynth =
+    "model: {arch: ginnet, input_channels: 4, channel_size: 4}\n"
+    "data: {root: DATA, dataset: synthetic, split: 'seq:0.75', output_size: 64, val_fraction: 0.25}\n"
+    "augment: {preset: none}\n"
+    "train: {epochs: 2, batch_size: 2, steps_per_epoch: 2, seed: 1, threads: 1}\n";
+
 // `text` with every DATA replaced by `data`.
 inline std::string with_data(std::string text, const std::string& data) {
   for (size_t at; (at = text.find("DATA")) != std::string::npos;) text.replace(at, 4, data);

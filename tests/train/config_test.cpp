@@ -154,6 +154,16 @@ TEST(TrainConfig, TheFewLabelConfigsAreTheSweepsRecipes) {
   std::vector<std::string> st = rgbd;
   st.insert(st.end(), {"train.objective=self_training", "semi.teacher_checkpoint=" + (configs / "../runs/few_labels_cornell/checkpoints/best.safetensors").string()});
   EXPECT_EQ(to_yaml(load_config(configs / "self_training_cornell.yaml")), to_yaml(load_config(configs / "rginnet_cornell.yaml", st)));
+  // The synthetic pretraining trains the cells' model with their schedule, targets and loss; only
+  // its data (synthetic scenes, with validation and test scenes) differs.
+  const TrainConfig cell = load_config(configs / "few_labels_cornell.yaml");
+  TrainConfig synth = load_config(configs / "synth_pretrain_cornell.yaml");
+  EXPECT_EQ(synth.data.dataset, "synthetic");
+  EXPECT_EQ(synth.data.target_quality, cell.data.target_quality);
+  EXPECT_EQ(synth.data.target_width_scale, cell.data.target_width_scale);
+  EXPECT_EQ(synth.data.output_size, cell.data.output_size);
+  synth.data = cell.data;
+  EXPECT_EQ(to_yaml(synth), to_yaml(cell));
 }
 
 // The config's YAML with data.root as the folder it names (a shared folder reached through a
