@@ -33,10 +33,8 @@ std::map<ros::Time, std::vector<double>> targets_by_stamp(Outs& out, size_t from
 
 TEST(RosBag, PlaybackAtSeveralRatesGivesTheSameTargetsForTheSameFrames) {
   GRASP_ROS_FILES(f);
-  const fs::path camera_yaml = repo(kMetresCamera);
-  const grasp::robot::Camera cam = grasp::robot::Camera::load(camera_yaml.string());
   Scratch s("rosbag_play");
-  const Reference ref = reference_plan(s, f.weights, f.rgb, f.depth, camera_yaml, "ok");
+  const auto [camera_yaml, cam, ref] = metres_scene(s, f);
   ASSERT_EQ(ref.plan["status"], "ok") << ref.plan.dump();
 
   // The bag: the scene seen by four camera frames 1 cm apart along the base x axis (four different

@@ -36,19 +36,14 @@ using namespace grasp::testing::rosnode;
 // a Marker (its corners around the plan's base point) and an annotated image; /diagnostics reports it.
 TEST(RosConventions, ParametersCameraInfoAndTfGiveTheTargetsOfGraspPlan) {
   GRASP_ROS_FILES(f);
-  const fs::path camera_yaml = repo(kMetresCamera);
-  const grasp::robot::Camera cam = grasp::robot::Camera::load(camera_yaml.string());
   Scratch s("rosconv_params");
-  const Reference ref = reference_plan(s, f.weights, f.rgb, f.depth, camera_yaml, "ok");
+  const auto [camera_yaml, cam, ref] = metres_scene(s, f);
   ASSERT_EQ(ref.plan["status"], "ok") << ref.plan.dump();
 
   RosSession& rs = session();
   ros::NodeHandle nh;
   const std::string ns = "conv";
-  ros::param::set("/" + ns + "/grasp/checkpoint", f.weights.string());
-  ros::param::set("/" + ns + "/grasp/robot", repo("configs/robots/baxter_left.yaml").string());
-  ros::param::set("/" + ns + "/grasp/crop", std::string("center"));
-  ros::param::set("/" + ns + "/grasp/command", std::string("grasp"));
+  set_private_params(ns, f, {{"command", "grasp"}});
   send_static(cam.T_base_camera, "conv_camera");
   tf2_ros::Buffer buffer;
   tf2_ros::TransformListener listener(buffer);

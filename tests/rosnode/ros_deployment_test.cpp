@@ -80,10 +80,8 @@ double quantile(std::vector<double> v, double q) {
 TEST(RosDeployment, RoslaunchStartsTheNodeFromTheLaunchFileAndItPlans) {
   GRASP_ROS_FILES(f);
   ASSERT_EQ(access("/usr/bin/roslaunch", X_OK), 0) << "roslaunch not found (Debian python3-roslaunch)";
-  const fs::path camera_yaml = repo(kMetresCamera);
-  const grasp::robot::Camera cam = grasp::robot::Camera::load(camera_yaml.string());
   Scratch s("rosdeploy_launch");
-  const Reference ref = reference_plan(s, f.weights, f.rgb, f.depth, camera_yaml, "ok");
+  const auto [camera_yaml, cam, ref] = metres_scene(s, f);
   ASSERT_EQ(ref.plan["status"], "ok") << ref.plan.dump();
   RosSession& rs = session();
   ros::NodeHandle nh;
@@ -131,10 +129,7 @@ TEST(RosDeployment, NodeletToolLoadsTheNodeletIntoAManagerAndItPlans) {
   RosSession& rs = session();
   ros::NodeHandle nh;
   const std::string ns = "nodelets";
-  ros::param::set("/" + ns + "/grasp/checkpoint", f.weights.string());
-  ros::param::set("/" + ns + "/grasp/robot", repo("configs/robots/baxter_left.yaml").string());
-  ros::param::set("/" + ns + "/grasp/camera", camera_yaml.string());
-  ros::param::set("/" + ns + "/grasp/crop", std::string("center"));
+  set_private_params(ns, f, {{"camera", camera_yaml.string()}});
   Outs out(nh, ns);
   Ins in(nh, ns, false);
   fs::create_directories(s.dir / "manager");

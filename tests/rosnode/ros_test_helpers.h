@@ -246,6 +246,28 @@ inline std::vector<std::string> node_args(const Files& f, std::vector<std::strin
   return a;
 }
 
+// The node's ~private parameters under /NS/grasp for the Cornell frames, as node_args gives them as
+// flags (the weights, one centre crop, the left Baxter arm), then `extra` (name, value).
+inline void set_private_params(const std::string& ns, const Files& f,
+                               const std::vector<std::pair<std::string, std::string>>& extra) {
+  ros::param::set("/" + ns + "/grasp/checkpoint", f.weights.string());
+  ros::param::set("/" + ns + "/grasp/robot", repo("configs/robots/baxter_left.yaml").string());
+  ros::param::set("/" + ns + "/grasp/crop", std::string("center"));
+  for (const auto& [name, value] : extra) ros::param::set("/" + ns + "/grasp/" + name, value);
+}
+
+// The metres camera of the Cornell frames and `grasp plan`'s reference through it (callers assert
+// that it plans ok): const auto [camera_yaml, cam, ref] = metres_scene(s, f);
+struct MetresScene {
+  fs::path camera_yaml;
+  grasp::robot::Camera cam;
+  Reference ref;
+};
+inline MetresScene metres_scene(const Scratch& s, const Files& f) {
+  const fs::path yaml = repo(kMetresCamera);
+  return {yaml, grasp::robot::Camera::load(yaml.string()), reference_plan(s, f.weights, f.rgb, f.depth, yaml, "ok")};
+}
+
 inline void wait_up(NodeProcess& node, const std::function<bool()>& connected) {
   const bool ok = wait_until([&] { return !node.running() || connected(); }, kNodeStartS);
   ASSERT_TRUE(node.running()) << "the node exited:\n" << node.log();
