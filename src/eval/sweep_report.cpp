@@ -458,8 +458,12 @@ Sweep read_sweep(const fs::path& given) {
     for (const auto& e : fs::directory_iterator(s.out / "vqvae"))
       if (e.is_directory() && fs::exists(e.path() / "test_eval.json")) {  // finished, as the cells counted
         s.vqvae_minutes += minutes_of(e.path() / "metrics.csv");
-        for (const auto& w : wall_of(e.path())) s.vqvae_wall.push_back(w);
+        for (const auto& w : wall_of(e.path())) s.pretraining_wall.push_back(w);
       }
+  if (const fs::path synth = s.out / "synth" / "pretrain"; fs::exists(synth / "test_eval.json")) {
+    s.synth_minutes = minutes_of(synth / "metrics.csv");
+    for (const auto& w : wall_of(synth)) s.pretraining_wall.push_back(w);
+  }
   return s;
 }
 
@@ -509,7 +513,7 @@ std::string markdown(const Sweep& sweep, const std::vector<Group>& groups, const
   md += "\n## Every cell\n\n| fold | fraction | labelled images | method | seed | test correct | accuracy | best epoch | training min |\n"
         "|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
   double cell_minutes = 0;
-  std::vector<std::pair<double, double>> spans = sweep.vqvae_wall;
+  std::vector<std::pair<double, double>> spans = sweep.pretraining_wall;
   for (const auto& c : cells) {
     md += "| " + std::to_string(c.fold) + " | " + fmt("%g", c.fraction) + " | " + std::to_string(c.labelled) + " | " +
           method_label(c.method) + " | " + std::to_string(c.seed) + " | " + std::to_string(c.correct) + "/" +
@@ -520,8 +524,9 @@ std::string markdown(const Sweep& sweep, const std::vector<Group>& groups, const
   }
   const double wall = union_hours(spans);
   md += "\nCompute: " + fmt("%.1f", cell_minutes / 60) + " cell-hours in " + std::to_string(cells.size()) +
-        " cells and " + fmt("%.1f", sweep.vqvae_minutes / 60) + " in the VQ-VAE pretraining (the epochs' seconds of "
-        "every metrics.csv); " + (wall > 0 ? fmt("%.1f", wall) + " wall-hours in which at least one of them ran (wall.txt)"
+        " cells and " + fmt("%.1f", sweep.vqvae_minutes / 60) + " in the VQ-VAE pretraining" +
+        (sweep.synth_minutes > 0 ? ", " + fmt("%.1f", sweep.synth_minutes / 60) + " in the synthetic pretraining" : "") +
+        " (the epochs' seconds of every metrics.csv); " + (wall > 0 ? fmt("%.1f", wall) + " wall-hours in which at least one of them ran (wall.txt)"
                                             : std::string("wall-hours not recorded (no wall.txt)")) + ".\n";
 
   md += "\nFor reference only, not ours (the paper's Table 2: 89 test images, the epoch selected on them):\n\n"

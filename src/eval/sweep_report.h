@@ -28,7 +28,8 @@ struct Sweep {
   std::string stamp;                // the whole line of sweep_protocol.txt ("" for an older sweep)
   std::vector<SweepCell> cells;     // sorted by fraction, method, seed, fold
   double vqvae_minutes = 0;         // the finished VQ-VAE pretrainings' training minutes (OUT/vqvae/*/metrics.csv)
-  std::vector<std::pair<double, double>> vqvae_wall;  // their training sessions' (start, end), where recorded
+  double synth_minutes = 0;         // the finished synthetic pretraining's (OUT/synth/pretrain/metrics.csv), if any
+  std::vector<std::pair<double, double>> pretraining_wall;  // the pretrainings' sessions' (start, end), where recorded
 };
 
 // Reads OUT (the folder given to scripts/sweep_splits.sh) or OUT/cells. Throws naming the folder and

@@ -264,6 +264,8 @@ TEST(SweepFolds, MissingTeacherIsTrainedAgainAndCheckedAndSyntheticPretrainingIs
   EXPECT_EQ(count(slurp(out / "synth/pretrain/train.log"), "epoch 1:"), 1u) << "one pretraining for both folds";
   EXPECT_NE(slurp(out / "synth/pretrain/config.yaml").find("synth/data"), std::string::npos);
   EXPECT_NE(slurp(out / "sweep.md").find("Synthetic pretraining RGB-D"), std::string::npos) << slurp(out / "sweep.md");
+  EXPECT_NE(slurp(out / "sweep.md").find(" in the VQ-VAE pretraining, 0.0 in the synthetic pretraining ("), std::string::npos)
+      << "its compute counted";
 
   // A fresh clone: the teachers' checkpoints are gone, and so is a self-training cell.
   const fs::path teacher = out / "cells/k1_f1_ginnet_rgbd_s1";
