@@ -21,7 +21,7 @@ AugmentOptions AugmentOptions::reference() {
 
 bool AugmentOptions::enabled() const {
   return rotate90 || zoom_min != 1.0 || zoom_max != 1.0 || rotate_deg != 0 || translate_px != 0 || flip ||
-         brightness != 0 || contrast != 0;
+         brightness != 0 || contrast != 0 || depth_ramp != 0;
 }
 
 void AugmentOptions::validate() const {
@@ -31,6 +31,8 @@ void AugmentOptions::validate() const {
   GRASP_CHECK(translate_px >= 0, "augment: expected translate_px >= 0, got ", translate_px);
   GRASP_CHECK(brightness >= 0 && brightness <= 1, "augment: expected brightness in [0, 1], got ", brightness);
   GRASP_CHECK(contrast >= 0 && contrast < 1, "augment: expected contrast in [0, 1), got ", contrast);
+  GRASP_CHECK(depth_ramp >= 0 && depth_ramp <= 0.01, "augment: expected depth_ramp in [0, 0.01] metres per pixel, got ",
+              depth_ramp);
 }
 
 SampleTransform draw_transform(const AugmentOptions& o, uint64_t seed) {
@@ -44,6 +46,7 @@ SampleTransform draw_transform(const AugmentOptions& o, uint64_t seed) {
   const bool flip = rng.bernoulli(0.5);
   const double brightness = rng.uniform(-1, 1);
   const double contrast = rng.uniform(-1, 1);
+  const double ramp = rng.uniform(0, 1), ramp_direction = rng.uniform(-M_PI, M_PI);
 
   SampleTransform t;
   // The reference's choice from [0, pi/2, 2 pi/2, 3 pi/2], computed the same way.
@@ -55,6 +58,8 @@ SampleTransform draw_transform(const AugmentOptions& o, uint64_t seed) {
   t.flip = o.flip && flip;
   t.brightness = brightness * o.brightness;
   t.contrast = 1 + contrast * o.contrast;
+  t.depth_ramp_r = ramp * o.depth_ramp * std::sin(ramp_direction);
+  t.depth_ramp_c = ramp * o.depth_ramp * std::cos(ramp_direction);
   return t;
 }
 

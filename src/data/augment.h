@@ -21,6 +21,8 @@ struct AugmentOptions {
   bool flip = false;        // horizontal flip with probability 1/2
   double brightness = 0;    // RGB offset uniform in [-brightness, brightness] (fraction of 255)
   double contrast = 0;      // RGB contrast factor uniform in [1 - contrast, 1 + contrast]
+  double depth_ramp = 0;    // a plane added to the depth: slope uniform in [0, depth_ramp] metres per
+                            // pixel in a uniform direction (camera tilt; a point cloud's offset origin)
 
   static AugmentOptions none() { return {}; }
   // The reference training augmentation: 90-degree rotations and zoom in [0.5, 1.0].
@@ -42,6 +44,7 @@ void for_each_augment_field(O& o, F&& f) {
   f("flip", o.flip);
   f("brightness", o.brightness);
   f("contrast", o.contrast);
+  f("depth_ramp", o.depth_ramp);
 }
 
 // The transform for one draw. Every component is drawn from `seed` in a fixed order whether it is

@@ -116,6 +116,17 @@ cv::Mat rotated_region(const cv::Mat& src, double deg, const Framing2D& f) {
 }
 
 // DepthImage.normalise: subtract the mean, clip to [-1, 1].
+// Adds the plane slope_r * (r - centre) + slope_c * (c - centre) to the finite, positive depths.
+void add_depth_ramp(cv::Mat& depth, double slope_r, double slope_c) {
+  if (slope_r == 0 && slope_c == 0) return;
+  const double cr = (depth.rows - 1) / 2.0, cc = (depth.cols - 1) / 2.0;
+  for (int r = 0; r < depth.rows; ++r) {
+    float* p = depth.ptr<float>(r);
+    for (int c = 0; c < depth.cols; ++c)
+      if (std::isfinite(p[c]) && p[c] > 0) p[c] += static_cast<float>(slope_r * (r - cr) + slope_c * (c - cc));
+  }
+}
+
 void normalise_depth(cv::Mat& depth) {
   double sum = 0;
   for (int r = 0; r < depth.rows; ++r) {
@@ -178,6 +189,7 @@ Sample make_sample(const Dataset& dataset, size_t index, const SampleTransform& 
   const double deg = t.rotation / M_PI * 180.0;  // the reference's angle / np.pi * 180
   cv::Mat depth = rotated_region(images->depth, deg, f);
   cv::Mat rgb = rotated_region(images->rgb, deg, f);
+  add_depth_ramp(depth, t.depth_ramp_r, t.depth_ramp_c);
   normalise_depth(depth);
   if (crop) {
     depth = zoom_center(depth, t.zoom);

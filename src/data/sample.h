@@ -33,6 +33,8 @@ struct SampleTransform {
   bool flip = false;      // mirror the output left-right (after everything else)
   double brightness = 0;  // RGB offset as a fraction of 255 (mostly cancelled by the mean removal)
   double contrast = 1;    // RGB scaled about its mean
+  double depth_ramp_r = 0;  // metres added to the depth per framed-region pixel down / right of its
+  double depth_ramp_c = 0;  // centre (before the depth's mean is removed), on valid depth only
   bool operator==(const SampleTransform&) const = default;
 };
 

@@ -210,3 +210,44 @@ TEST(Augment, PhotometricJitterTouchesOnlyRgb) {
   for (size_t i = kPlane; i < 4 * kPlane; ++i) var_plain += plain.input[i] * plain.input[i], var_jit += jit.input[i] * jit.input[i];
   EXPECT_GT(var_jit, var_plain * 1.3);
 }
+
+// The depth ramp adds a plane to the depth only: the input's depth channel moves by the plane (its
+// mean removed, as the framing's), RGB and targets stay; the drawn slopes stay within the bound in
+// every direction, and the other draws are those without it.
+TEST(Augment, DepthRampAddsAPlaneToTheDepthOnly) {
+  GRASP_SHARED_FILE(root, "data/cornell");
+  const CornellDataset ds(root);
+  SampleTransform t;
+  t.depth_ramp_r = 0.001;   // 1 mm a row
+  t.depth_ramp_c = -0.0005;
+  const Sample plain = make_sample(ds, 2), ramp = make_sample(ds, 2, t);
+  EXPECT_TRUE(std::equal(plain.input.begin() + kPlane, plain.input.end(), ramp.input.begin() + kPlane));
+  EXPECT_EQ(plain.target, ramp.target);
+  // input difference = plane minus its mean over the crop (no clipping at these values), on pixels
+  // with depth: the difference of two pixels 100 rows apart is 0.1 m, 100 columns apart -0.05 m.
+  auto diff = [&](int r, int c) { return ramp.input[r * 224 + c] - plain.input[r * 224 + c]; };
+  EXPECT_NEAR(diff(150, 112) - diff(50, 112), 0.1, 1e-4);
+  EXPECT_NEAR(diff(112, 150) - diff(112, 50), -0.05, 1e-4);
+  EXPECT_NEAR(diff(112, 112), 0.0, 2e-3);  // the plane is zero at the centre, the mean nearly so
+
+  AugmentOptions o = everything(), off = o;
+  o.depth_ramp = 0.002;
+  double largest = 0;
+  std::set<int> quadrants;
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    const SampleTransform a = draw_transform(o, seed);
+    SampleTransform b = draw_transform(off, seed);
+    const double slope = std::hypot(a.depth_ramp_r, a.depth_ramp_c);
+    EXPECT_LE(slope, 0.002 + 1e-12);
+    largest = std::max(largest, slope);
+    quadrants.insert((a.depth_ramp_r > 0) * 2 + (a.depth_ramp_c > 0));
+    EXPECT_EQ(b.depth_ramp_r, 0.0);
+    b.depth_ramp_r = a.depth_ramp_r, b.depth_ramp_c = a.depth_ramp_c;
+    EXPECT_EQ(a, b) << "seed " << seed;
+  }
+  EXPECT_GT(largest, 0.0019);
+  EXPECT_EQ(quadrants.size(), 4u);
+  EXPECT_EQ(augment_options_from_yaml(YAML::Load("{depth_ramp: 0.003}")).depth_ramp, 0.003);
+  EXPECT_THROW(augment_options_from_yaml(YAML::Load("{depth_ramp: 0.5}")), Error);
+  EXPECT_THROW(augment_options_from_yaml(YAML::Load("{depth_ramp: -0.001}")), Error);
+}
