@@ -235,8 +235,8 @@ train_named() {
     mkdir -p "$out/synth"
     (flock 9 && { [[ -f $out/synth/pretrain/weights.safetensors ]] || train_synth; }) 9> "$out/synth/.lock" || return 1
   fi
-  mkdir -p "$out/cells"
-  (flock 9 && grid_run "$out/cells/$name" "${cell_args[@]}") 9> "$out/cells/.lock_$name"
+  mkdir -p "$out/locks"
+  (flock 9 && grid_run "$out/cells/$name" "${cell_args[@]}") 9> "$out/locks/$name"
 }
 
 GRID_PLAN=$out/plan.txt

@@ -48,7 +48,7 @@ static std::vector<double> augment_fields(const data::AugmentOptions& o) {
 
 TEST(TrainConfig, EveryAugmentFieldSurvivesTheResolvedConfig) {
   const auto c = parse_config("data:\n  root: x\naugment:\n  rotate90: true\n  zoom: [0.6, 0.9]\n  rotate_deg: 12\n"
-                              "  translate_px: 7\n  flip: true\n  brightness: 0.2\n  contrast: 0.3\n",
+                              "  translate_px: 7\n  flip: true\n  brightness: 0.2\n  contrast: 0.3\n  depth_ramp: 0.002\n",
                               "cfg.yaml");
   const std::vector<double> set = augment_fields(c.augment), defaults = augment_fields({});
   ASSERT_EQ(set.size(), defaults.size());

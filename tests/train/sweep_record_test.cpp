@@ -68,6 +68,9 @@ std::vector<std::string> cell_sets(int fold, const std::string& fraction, const 
                        "semi.teacher_checkpoint=" + (fs::path(GRASP_SOURCE_DIR) / kRecord / "cells" /
                                                      ("k" + std::to_string(fold) + "_f" + fraction + "_ginnet_rgbd_s" +
                                                       std::to_string(seed)) / "checkpoints/best.safetensors").string()});
+  if (method == "synth_pretrain")
+    s.insert(s.end(), {"model.arch=ginnet", "model.input_channels=4",
+                       "model.init_checkpoint=" + (fs::path(GRASP_SOURCE_DIR) / kRecord / "synth/pretrain/weights.safetensors").string()});
   s.insert(s.end(), {"data.split=" + fold_split(fold), "data.labels=train:" + fraction + ":" + std::to_string(seed),
                      "train.seed=" + std::to_string(seed), "data.val_fraction=0", "train.early_stopping_patience=0",
                      "train.threads=1"});
@@ -110,6 +113,20 @@ TEST(SweepRecord, EachFoldsVqvaeSawOnlyThatFoldsTrainingSide) {
   EXPECT_GE(vqvaes, 1);
 }
 
+// The synth_pretrain cells' pretraining: the committed recipe on the sweep's synthetic scenes (no
+// real image), its weights kept without optimizer state.
+TEST(SweepRecord, TheSyntheticPretrainingIsTheRecipeOnSyntheticScenes) {
+  const fs::path source = GRASP_SOURCE_DIR, record = source / kRecord, run = record / "synth/pretrain";
+  if (!fs::exists(run / "test_eval.json")) GTEST_SKIP() << "no synthetic pretraining in the record";
+  const train::TrainConfig trained = train::load_config(run / "config.yaml");
+  const train::TrainConfig recipe = train::load_config(source / "configs/synth_pretrain_cornell.yaml",
+                                                       {"data.root=" + (record / "synth/data").string()});
+  EXPECT_EQ(recipe_yaml(trained), recipe_yaml(recipe));
+  EXPECT_EQ(trained.data.dataset, "synthetic");
+  ASSERT_TRUE(fs::exists(run / "weights.safetensors"));
+  EXPECT_LT(fs::file_size(run / "weights.safetensors"), 3u << 20) << "592,300 fp32 weights, no optimizer state";
+}
+
 TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsRecomputed) {
   GRASP_SHARED_FILE(root, "data/cornell");
   const std::vector<std::string> ids = data::CornellDataset(root).ids();
@@ -125,7 +142,7 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
   EXPECT_EQ(test_total, ids.size());
   EXPECT_EQ(all_test.size(), ids.size());
 
-  const std::regex name_re(R"(k([1-9])_f([0-9.]+)_(rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher|self_training)_s([0-9]+))");
+  const std::regex name_re(R"(k([1-9])_f([0-9.]+)_(rginnet|ginnet_rgb|ginnet_rgbd|mean_teacher|self_training|synth_pretrain)_s([0-9]+))");
   int cells = 0;
   Scratch tmp("sweep_record");
   ASSERT_TRUE(fs::exists(record / "cells"));
@@ -177,7 +194,7 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
       if (fs::exists(e.path() / f)) fs::copy_file(e.path() / f, to / f);
   }
   ASSERT_GT(cells, 0);
-  // The report: what grasp sweep-report writes from exactly these cells (and the VQ-VAEs' minutes).
+  // The report: what grasp sweep-report writes from exactly these cells (and the pretrainings' minutes).
   fs::copy(record / "sweep_protocol.txt", tmp.dir / "sweep_protocol.txt");
   for (int k = 1; k <= kFolds; ++k) {
     const fs::path vq = record / "vqvae" / ("k" + std::to_string(k));
@@ -185,6 +202,11 @@ TEST(SweepRecord, EveryCellFollowsTheRecipeOnItsLabelledImagesAndTheReportIsReco
     fs::create_directories(tmp.dir / "vqvae" / vq.filename());
     for (const char* f : {"metrics.csv", "wall.txt", "test_eval.json"})
       if (fs::exists(vq / f)) fs::copy_file(vq / f, tmp.dir / "vqvae" / vq.filename() / f);
+  }
+  if (const fs::path synth = record / "synth/pretrain"; fs::exists(synth / "test_eval.json")) {
+    fs::create_directories(tmp.dir / "synth/pretrain");
+    for (const char* f : {"metrics.csv", "wall.txt", "test_eval.json"})
+      if (fs::exists(synth / f)) fs::copy_file(synth / f, tmp.dir / "synth/pretrain" / f);
   }
   eval::write_sweep_report(eval::read_sweep(tmp.dir), tmp.dir);
   const std::string csv = slurp(record / "sweep.csv");
